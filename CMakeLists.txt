@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.18)
+project(flexspace VERSION 0.1.0 DESCRIPTION "Free-floating flexible space manipulator: dynamics and control" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(FLEXSPACE_BUILD_PYTHON "Build the pybind11 extension module" OFF)
+option(FLEXSPACE_BUILD_TESTS "Build the C++ unit tests (needs GoogleTest: libgtest-dev)" OFF)
+option(FLEXSPACE_BUILD_BENCHMARKS "Build the Google Benchmark suite (needs libbenchmark-dev)" OFF)
+option(FLEXSPACE_BUILD_EXAMPLES "Build the C++ examples" OFF)
+option(FLEXSPACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(Eigen3 3.3 CONFIG QUIET)
+if(NOT TARGET Eigen3::Eigen)
+  message(FATAL_ERROR
+    "flexspace needs Eigen 3.4 and did not find it.\n"
+    "On Debian/Ubuntu install it with:  apt-get update && apt-get install -y libeigen3-dev\n"
+    "Elsewhere, point CMake at Eigen3Config.cmake with -DEigen3_DIR=<dir>.")
+endif()
+
+if(FLEXSPACE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(GNUInstallDirs)
+add_subdirectory(cpp)
+
+if(FLEXSPACE_BUILD_PYTHON)
+  add_subdirectory(python/bindings)
+endif()
+if(FLEXSPACE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()
+if(FLEXSPACE_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(FLEXSPACE_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()

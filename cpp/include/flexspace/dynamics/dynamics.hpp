@@ -1,0 +1,62 @@
+// Rigid-flexible dynamics of the free-floating arm (model-spec sections 1-2).
+//
+// Free functions over (Model, Data), named after what they compute. Inputs are the generalized
+// coordinates q = (th0, th1, th2, eta_1..eta_n) and rates qd; all are noexcept and allocation-free.
+// Functions that return a reference return a member of `data`.
+#pragma once
+
+#include "flexspace/dynamics/data.hpp"
+
+namespace flexspace {
+
+//! D(q): symmetric positive definite, independent of th0. Writes data.mass_matrix.
+const MatrixX& mass_matrix(const Model& model, Data& data, const ConstVectorRef& q) noexcept;
+
+//! h(q, qd) = C(q, qd) qd + [0; K eta + C_d eta']. Writes data.bias_forces.
+const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef& q,
+                           const ConstVectorRef& qd) noexcept;
+
+//! D and h in one kinematics pass (cheaper than calling both).
+void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
+                          const ConstVectorRef& qd) noexcept;
+
+//! qdd solving D qdd = [tau; 0] - h by LDLT. tau = (tau0, tau1, tau2) [N m]. Writes
+//! data.acceleration. Returns kNonFiniteInput for NaN/inf input, kSingularMassMatrix if D is not
+//! positive definite.
+Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
+                        const ConstVectorRef& qd, const ConstVectorRef& tau) noexcept;
+
+//! Reduced rigid dynamics D_req th'' + C_req = tau (spec section 2). Writes data.reduced_mass
+//! (3x3) and data.reduced_bias (3). Calls mass_matrix_and_bias.
+void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
+                      const ConstVectorRef& qd) noexcept;
+
+//! [J] 1/2 qd^T D qd, 1/2 eta^T K eta, and their sum.
+double kinetic_energy(const Model& model, Data& data, const ConstVectorRef& q,
+                      const ConstVectorRef& qd) noexcept;
+double potential_energy(const Model& model, const ConstVectorRef& q) noexcept;
+double total_energy(const Model& model, Data& data, const ConstVectorRef& q,
+                    const ConstVectorRef& qd) noexcept;
+
+//! [N m s] angular momentum about the system's centre of mass, computed body by body from
+//! positions and velocities (independently of D). Conserved when tau0 = 0.
+double angular_momentum(const Model& model, const ConstVectorRef& q,
+                        const ConstVectorRef& qd) noexcept;
+
+//! [m] position of the system's centre of mass relative to the base centroid O0, inertial axes.
+Vector2 center_of_mass_offset(const Model& model, const ConstVectorRef& q) noexcept;
+
+//! Named points, in inertial axes with the (fixed) system centre of mass at the origin.
+struct BodyPositions {
+  Vector2 base;         //!< O0, base centroid
+  Vector2 joint1;       //!< O1
+  Vector2 link1_centroid;
+  Vector2 joint2;       //!< O2, root of the flexible link
+  Vector2 tip;          //!< deformed tip of the flexible link
+};
+BodyPositions body_positions(const Model& model, const ConstVectorRef& q) noexcept;
+
+//! Point of the deformed flexible link at abscissa x in [0, l2], same frame as body_positions.
+Vector2 flexible_link_point(const Model& model, const ConstVectorRef& q, double x) noexcept;
+
+}  // namespace flexspace

@@ -1,0 +1,56 @@
+// Model: the constants of the plant, computed once from PlantParams (Pinocchio's Model idea).
+//
+// Everything that depends only on the parameters lives here: the modal integrals of the shape
+// functions, the stiffness and damping matrices and the mass Gram matrix of the beam basis
+// (1, x, phi_1 .. phi_n). A Model is immutable after construction and may be shared by any
+// number of Data workspaces and threads.
+#pragma once
+
+#include "flexspace/dynamics/params.hpp"
+
+namespace flexspace {
+
+using BasisMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxBasis, kMaxBasis>;
+using BasisVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxBasis, 1>;
+
+class Model {
+ public:
+  //! Throws std::invalid_argument naming the field when `params` is invalid.
+  explicit Model(const PlantParams& params);
+
+  const PlantParams& params() const noexcept { return params_; }
+  int n_modes() const noexcept { return params_.n_modes; }
+  int n_dof() const noexcept { return kNumRigid + params_.n_modes; }
+  int n_basis() const noexcept { return params_.n_modes + 2; }
+  double total_mass() const noexcept { return total_mass_; }  //!< [kg] m0 + m1 + rho l2
+
+  //! [rad/m] cantilever wavenumbers b_i (b_i l2 solves 1 + cos cosh = 0); NaN for other families.
+  const ModalVector& wavenumbers() const noexcept { return wavenumbers_; }
+  //! [N m] K_ij = EI * int phi_i'' phi_j'' dx.
+  const ModalMatrix& stiffness() const noexcept { return stiffness_; }
+  //! [N m s] modal damping C_ij = 2 zeta_i sqrt(k_ii m_ii) delta_ij (zero by default).
+  const ModalMatrix& damping() const noexcept { return damping_; }
+  //! [m] int phi_i phi_j dx over the link (no density).
+  const ModalMatrix& shape_gram() const noexcept { return shape_gram_; }
+  //! [m], [m^2] int phi_i dx and int x phi_i dx.
+  const ModalVector& shape_integral() const noexcept { return shape_integral_; }
+  const ModalVector& shape_first_moment() const noexcept { return shape_first_moment_; }
+
+  //! rho * int beta_k beta_l dx for the basis beta = (1, x, phi_1..phi_n): the beam's mass Gram.
+  const BasisMatrix& beam_gram() const noexcept { return beam_gram_; }
+  //! Upper-triangular U with U^T U = beam_gram (its Cholesky factor, transposed).
+  const BasisMatrix& beam_gram_factor() const noexcept { return beam_gram_factor_; }
+  //! rho * int beta_k dx.
+  const BasisVector& beam_moment() const noexcept { return beam_moment_; }
+
+ private:
+  PlantParams params_;
+  double total_mass_ = 0.0;
+  ModalVector wavenumbers_;
+  ModalMatrix stiffness_, damping_, shape_gram_;
+  ModalVector shape_integral_, shape_first_moment_;
+  BasisMatrix beam_gram_, beam_gram_factor_;
+  BasisVector beam_moment_;
+};
+
+}  // namespace flexspace

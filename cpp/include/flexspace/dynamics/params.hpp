@@ -1,0 +1,40 @@
+// Physical parameters of the planar free-floating manipulator (model-spec section 1).
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "flexspace/types.hpp"
+
+namespace flexspace {
+
+// Assumed-mode shape family of the flexible link.
+enum class ShapeFamily : int {
+  kCantilever = 0,  // clamped-free eigenfunctions, unnormalised: phi_i(l2) = +-2, int phi_i^2 = l2
+  kPolynomial = 1,  // phi_i(x) = (x / l2)^(i + 1): admissible, not orthogonal (K, mass Gram full)
+};
+
+struct PlantParams {
+  double m0 = 40.0;   //!< [kg] base mass
+  double l0 = 1.5;    //!< [m] base centroid O0 to joint O1, along x0
+  double J0 = 35.0;   //!< [kg m^2] base inertia about its centroid
+  double m1 = 2.0;    //!< [kg] rigid link mass
+  double l1 = 2.0;    //!< [m] rigid link length O1 -> O2
+  double a1 = 1.0;    //!< [m] O1 to the rigid link's centroid, 0 <= a1 <= l1
+  double J1 = 2.0;    //!< [kg m^2] rigid link inertia about its centroid
+  double l2 = 1.0;    //!< [m] flexible link length
+  double rho = 1.0;   //!< [kg/m] flexible link linear density
+  double EI = 40.0;   //!< [N m^2] flexible link bending stiffness
+  int n_modes = 2;    //!< number of assumed modes, 1..kMaxModes
+  ShapeFamily shapes = ShapeFamily::kCantilever;
+  //! [-] modal damping ratio per mode (only the first n_modes are used); 0 = undamped (paper)
+  std::array<double, kMaxModes> damping_ratio{};
+
+  //! The paper's Section 4 parameter set (n = 2 cantilever modes, undamped).
+  static PlantParams paper() noexcept { return PlantParams{}; }
+};
+
+//! Empty when `p` is valid; otherwise a message naming the offending field and its value.
+std::string validation_error(const PlantParams& p);
+
+}  // namespace flexspace

@@ -1,0 +1,121 @@
+#include "flexspace/dynamics/model.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "flexspace/dynamics/mode_shapes.hpp"
+
+namespace flexspace {
+
+namespace {
+
+// Gauss-Legendre nodes and weights on [-1, 1] (Newton on P_m), used composite over panels.
+void gauss_legendre(int m, std::vector<double>& nodes, std::vector<double>& weights) {
+  const double pi = 3.14159265358979323846;
+  nodes.resize(static_cast<std::size_t>(m));
+  weights.resize(static_cast<std::size_t>(m));
+  for (int i = 0; i < m; ++i) {
+    double z = std::cos(pi * (i + 0.75) / (m + 0.5));
+    double dp = 0.0;
+    for (int it = 0; it < 100; ++it) {
+      double p0 = 1.0, p1 = z;
+      for (int k = 2; k <= m; ++k) {
+        const double pk = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
+        p0 = p1;
+        p1 = pk;
+      }
+      dp = m * (z * p1 - p0) / (z * z - 1.0);
+      const double dz = p1 / dp;
+      z -= dz;
+      if (std::abs(dz) < 1e-16) break;
+    }
+    nodes[static_cast<std::size_t>(i)] = z;
+    weights[static_cast<std::size_t>(i)] = 2.0 / ((1.0 - z * z) * dp * dp);
+  }
+}
+
+}  // namespace
+
+Model::Model(const PlantParams& params) : params_(params) {
+  if (const std::string err = validation_error(params); !err.empty()) {
+    throw std::invalid_argument(err);
+  }
+  const int n = params.n_modes;
+  const double l2 = params.l2, rho = params.rho;
+  total_mass_ = params.m0 + params.m1 + rho * l2;
+
+  wavenumbers_ = ModalVector::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  if (params.shapes == ShapeFamily::kCantilever) {
+    for (int i = 0; i < n; ++i) wavenumbers_(i) = cantilever_root(i + 1) / l2;
+  }
+
+  // Composite Gauss-Legendre: 16 panels x 20 points integrates the shape products (entire
+  // functions of bounded wavenumber, or polynomials) to machine precision for n <= kMaxModes.
+  std::vector<double> gx, gw;
+  gauss_legendre(20, gx, gw);
+  const int panels = 16;
+  const double h = l2 / panels;
+
+  shape_gram_ = ModalMatrix::Zero(n, n);
+  stiffness_ = ModalMatrix::Zero(n, n);
+  shape_integral_ = ModalVector::Zero(n);
+  shape_first_moment_ = ModalVector::Zero(n);
+  ModalVector phi(n), phi_dd(n);
+  for (int p = 0; p < panels; ++p) {
+    for (std::size_t g = 0; g < gx.size(); ++g) {
+      const double x = (p + 0.5 * (gx[g] + 1.0)) * h;
+      const double w = 0.5 * h * gw[g];
+      for (int i = 0; i < n; ++i) {
+        phi(i) = shape_function(params.shapes, i + 1, l2, x, 0);
+        phi_dd(i) = shape_function(params.shapes, i + 1, l2, x, 2);
+      }
+      shape_gram_.noalias() += w * phi * phi.transpose();
+      stiffness_.noalias() += w * phi_dd * phi_dd.transpose();
+      shape_integral_ += w * phi;
+      shape_first_moment_ += w * x * phi;
+    }
+  }
+  stiffness_ *= params.EI;
+  if (params.shapes == ShapeFamily::kCantilever) {
+    // The eigenfunctions are orthogonal: keep the exact diagonal structure rather than
+    // quadrature round-off in the off-diagonal terms.
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        if (i != j) {
+          shape_gram_(i, j) = 0.0;
+          stiffness_(i, j) = 0.0;
+        }
+      }
+    }
+  }
+  damping_ = ModalMatrix::Zero(n, n);
+  for (int i = 0; i < n; ++i) {
+    damping_(i, i) = 2.0 * params.damping_ratio[static_cast<std::size_t>(i)] *
+                     std::sqrt(stiffness_(i, i) * rho * shape_gram_(i, i));
+  }
+
+  // Beam basis (1, x, phi_1..phi_n): the beam's velocity is linear in these (docs/model.md).
+  const int nb = n + 2;
+  beam_gram_ = BasisMatrix::Zero(nb, nb);
+  beam_gram_(0, 0) = l2;
+  beam_gram_(0, 1) = beam_gram_(1, 0) = 0.5 * l2 * l2;
+  beam_gram_(1, 1) = l2 * l2 * l2 / 3.0;
+  for (int i = 0; i < n; ++i) {
+    beam_gram_(0, 2 + i) = beam_gram_(2 + i, 0) = shape_integral_(i);
+    beam_gram_(1, 2 + i) = beam_gram_(2 + i, 1) = shape_first_moment_(i);
+  }
+  beam_gram_.bottomRightCorner(n, n) = shape_gram_;
+  beam_gram_ *= rho;
+  beam_moment_ = beam_gram_.col(0);  // rho * int beta_k * 1 dx
+
+  Eigen::LLT<BasisMatrix> llt(beam_gram_);
+  if (llt.info() != Eigen::Success) {
+    throw std::invalid_argument("the shape functions are linearly dependent on (1, x): beam mass Gram is singular");
+  }
+  beam_gram_factor_ = llt.matrixU();
+}
+
+}  // namespace flexspace

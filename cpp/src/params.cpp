@@ -1,0 +1,70 @@
+#include "flexspace/dynamics/params.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace flexspace {
+
+const char* to_string(Status status) noexcept {
+  switch (status) {
+    case Status::kOk: return "ok";
+    case Status::kNonFiniteInput: return "non-finite input (NaN or inf in q, q', tau or a measurement)";
+    case Status::kSingularMassMatrix: return "mass matrix is not positive definite";
+    case Status::kNonFiniteState: return "state became non-finite (NaN or inf)";
+    case Status::kDiverged: return "diverged (a configured limit was exceeded)";
+    case Status::kBadSize: return "input has the wrong size for this model";
+  }
+  return "unknown status";
+}
+
+namespace {
+std::string describe(const char* field, double value, const char* requirement) {
+  std::ostringstream os;
+  os.precision(17);
+  os << "PlantParams." << field << " = " << value << " is invalid: " << requirement;
+  return os.str();
+}
+}  // namespace
+
+std::string validation_error(const PlantParams& p) {
+  const struct {
+    const char* name;
+    double value;
+  } positive[] = {{"m0", p.m0}, {"l0", p.l0}, {"J0", p.J0},   {"m1", p.m1}, {"l1", p.l1},
+                  {"J1", p.J1}, {"l2", p.l2}, {"rho", p.rho}, {"EI", p.EI}};
+  for (const auto& f : positive) {
+    if (!std::isfinite(f.value) || !(f.value > 0.0)) {
+      return describe(f.name, f.value, "must be positive and finite");
+    }
+  }
+  if (!std::isfinite(p.a1) || p.a1 < 0.0 || p.a1 > p.l1) {
+    std::ostringstream os;
+    os.precision(17);
+    os << "PlantParams.a1 = " << p.a1 << " is invalid: the centroid must lie on the link, 0 <= a1 <= l1 = "
+       << p.l1;
+    return os.str();
+  }
+  if (p.n_modes < 1 || p.n_modes > kMaxModes) {
+    std::ostringstream os;
+    os << "PlantParams.n_modes = " << p.n_modes << " is invalid: must be between 1 and " << kMaxModes;
+    return os.str();
+  }
+  if (p.shapes != ShapeFamily::kCantilever && p.shapes != ShapeFamily::kPolynomial) {
+    std::ostringstream os;
+    os << "PlantParams.shapes = " << static_cast<int>(p.shapes)
+       << " is invalid: must be cantilever (0) or polynomial (1)";
+    return os.str();
+  }
+  for (int i = 0; i < p.n_modes; ++i) {
+    const double z = p.damping_ratio[static_cast<std::size_t>(i)];
+    if (!std::isfinite(z) || z < 0.0) {
+      std::ostringstream os;
+      os.precision(17);
+      os << "PlantParams.damping_ratio[" << i << "] = " << z << " is invalid: must be finite and >= 0";
+      return os.str();
+    }
+  }
+  return {};
+}
+
+}  // namespace flexspace

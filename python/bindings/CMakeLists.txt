@@ -1,0 +1,6 @@
+find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG REQUIRED)
+file(GLOB FLEXSPACE_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+pybind11_add_module(_core MODULE ${FLEXSPACE_BINDING_SOURCES})
+target_link_libraries(_core PRIVATE flexspace::core)
+install(TARGETS _core LIBRARY DESTINATION flexspace COMPONENT python)

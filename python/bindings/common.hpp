@@ -1,0 +1,51 @@
+// Array conversion and checking shared by the binding files. No physics here.
+#pragma once
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <cmath>
+#include <string>
+
+#include "flexspace/types.hpp"
+
+namespace flexspace::py_bindings {
+
+namespace py = pybind11;
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// A 1-D float64 array of the given length with finite entries, or ValueError naming `name`.
+inline Eigen::Map<const Eigen::VectorXd> checked_vector(const Array& a, const char* name, py::ssize_t size) {
+  if (a.ndim() != 1 || a.shape(0) != size) {
+    std::string shape = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += std::to_string(a.shape(i)) + (i + 1 < a.ndim() ? ", " : "");
+    shape += a.ndim() == 1 ? ",)" : ")";
+    throw py::value_error(std::string(name) + " must have shape (" + std::to_string(size) + ",), got " + shape);
+  }
+  const double* p = a.data();
+  for (py::ssize_t i = 0; i < size; ++i) {
+    if (!std::isfinite(p[i])) {
+      throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] = " + std::to_string(p[i]) +
+                            " is not finite");
+    }
+  }
+  return Eigen::Map<const Eigen::VectorXd>(p, size);
+}
+
+// A writable, C-contiguous float64 1-D array of the given length (for in-place stepping).
+inline Eigen::Map<Eigen::VectorXd> writable_vector(py::array& a, const char* name, py::ssize_t size) {
+  if (!py::isinstance<py::array_t<double>>(a) || a.ndim() != 1 || a.shape(0) != size ||
+      !(a.flags() & py::array::c_style) || !a.writeable()) {
+    throw py::value_error(std::string(name) + " must be a writable, contiguous float64 array of shape (" +
+                          std::to_string(size) + ",)");
+  }
+  return Eigen::Map<Eigen::VectorXd>(static_cast<double*>(a.mutable_data()), size);
+}
+
+inline void raise_on(Status status, const char* what) {
+  if (status != Status::kOk) throw std::runtime_error(std::string(what) + " failed: " + to_string(status));
+}
+
+}  // namespace flexspace::py_bindings

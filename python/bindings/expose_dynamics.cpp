@@ -1,0 +1,213 @@
+// Thin layer over cpp/include/flexspace/dynamics and integrators: array conversion only.
+#include <pybind11/stl.h>
+
+#include <memory>
+
+#include "common.hpp"
+#include "flexspace/dynamics/dynamics.hpp"
+#include "flexspace/dynamics/modal_analysis.hpp"
+#include "flexspace/dynamics/mode_shapes.hpp"
+#include "flexspace/integrators/integrators.hpp"
+
+namespace flexspace::py_bindings {
+
+namespace {
+
+Integrator parse_integrator(const std::string& name) {
+  if (name == "rk4") return Integrator::kRK4;
+  if (name == "semi_implicit_euler") return Integrator::kSemiImplicitEuler;
+  throw py::value_error("integrator = '" + name + "' is unknown: use 'rk4' or 'semi_implicit_euler'");
+}
+
+JointCondition parse_joints(const std::string& name) {
+  if (name == "free") return JointCondition::kFree;
+  if (name == "locked") return JointCondition::kLocked;
+  if (name == "clamped") return JointCondition::kClamped;
+  throw py::value_error("joints = '" + name + "' is unknown: use 'free', 'locked' or 'clamped'");
+}
+
+// The plant as Python sees it: a Model plus one workspace. Not thread-safe (one per thread).
+struct PlantHandle {
+  explicit PlantHandle(const PlantParams& p) : model(p), data(model), ws(model) {}
+  Model model;
+  Data data;
+  IntegratorWorkspace ws;
+  py::ssize_t nd() const { return model.n_dof(); }
+};
+
+}  // namespace
+
+void expose_dynamics(py::module_& m) {
+  py::enum_<ShapeFamily>(m, "ShapeFamily")
+      .value("cantilever", ShapeFamily::kCantilever)
+      .value("polynomial", ShapeFamily::kPolynomial);
+
+  py::class_<PlantParams>(m, "PlantParamsCpp")
+      .def(py::init<>())
+      .def_readwrite("m0", &PlantParams::m0)
+      .def_readwrite("l0", &PlantParams::l0)
+      .def_readwrite("J0", &PlantParams::J0)
+      .def_readwrite("m1", &PlantParams::m1)
+      .def_readwrite("l1", &PlantParams::l1)
+      .def_readwrite("a1", &PlantParams::a1)
+      .def_readwrite("J1", &PlantParams::J1)
+      .def_readwrite("l2", &PlantParams::l2)
+      .def_readwrite("rho", &PlantParams::rho)
+      .def_readwrite("EI", &PlantParams::EI)
+      .def_readwrite("n_modes", &PlantParams::n_modes)
+      .def_readwrite("shapes", &PlantParams::shapes)
+      .def_readwrite("damping_ratio", &PlantParams::damping_ratio);
+
+  m.def("validation_error", &validation_error, "Empty string if valid, else a message naming the field.");
+  m.def("cantilever_root", &cantilever_root, py::arg("i"), "i-th root of 1 + cos z cosh z = 0.");
+  m.def(
+      "shape_function",
+      [](ShapeFamily f, int i, double l2, const Array& x, int derivative) {
+        Array out(x.request().shape);
+        for (py::ssize_t k = 0; k < x.size(); ++k) out.mutable_data()[k] = shape_function(f, i, l2, x.data()[k], derivative);
+        return out;
+      },
+      py::arg("family"), py::arg("i"), py::arg("l2"), py::arg("x"), py::arg("derivative") = 0);
+
+  py::class_<PlantHandle>(m, "PlantCore")
+      .def(py::init<const PlantParams&>(), py::arg("params"))
+      .def_property_readonly("n_modes", [](const PlantHandle& p) { return p.model.n_modes(); })
+      .def_property_readonly("n_dof", [](const PlantHandle& p) { return p.model.n_dof(); })
+      .def_property_readonly("total_mass", [](const PlantHandle& p) { return p.model.total_mass(); })
+      .def_property_readonly("stiffness", [](const PlantHandle& p) { return Eigen::MatrixXd(p.model.stiffness()); })
+      .def_property_readonly("damping", [](const PlantHandle& p) { return Eigen::MatrixXd(p.model.damping()); })
+      .def_property_readonly("wavenumbers", [](const PlantHandle& p) { return Eigen::VectorXd(p.model.wavenumbers()); })
+      .def_property_readonly("shape_gram", [](const PlantHandle& p) { return Eigen::MatrixXd(p.model.shape_gram()); })
+      .def_property_readonly("shape_integral", [](const PlantHandle& p) { return Eigen::VectorXd(p.model.shape_integral()); })
+      .def_property_readonly("shape_first_moment",
+                             [](const PlantHandle& p) { return Eigen::VectorXd(p.model.shape_first_moment()); })
+      .def(
+          "mass_matrix",
+          [](PlantHandle& p, const Array& q) {
+            return Eigen::MatrixXd(mass_matrix(p.model, p.data, checked_vector(q, "q", p.nd())));
+          },
+          py::arg("q"), "D(q), (n_dof, n_dof).")
+      .def(
+          "bias_forces",
+          [](PlantHandle& p, const Array& q, const Array& qd) {
+            return Eigen::VectorXd(
+                bias_forces(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())));
+          },
+          py::arg("q"), py::arg("qd"), "h(q, qd) = C qd + [0; K eta + C_d eta'].")
+      .def(
+          "forward_dynamics",
+          [](PlantHandle& p, const Array& q, const Array& qd, const Array& tau) {
+            raise_on(forward_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()),
+                                      checked_vector(tau, "tau", 3)),
+                     "forward_dynamics");
+            return Eigen::VectorXd(p.data.acceleration);
+          },
+          py::arg("q"), py::arg("qd"), py::arg("tau"), "qdd from D qdd + h = [tau; 0].")
+      .def(
+          "reduced_dynamics",
+          [](PlantHandle& p, const Array& q, const Array& qd) {
+            reduced_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+            return py::make_tuple(Eigen::Matrix3d(p.data.reduced_mass), Eigen::Vector3d(p.data.reduced_bias));
+          },
+          py::arg("q"), py::arg("qd"), "(D_req, C_req) with D_req th'' + C_req = tau.")
+      .def(
+          "kinetic_energy",
+          [](PlantHandle& p, const Array& q, const Array& qd) {
+            return kinetic_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+          },
+          py::arg("q"), py::arg("qd"))
+      .def(
+          "potential_energy",
+          [](PlantHandle& p, const Array& q) { return potential_energy(p.model, checked_vector(q, "q", p.nd())); },
+          py::arg("q"))
+      .def(
+          "energy",
+          [](PlantHandle& p, const Array& q, const Array& qd) {
+            return total_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+          },
+          py::arg("q"), py::arg("qd"), "Total energy T + U [J].")
+      .def(
+          "angular_momentum",
+          [](PlantHandle& p, const Array& q, const Array& qd) {
+            return angular_momentum(p.model, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+          },
+          py::arg("q"), py::arg("qd"), "Angular momentum about the system centre of mass [N m s].")
+      .def(
+          "center_of_mass_offset",
+          [](PlantHandle& p, const Array& q) {
+            return Eigen::Vector2d(center_of_mass_offset(p.model, checked_vector(q, "q", p.nd())));
+          },
+          py::arg("q"), "System centre of mass relative to the base centroid [m].")
+      .def(
+          "body_positions",
+          [](PlantHandle& p, const Array& q) {
+            const BodyPositions b = body_positions(p.model, checked_vector(q, "q", p.nd()));
+            py::dict d;
+            d["base"] = Eigen::Vector2d(b.base);
+            d["joint1"] = Eigen::Vector2d(b.joint1);
+            d["link1_centroid"] = Eigen::Vector2d(b.link1_centroid);
+            d["joint2"] = Eigen::Vector2d(b.joint2);
+            d["tip"] = Eigen::Vector2d(b.tip);
+            return d;
+          },
+          py::arg("q"), "Named points, inertial axes, system centre of mass at the origin [m].")
+      .def(
+          "flexible_link_points",
+          [](PlantHandle& p, const Array& q, const Array& x) {
+            const auto qv = checked_vector(q, "q", p.nd());
+            RowMatrix out(x.size(), 2);
+            for (py::ssize_t k = 0; k < x.size(); ++k) out.row(k) = flexible_link_point(p.model, qv, x.data()[k]).transpose();
+            return out;
+          },
+          py::arg("q"), py::arg("x"), "Deformed link points at abscissae x, (len(x), 2) [m].")
+      .def(
+          "modal_analysis",
+          [](PlantHandle& p, const Array& q, const std::string& joints) {
+            const ModalAnalysis a =
+                modal_analysis(p.model, Eigen::VectorXd(checked_vector(q, "q", p.nd())), parse_joints(joints));
+            return py::make_tuple(a.frequencies_rad_s, a.mode_shapes);
+          },
+          py::arg("q"), py::arg("joints") = "free", "(frequencies [rad/s], eta-space mode shapes as columns).")
+      .def(
+          "step",
+          [](PlantHandle& p, py::array q, py::array qd, const Array& tau, double dt, const std::string& integrator) {
+            auto qm = writable_vector(q, "q", p.nd());
+            auto qdm = writable_vector(qd, "qd", p.nd());
+            checked_vector(tau, "tau", 3);
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            raise_on(integrator_step(p.model, p.data, p.ws, parse_integrator(integrator), qm, qdm,
+                                     Eigen::Map<const Eigen::Vector3d>(tau.data()), dt),
+                     "step");
+          },
+          py::arg("q"), py::arg("qd"), py::arg("tau"), py::arg("dt"), py::arg("integrator") = "rk4",
+          "Advance q, qd (float64 arrays, modified in place) by dt with tau held.")
+      .def(
+          "_rollout",
+          [](PlantHandle& p, const Array& q0, const Array& qd0, const Array& tau, int steps, double dt,
+             const std::string& integrator) {
+            const auto q0v = checked_vector(q0, "q0", p.nd());
+            const auto qd0v = checked_vector(qd0, "qd0", p.nd());
+            if (steps < 0) throw py::value_error("steps = " + std::to_string(steps) + " must be >= 0");
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            const bool per_step = tau.ndim() == 2;
+            if (per_step ? (tau.shape(0) != steps || tau.shape(1) != 3) : (tau.ndim() != 1 || tau.shape(0) != 3)) {
+              throw py::value_error("tau must have shape (3,) or (steps, 3) = (" + std::to_string(steps) + ", 3)");
+            }
+            for (py::ssize_t k = 0; k < tau.size(); ++k) {
+              if (!std::isfinite(tau.data()[k])) throw py::value_error("tau contains NaN or inf at flat index " + std::to_string(k));
+            }
+            const Integrator method = parse_integrator(integrator);
+            RowMatrix Q(steps + 1, p.nd()), QD(steps + 1, p.nd());
+            RolloutResult r;
+            {
+              py::gil_scoped_release release;
+              r = rollout(p.model, p.data, p.ws, method, q0v, qd0v, tau.data(), per_step, steps, dt, Q.data(), QD.data());
+            }
+            const int rows = (r.status == Status::kOk ? steps : r.steps_completed) + 1;
+            return py::make_tuple(RowMatrix(Q.topRows(rows)), RowMatrix(QD.topRows(rows)), r.steps_completed,
+                                  std::string(r.status == Status::kOk ? "" : to_string(r.status)));
+          },
+          py::arg("q0"), py::arg("qd0"), py::arg("tau"), py::arg("steps"), py::arg("dt"), py::arg("integrator") = "rk4");
+}
+
+}  // namespace flexspace::py_bindings

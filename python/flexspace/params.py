@@ -1,0 +1,94 @@
+"""Physical parameters of the plant (model-spec section 1), validated by the C++ core."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from . import _core
+
+_SHAPES = {"cantilever": _core.ShapeFamily.cantilever, "polynomial": _core.ShapeFamily.polynomial}
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantParams:
+    """Planar free-floating base + rigid link + flexible Euler-Bernoulli link.
+
+    Units: kg, m, kg m^2, kg/m, N m^2. ``damping_ratio`` holds one ratio per mode (default 0).
+    Construction validates every field; a bad one raises ``ValueError`` naming it and its value.
+    """
+
+    m0: float = 40.0
+    l0: float = 1.5
+    J0: float = 35.0
+    m1: float = 2.0
+    l1: float = 2.0
+    a1: float = 1.0
+    J1: float = 2.0
+    l2: float = 1.0
+    rho: float = 1.0
+    EI: float = 40.0
+    n_modes: int = 2
+    shapes: str = "cantilever"
+    damping_ratio: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "shapes":
+                if value not in _SHAPES:
+                    raise ValueError(
+                        f"PlantParams.shapes = {value!r} is invalid: use one of {sorted(_SHAPES)}"
+                    )
+            elif f.name == "n_modes":
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ValueError(f"PlantParams.n_modes = {value!r} is invalid: must be an integer")
+            elif f.name == "damping_ratio":
+                ratios = tuple(value)
+                object.__setattr__(self, "damping_ratio", ratios)
+                if len(ratios) not in (0, self.n_modes):
+                    raise ValueError(
+                        f"PlantParams.damping_ratio = {ratios!r} is invalid: give one ratio per "
+                        f"mode ({self.n_modes}) or none"
+                    )
+            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"PlantParams.{f.name} = {value!r} is invalid: must be a number")
+        message = _core.validation_error(self.to_cpp())
+        if message:
+            raise ValueError(message)
+
+    @classmethod
+    def paper(cls, **overrides: Any) -> PlantParams:
+        """The paper's Section 4 parameter set, optionally with some fields replaced."""
+        return cls(**overrides)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], where: str = "plant") -> PlantParams:
+        """Build from a mapping (e.g. a TOML table); unknown keys are rejected by name."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown key(s) in [{where}]: {', '.join(unknown)}; known: {sorted(known)}")
+        return cls(**dict(values))
+
+    def replace(self, **changes: Any) -> PlantParams:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["damping_ratio"] = list(self.damping_ratio)
+        return d
+
+    def to_cpp(self) -> _core.PlantParamsCpp:
+        p = _core.PlantParamsCpp()
+        for name in ("m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI"):
+            setattr(p, name, float(getattr(self, name)))
+        p.n_modes = int(self.n_modes)
+        p.shapes = _SHAPES[self.shapes]
+        ratios = [0.0] * _core.MAX_MODES
+        for i, z in enumerate(self.damping_ratio[: _core.MAX_MODES]):
+            ratios[i] = float(z) if math.isfinite(float(z)) else float("nan")
+        p.damping_ratio = ratios
+        return p
