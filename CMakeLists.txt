@@ -30,6 +30,25 @@ endif()
 include(GNUInstallDirs)
 add_subdirectory(cpp)
 
+# CMake package: find_package(flexspace CONFIG REQUIRED) + target flexspace::core, from an
+# install prefix (`cmake --install build --prefix P`) or straight from this build tree
+# (-Dflexspace_DIR=<build>). Everything is in install component "devel"; the wheel
+# (pyproject.toml: install.components = ["python"]) never sees it.
+include(CMakePackageConfigHelpers)
+set(FLEXSPACE_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/flexspace CACHE STRING
+    "Install directory of flexspaceConfig.cmake, relative to the prefix")
+install(EXPORT flexspaceTargets NAMESPACE flexspace:: FILE flexspaceTargets.cmake
+  DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR} COMPONENT devel)
+configure_package_config_file(cmake/flexspaceConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfig.cmake
+  INSTALL_DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfigVersion.cmake
+  DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR} COMPONENT devel)
+export(EXPORT flexspaceTargets NAMESPACE flexspace:: FILE ${CMAKE_CURRENT_BINARY_DIR}/flexspaceTargets.cmake)
+
 if(FLEXSPACE_BUILD_PYTHON)
   add_subdirectory(python/bindings)
 endif()

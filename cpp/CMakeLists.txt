@@ -1,3 +1,14 @@
+# Whether the controller layer's sources are present (tests, examples and benchmarks that need a
+# Controller or a ClosedLoop are built only then).
+set(FLEXSPACE_HAVE_CONTROLLER ON)
+foreach(src trajectory nominal_model rbf_network controller closed_loop)
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${src}.cpp)
+    set(FLEXSPACE_HAVE_CONTROLLER OFF)
+  endif()
+endforeach()
+set(FLEXSPACE_HAVE_CONTROLLER ${FLEXSPACE_HAVE_CONTROLLER} PARENT_SCOPE)
+message(STATUS "flexspace: controller layer sources present: ${FLEXSPACE_HAVE_CONTROLLER}")
+
 file(GLOB FLEXSPACE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(flexspace_core STATIC ${FLEXSPACE_SOURCES})
 add_library(flexspace::core ALIAS flexspace_core)
@@ -10,3 +21,13 @@ target_link_libraries(flexspace_core PUBLIC Eigen3::Eigen)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(flexspace_core PRIVATE -Wall -Wextra -Wpedantic)
 endif()
+
+# Installation (component "devel"; the Python wheel installs component "python" only, so none of
+# this reaches the wheel). Headers keep their layout: include/flexspace/...
+install(TARGETS flexspace_core EXPORT flexspaceTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT devel
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT devel
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/flexspace
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT devel
+  FILES_MATCHING PATTERN "*.hpp")

@@ -1,6 +1,7 @@
 #include "flexspace/dynamics/params.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 namespace flexspace {
@@ -18,11 +19,22 @@ const char* to_string(Status status) noexcept {
 }
 
 namespace {
+// Shortest of 15..17 significant digits that reads back as `v` (so 0.1 prints as 0.1, not
+// 0.10000000000000001, and every value is still identified exactly).
+std::string format_double(double v) {
+  std::string s;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream os;
+    os.precision(digits);
+    os << v;
+    s = os.str();
+    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
+  }
+  return s;
+}
+
 std::string describe(const char* field, double value, const char* requirement) {
-  std::ostringstream os;
-  os.precision(17);
-  os << "PlantParams." << field << " = " << value << " is invalid: " << requirement;
-  return os.str();
+  return std::string("PlantParams.") + field + " = " + format_double(value) + " is invalid: " + requirement;
 }
 }  // namespace
 
@@ -38,11 +50,8 @@ std::string validation_error(const PlantParams& p) {
     }
   }
   if (!std::isfinite(p.a1) || p.a1 < 0.0 || p.a1 > p.l1) {
-    std::ostringstream os;
-    os.precision(17);
-    os << "PlantParams.a1 = " << p.a1 << " is invalid: the centroid must lie on the link, 0 <= a1 <= l1 = "
-       << p.l1;
-    return os.str();
+    return "PlantParams.a1 = " + format_double(p.a1) +
+           " is invalid: the centroid must lie on the link, 0 <= a1 <= l1 = " + format_double(p.l1);
   }
   if (p.n_modes < 1 || p.n_modes > kMaxModes) {
     std::ostringstream os;
@@ -58,10 +67,8 @@ std::string validation_error(const PlantParams& p) {
   for (int i = 0; i < p.n_modes; ++i) {
     const double z = p.damping_ratio[static_cast<std::size_t>(i)];
     if (!std::isfinite(z) || z < 0.0) {
-      std::ostringstream os;
-      os.precision(17);
-      os << "PlantParams.damping_ratio[" << i << "] = " << z << " is invalid: must be finite and >= 0";
-      return os.str();
+      return "PlantParams.damping_ratio[" + std::to_string(i) + "] = " + format_double(z) +
+             " is invalid: must be finite and >= 0";
     }
   }
   return {};

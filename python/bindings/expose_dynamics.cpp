@@ -1,6 +1,7 @@
 // Thin layer over cpp/include/flexspace/dynamics and integrators: array conversion only.
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <memory>
 
 #include "common.hpp"
@@ -24,6 +25,28 @@ JointCondition parse_joints(const std::string& name) {
   if (name == "locked") return JointCondition::kLocked;
   if (name == "clamped") return JointCondition::kClamped;
   throw py::value_error("joints = '" + name + "' is unknown: use 'free', 'locked' or 'clamped'");
+}
+
+// A double as Python prints it (shortest round-trip; std::to_string prints 1e-12 as 0.000000).
+std::string repr(double v) { return std::string(py::repr(py::float_(v))); }
+
+void check_dt(double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + repr(dt) + " is invalid: must be positive and finite");
+}
+
+// The in-place state of `step`: a float64 numpy array (not a list, which would be copied and the
+// result lost) of the right length, writable and contiguous, with finite entries.
+Eigen::Map<Eigen::VectorXd> in_place_state(const py::object& obj, const char* name, py::ssize_t size) {
+  if (!py::isinstance<py::array>(obj)) {
+    throw py::value_error(std::string(name) + " must be a numpy float64 array of shape (" + std::to_string(size) +
+                          ",) (it is updated in place), got " + std::string(py::str(py::type::of(obj).attr("__name__"))));
+  }
+  auto a = py::reinterpret_borrow<py::array>(obj);
+  auto v = writable_vector(a, name, size);
+  for (py::ssize_t i = 0; i < size; ++i) {
+    if (!std::isfinite(v(i))) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] = " + repr(v(i)) + " is not finite");
+  }
+  return v;
 }
 
 // The plant as Python sees it: a Model plus one workspace. Not thread-safe (one per thread).
@@ -155,6 +178,13 @@ void expose_dynamics(py::module_& m) {
           "flexible_link_points",
           [](PlantHandle& p, const Array& q, const Array& x) {
             const auto qv = checked_vector(q, "q", p.nd());
+            const double l2 = p.model.params().l2;
+            for (py::ssize_t k = 0; k < x.size(); ++k) {
+              const double xk = x.data()[k];
+              if (!(xk >= 0.0 && xk <= l2)) {
+                throw py::value_error("x[" + std::to_string(k) + "] = " + repr(xk) + " is invalid: must lie on the link, 0 <= x <= l2 = " + repr(l2));
+              }
+            }
             RowMatrix out(x.size(), 2);
             for (py::ssize_t k = 0; k < x.size(); ++k) out.row(k) = flexible_link_point(p.model, qv, x.data()[k]).transpose();
             return out;
@@ -170,11 +200,12 @@ void expose_dynamics(py::module_& m) {
           py::arg("q"), py::arg("joints") = "free", "(frequencies [rad/s], eta-space mode shapes as columns).")
       .def(
           "step",
-          [](PlantHandle& p, py::array q, py::array qd, const Array& tau, double dt, const std::string& integrator) {
-            auto qm = writable_vector(q, "q", p.nd());
-            auto qdm = writable_vector(qd, "qd", p.nd());
+          [](PlantHandle& p, const py::object& q, const py::object& qd, const Array& tau, double dt,
+             const std::string& integrator) {
+            auto qm = in_place_state(q, "q", p.nd());
+            auto qdm = in_place_state(qd, "qd", p.nd());
             checked_vector(tau, "tau", 3);
-            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            check_dt(dt);
             raise_on(integrator_step(p.model, p.data, p.ws, parse_integrator(integrator), qm, qdm,
                                      Eigen::Map<const Eigen::Vector3d>(tau.data()), dt),
                      "step");
@@ -187,8 +218,8 @@ void expose_dynamics(py::module_& m) {
              const std::string& integrator) {
             const auto q0v = checked_vector(q0, "q0", p.nd());
             const auto qd0v = checked_vector(qd0, "qd0", p.nd());
-            if (steps < 0) throw py::value_error("steps = " + std::to_string(steps) + " must be >= 0");
-            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            if (steps < 0) throw py::value_error("steps = " + std::to_string(steps) + " is invalid: must be >= 0");
+            check_dt(dt);
             const bool per_step = tau.ndim() == 2;
             if (per_step ? (tau.shape(0) != steps || tau.shape(1) != 3) : (tau.ndim() != 1 || tau.shape(0) != 3)) {
               throw py::value_error("tau must have shape (3,) or (steps, 3) = (" + std::to_string(steps) + ", 3)");

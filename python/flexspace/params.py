@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+import numbers
+from collections.abc import Iterable, Mapping
 from typing import Any
+
+import numpy as np
 
 from . import _core
 
@@ -38,22 +41,33 @@ class PlantParams:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if f.name == "shapes":
-                if value not in _SHAPES:
-                    raise ValueError(
-                        f"PlantParams.shapes = {value!r} is invalid: use one of {sorted(_SHAPES)}"
-                    )
+                if not isinstance(value, str) or value not in _SHAPES:
+                    raise ValueError(f"PlantParams.shapes = {value!r} is invalid: use one of {sorted(_SHAPES)}")
             elif f.name == "n_modes":
-                if isinstance(value, bool) or not isinstance(value, int):
+                if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
                     raise ValueError(f"PlantParams.n_modes = {value!r} is invalid: must be an integer")
+                if not 1 <= value <= _core.MAX_MODES:
+                    raise ValueError(
+                        f"PlantParams.n_modes = {value!r} is invalid: must be between 1 and {_core.MAX_MODES}"
+                    )
+                object.__setattr__(self, "n_modes", int(value))
             elif f.name == "damping_ratio":
+                if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+                    raise ValueError(
+                        f"PlantParams.damping_ratio = {value!r} is invalid: must be a sequence of numbers, "
+                        "one per mode"
+                    )
                 ratios = tuple(value)
+                for i, z in enumerate(ratios):
+                    if isinstance(z, (bool, np.bool_)) or not isinstance(z, numbers.Real):
+                        raise ValueError(f"PlantParams.damping_ratio[{i}] = {z!r} is invalid: must be a number")
                 object.__setattr__(self, "damping_ratio", ratios)
                 if len(ratios) not in (0, self.n_modes):
                     raise ValueError(
                         f"PlantParams.damping_ratio = {ratios!r} is invalid: give one ratio per "
                         f"mode ({self.n_modes}) or none"
                     )
-            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            elif isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ValueError(f"PlantParams.{f.name} = {value!r} is invalid: must be a number")
         message = _core.validation_error(self.to_cpp())
         if message:

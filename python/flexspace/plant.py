@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import numbers
 
 import numpy as np
 
@@ -59,6 +60,8 @@ class Plant(_core.PlantCore):
         """Integrate ``steps`` fixed steps in C++ (GIL released) with tau of shape (3,) held
         throughout or (steps, 3) per step. A failure (non-finite state) ends the run early and
         is reported in ``Trajectory.status``; what was computed up to then is kept."""
+        if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, numbers.Integral):
+            raise ValueError(f"steps = {steps!r} is invalid: must be a non-negative integer")
         tau = np.asarray(tau, dtype=float)
         q, qd, done, status = self._rollout(q0, qd0, tau, int(steps), float(dt), integrator)
         t = dt * np.arange(q.shape[0])

@@ -1,0 +1,109 @@
+// The paper's controllers in one class: computed torque on the nominal model (Eq. 8), optional
+// RBF compensation (Eq. 17, 25) and optional hybrid trajectory (Eq. 28-38; K_F from Python's
+// LQR design). It takes time and measured (q, q') and returns tau: no plant object involved.
+//
+//   tau = D0 (th''_ref - kv e_r' - kp e_r) + C0 - D0 f_hat
+//   reference = th_d (hybrid off) or th_h = th_d + e_h (hybrid on), e_r = th - reference
+//   e_h'' = -a e_h' - b e_h + F,  F = -K_F z,  z = (eta, e, eta', e'),  e = th - th_d
+//   W' = gamma alpha(X) x^T P B,  x = (e_r, e_r'),  X = (th, th', th''_est, eta, eta')
+#pragma once
+
+#include "flexspace/control/nominal_model.hpp"
+#include "flexspace/control/rbf_network.hpp"
+#include "flexspace/control/trajectory.hpp"
+
+namespace flexspace {
+
+inline constexpr int kMaxLqrState = 2 * (kMaxModes + kNumRigid);
+using LqrGain = Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxLqrState>;
+using LqrState = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxLqrState, 1>;
+
+struct HybridConfig {
+  bool enabled = false;
+  Vector3 a = Vector3::Constant(1.0);   //!< [1/s] command-generator damping (diagonal)
+  Vector3 b = Vector3::Constant(50.0);  //!< [1/s^2] command-generator stiffness (diagonal)
+  //! 3 x (2n + 6) LQR gain, row-major, F = -K_F z with z = (eta, e, eta', e').
+  std::vector<double> K_F;
+};
+
+struct ControllerConfig {
+  NominalModelConfig nominal;
+  DesiredTrajectory trajectory = DesiredTrajectory::paper();
+  Vector3 kp = Vector3::Constant(1.0);  //!< [1/s^2] diagonal, > 0
+  Vector3 kv = Vector3::Constant(3.0);  //!< [1/s] diagonal, > 0
+  bool use_rbf = false;
+  RbfConfig rbf;
+  HybridConfig hybrid;
+};
+
+//! Internal states of the controller: the RBF weights and the command generator.
+struct ControllerState {
+  RbfWeights W;
+  Vector3 eh = Vector3::Zero(), ehd = Vector3::Zero();
+};
+
+//! Everything a run records about one evaluation.
+struct ControllerOutput {
+  Vector3 tau = Vector3::Zero();  //!< [N m]
+  TrajectorySample desired;       //!< th_d and its derivatives
+  TrajectorySample reference;     //!< th_h (= th_d when hybrid is off) and its derivatives
+  Vector3 e = Vector3::Zero(), ed = Vector3::Zero();    //!< th - th_d and its rate
+  Vector3 er = Vector3::Zero(), erd = Vector3::Zero();  //!< th - reference and its rate
+  Vector3 f_hat = Vector3::Zero();  //!< RBF output (zero when off)
+  Vector3 F = Vector3::Zero();      //!< virtual control force (zero when hybrid is off)
+  double weight_norm = 0.0;         //!< |W|_F
+};
+
+class Controller {
+ public:
+  //! Throws std::invalid_argument naming the bad field (gains, sizes, RBF, K_F shape, ...).
+  //! The RBF config is validated only when use_rbf, a, b and K_F only when hybrid.enabled.
+  //! `n_modes` is the number of modal coordinates in the measured q (must equal the nominal's).
+  Controller(const ControllerConfig& config, int n_modes);
+
+  int n_modes() const noexcept { return n_modes_; }
+  int n_dof() const noexcept { return kNumRigid + n_modes_; }
+  const ControllerConfig& config() const noexcept { return config_; }
+
+  //! State at t = 0: initial RBF weights, e_h = e_h' = 0.
+  ControllerState initial_state() const noexcept;
+
+  //! Pure evaluation at (t, q, qd) for state `s`; `qdd_rigid_estimate` is the th'' fed to the RBF
+  //! (the algebraic loop is broken by the caller: model-spec erratum 7). Writes `out` and the
+  //! state derivative `ds` (ds.W = W', ds.eh = e_h', ds.ehd = e_h''; zero/empty for disabled
+  //! parts). `s.W` must be n_nodes x 3 (0 x 3 without RBF), as initial_state() makes it.
+  //! Returns kBadSize / kNonFiniteInput for wrong-size or non-finite q, qd, estimate or t, and
+  //! kNonFiniteState if tau or the derivatives come out non-finite; on failure out.tau and ds
+  //! are zero. noexcept, allocation-free. (Not const: it uses the nominal model's workspace.)
+  Status evaluate(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
+                  const Vector3& qdd_rigid_estimate, const ControllerState& s,
+                  ControllerOutput& out, ControllerState& ds) noexcept;
+
+  //! Flight-software entry: evaluate with the internal state, then advance that state by dt:
+  //!   W    += dt W'                         (explicit Euler, W' from this evaluation)
+  //!   e_h' += dt e_h'';  e_h += dt e_h'     (semi-implicit Euler: e_h uses the updated e_h')
+  //! The returned out.tau is the torque for the interval [t, t + dt) (held by the caller).
+  //! Returns the status; on failure the internal state is unchanged and out.tau is zero.
+  Status step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
+              const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
+
+  const NominalModel& nominal() const noexcept { return nominal_; }
+  const RbfNetwork& rbf() const noexcept { return rbf_; }  //!< default (0 nodes) without RBF
+  const LqrGain& lqr_gain() const noexcept { return K_F_; }  //!< zero without hybrid
+
+  ControllerState& state() noexcept { return state_; }
+  const ControllerState& state() const noexcept { return state_; }
+  void reset() noexcept { state_ = initial_state(); }
+
+ private:
+  ControllerConfig config_;
+  int n_modes_;
+  NominalModel nominal_;
+  RbfNetwork rbf_;
+  LqrGain K_F_;
+  ControllerState state_, scratch_derivative_;
+  RbfInput features_;
+  LqrState z_;
+};
+
+}  // namespace flexspace

@@ -1,0 +1,138 @@
+// Closed-loop simulation: the plant stepped by a fixed-step integrator under a Controller.
+//
+// Continuous mode (reproducing the paper): the control law is evaluated at every integrator
+// stage and the controller states (W, e_h, e_h') are integrated together with the plant.
+// Sampled-data mode (flight software): the controller runs every control_period, its torque is
+// held in between, and the plant is sub-stepped with dt.
+//
+// Continuous mode in detail. The augmented state (q, q', W, e_h, e_h') is advanced by classical
+// RK4 with the controller evaluated at each of the 4 stages at the stage time and stage state
+// (Integrator::kSemiImplicitEuler: one evaluation, q' += dt q''; q += dt q'; W += dt W';
+// e_h' += dt e_h''; e_h += dt e_h'). The th'' fed to the RBF (model-spec erratum 7) is held over
+// the step: with AccelerationSource::kPreviousComputed it is the plant's rigid acceleration
+// computed at the FIRST stage of the PREVIOUS step (zero at step 0); with kFiniteDifference it
+// is (th'_k - th'_{k-1}) / dt (zero at step 0). Saturation clips each stage's torque.
+//
+// Sampled mode in detail. Every steps_per_control = control_period / dt plant steps (at t = 0
+// included) Controller::step(t, q, q', th''_est, control_period) runs on the measured state; its
+// torque, clipped, is held while the plant is advanced by integrator_step. th''_est is the
+// plant's rigid acceleration at the start of the previous plant step (kPreviousComputed; zero at
+// t = 0) or (th'_k - th'_{k-1}) / control_period over the last control period
+// (kFiniteDifference; zero at t = 0).
+//
+// Recording. Row 0 is t = 0 (the controller is evaluated once in reset()), then one row every
+// record_every plant steps, plus the final step of the run and, on failure, the row at which the
+// failure was detected (when the state had been advanced). In every row: t, q, q' and th_d, e =
+// th - th_d at that time; tau (applied, after saturation), th_h, f_hat, F, weight_norm are the
+// controller's latest evaluation (continuous: at that row's time and state = the first stage of
+// the next step; sampled: the last sample, held).
+//
+// Failures. Commanded |tau_i| > max_abs_torque (checked at every evaluation, before saturation)
+// or any |q_i|, |q'_i| > max_abs_state after a step -> Status::kDiverged; a non-finite state ->
+// kNonFiniteState (the state is then not advanced). After a failure step() returns the same
+// status without doing anything until reset().
+#pragma once
+
+#include <limits>
+#include <vector>
+
+#include "flexspace/control/controller.hpp"
+#include "flexspace/integrators/integrators.hpp"
+
+namespace flexspace {
+
+enum class ControlMode : int { kContinuous = 0, kSampled = 1 };
+
+//! Which th'' the RBF sees (model-spec erratum 7).
+enum class AccelerationSource : int {
+  kPreviousComputed = 0,  //!< plant th'' computed at the start of the previous integration step
+  kFiniteDifference = 1,  //!< (th'_k - th'_{k-1}) / control period, what sensors allow
+};
+
+struct SimulationConfig {
+  double duration = 8.0;  //!< [s] run length: round(duration / dt) steps (ceil if not a multiple)
+  double dt = 1e-3;       //!< [s] plant integration step
+  Integrator integrator = Integrator::kRK4;
+  ControlMode mode = ControlMode::kContinuous;
+  double control_period = 1e-3;  //!< [s] sampled mode only; an integer multiple of dt (1e-9 rel.)
+  AccelerationSource acceleration_source = AccelerationSource::kPreviousComputed;
+  int record_every = 1;  //!< record one sample every this many plant steps
+  //! Actuator limit: |tau_i| clipped to this value (per axis) before it reaches the plant.
+  Vector3 torque_saturation = Vector3::Constant(std::numeric_limits<double>::infinity());
+  // Divergence guards: the run stops with Status::kDiverged when exceeded.
+  double max_abs_state = 1e6;                                        //!< any |q_i|, |q'_i|
+  double max_abs_torque = std::numeric_limits<double>::infinity();  //!< any commanded |tau_i|
+};
+
+//! One recorded sample per row; arrays are row-major with the widths noted.
+struct SimulationRecord {
+  int rows = 0;            //!< samples recorded so far
+  std::vector<double> t;   //!< [s] (rows)
+  std::vector<double> q, qd;     //!< (rows, n_dof)
+  std::vector<double> tau;       //!< (rows, 3) applied (after saturation)
+  std::vector<double> th_d, th_h, e, f_hat, F;  //!< (rows, 3)
+  std::vector<double> weight_norm;              //!< (rows)
+};
+
+struct RunResult {
+  Status status = Status::kOk;
+  int steps_completed = 0;
+  double t_stop = 0.0;  //!< [s] time reached
+};
+
+class ClosedLoop {
+ public:
+  //! Throws std::invalid_argument (mismatched n_modes, dt <= 0, period not a multiple of dt...).
+  ClosedLoop(const PlantParams& plant, const ControllerConfig& controller, const SimulationConfig& sim);
+
+  const Model& plant() const noexcept { return plant_; }
+  Controller& controller() noexcept { return controller_; }
+  const SimulationConfig& config() const noexcept { return sim_; }
+  int total_steps() const noexcept { return total_steps_; }
+
+  //! Sets the initial plant state (t = 0), resets the controller and the record (which is sized
+  //! for the whole duration here, so that step() and run() never allocate).
+  void reset(const ConstVectorRef& q0, const ConstVectorRef& qd0);
+  //! One plant step of dt. noexcept, allocation-free.
+  Status step() noexcept;
+  Status status() const noexcept { return status_; }  //!< kOk until a failure
+  int steps() const noexcept { return steps_; }
+  int steps_per_control() const noexcept { return steps_per_control_; }
+  //! Steps until duration (or failure). Everything up to a failure stays in record().
+  RunResult run() noexcept;
+
+  double time() const noexcept { return t_; }
+  const VectorX& q() const noexcept { return q_; }
+  const VectorX& qd() const noexcept { return qd_; }
+  const SimulationRecord& record() const noexcept { return record_; }
+  const ControllerOutput& last_output() const noexcept { return out_; }
+
+ private:
+  Model plant_;
+  Data data_;
+  IntegratorWorkspace ws_;
+  Controller controller_;
+  SimulationConfig sim_;
+  int total_steps_ = 0, steps_ = 0, steps_per_control_ = 1;
+  double t_ = 0.0;
+  VectorX q_, qd_;
+  Vector3 tau_held_ = Vector3::Zero(), qdd_prev_ = Vector3::Zero(), thd_prev_ = Vector3::Zero();
+  Status status_ = Status::kOk;
+  ControllerOutput out_, stage_out_;
+  TrajectorySample desired_now_;
+  // Stage buffers of the augmented RK4 (continuous mode).
+  ControllerState s_stage_, ds_[4];
+  VectorX q_stage_, qd_stage_, kq_[4], kqd_[4];
+  SimulationRecord record_;
+  int record_capacity_ = 0;
+
+  Status sample_controller() noexcept;  // evaluate (continuous) / step (sampled) at t_, sets tau_held_
+  Status continuous_step() noexcept;
+  Status sampled_step() noexcept;
+  Status after_step() noexcept;  // guards, next sample, recording
+  void record_row() noexcept;
+  Status check_torque(const Vector3& tau) const noexcept;
+  Vector3 saturate(const Vector3& tau) const noexcept;
+};
+
+}  // namespace flexspace

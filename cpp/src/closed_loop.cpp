@@ -1,0 +1,282 @@
+#include "flexspace/sim/closed_loop.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace flexspace {
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
+[[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("SimulationConfig." + msg); }
+
+void check_positive(double v, const char* field, bool allow_inf) {
+  if (!(v > 0.0) || (!allow_inf && !std::isfinite(v))) {
+    fail(std::string(field) + " = " + num(v) + (allow_inf ? " must be positive" : " must be positive and finite"));
+  }
+}
+
+const SimulationConfig& validated(const SimulationConfig& s) {
+  check_positive(s.duration, "duration", false);
+  check_positive(s.dt, "dt", false);
+  if (s.integrator != Integrator::kRK4 && s.integrator != Integrator::kSemiImplicitEuler) {
+    fail("integrator = " + std::to_string(static_cast<int>(s.integrator)) + " is unknown");
+  }
+  if (s.mode != ControlMode::kContinuous && s.mode != ControlMode::kSampled) {
+    fail("mode = " + std::to_string(static_cast<int>(s.mode)) + " is unknown");
+  }
+  if (s.acceleration_source != AccelerationSource::kPreviousComputed &&
+      s.acceleration_source != AccelerationSource::kFiniteDifference) {
+    fail("acceleration_source = " + std::to_string(static_cast<int>(s.acceleration_source)) + " is unknown");
+  }
+  if (s.mode == ControlMode::kSampled) {
+    check_positive(s.control_period, "control_period", false);
+    const double r = s.control_period / s.dt;
+    const double k = std::round(r);
+    if (k < 1.0 || std::abs(r - k) > 1e-9 * std::max(1.0, r) || k > INT_MAX) {
+      fail("control_period = " + num(s.control_period) + " must be an integer multiple (>= 1) of dt = " + num(s.dt));
+    }
+  }
+  if (s.record_every < 1) fail("record_every = " + std::to_string(s.record_every) + " must be >= 1");
+  for (int i = 0; i < 3; ++i) {
+    if (!(s.torque_saturation(i) > 0.0)) {
+      fail("torque_saturation[" + std::to_string(i) + "] = " + num(s.torque_saturation(i)) +
+           " must be positive (inf = no limit)");
+    }
+  }
+  check_positive(s.max_abs_state, "max_abs_state", true);
+  check_positive(s.max_abs_torque, "max_abs_torque", true);
+  const double n = s.duration / s.dt;
+  if (n > 1e9) fail("duration / dt = " + num(n) + " steps is too many (at most 1e9)");
+  return s;
+}
+
+int step_count(const SimulationConfig& s) {
+  const double n = s.duration / s.dt;
+  const double k = std::round(n);
+  const double steps = std::abs(n - k) <= 1e-9 * std::max(1.0, n) ? k : std::ceil(n);
+  return std::max(1, static_cast<int>(steps));
+}
+
+// a = b + c * d over the controller state.
+inline void axpy(ControllerState& a, const ControllerState& b, double c, const ControllerState& d) noexcept {
+  a.W = b.W + c * d.W;
+  a.eh = b.eh + c * d.eh;
+  a.ehd = b.ehd + c * d.ehd;
+}
+
+}  // namespace
+
+ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& controller, const SimulationConfig& sim)
+    : plant_(plant), data_(plant_), ws_(plant_), controller_(controller, plant_.n_modes()), sim_(validated(sim)) {
+  total_steps_ = step_count(sim_);
+  steps_per_control_ =
+      sim_.mode == ControlMode::kSampled ? static_cast<int>(std::round(sim_.control_period / sim_.dt)) : 1;
+  const int nd = plant_.n_dof();
+  q_ = VectorX::Zero(nd);
+  qd_ = VectorX::Zero(nd);
+  q_stage_ = VectorX::Zero(nd);
+  qd_stage_ = VectorX::Zero(nd);
+  for (int i = 0; i < 4; ++i) {
+    kq_[i] = VectorX::Zero(nd);
+    kqd_[i] = VectorX::Zero(nd);
+    ds_[i] = controller_.initial_state();
+  }
+  s_stage_ = controller_.initial_state();
+}
+
+void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
+  const int nd = plant_.n_dof();
+  const auto check = [nd](const ConstVectorRef& v, const char* name) {
+    if (v.size() != nd) {
+      throw std::invalid_argument(std::string(name) + " has " + std::to_string(v.size()) + " entries, expected n_dof = " +
+                                  std::to_string(nd));
+    }
+    for (int i = 0; i < nd; ++i) {
+      if (!std::isfinite(v(i))) {
+        throw std::invalid_argument(std::string(name) + "[" + std::to_string(i) + "] = " + num(v(i)) + " is not finite");
+      }
+    }
+  };
+  check(q0, "q0");
+  check(qd0, "qd0");
+  q_ = q0;
+  qd_ = qd0;
+  t_ = 0.0;
+  steps_ = 0;
+  status_ = Status::kOk;
+  controller_.reset();
+  qdd_prev_.setZero();
+  thd_prev_ = qd0.head<kNumRigid>();
+  tau_held_.setZero();
+  s_stage_ = controller_.initial_state();
+  for (int i = 0; i < 4; ++i) ds_[i] = controller_.initial_state();
+
+  // Size the record once for the whole run: regular rows, the final step and a failure row.
+  record_capacity_ = total_steps_ / sim_.record_every + 3;
+  const std::size_t cap = static_cast<std::size_t>(record_capacity_);
+  record_.rows = 0;
+  record_.t.assign(cap, 0.0);
+  record_.q.assign(cap * nd, 0.0);
+  record_.qd.assign(cap * nd, 0.0);
+  for (auto* v : {&record_.tau, &record_.th_d, &record_.th_h, &record_.e, &record_.f_hat, &record_.F}) {
+    v->assign(cap * 3, 0.0);
+  }
+  record_.weight_norm.assign(cap, 0.0);
+
+  status_ = sample_controller();
+  record_row();
+}
+
+Vector3 ClosedLoop::saturate(const Vector3& tau) const noexcept {
+  return tau.cwiseMax(-sim_.torque_saturation).cwiseMin(sim_.torque_saturation);
+}
+
+Status ClosedLoop::check_torque(const Vector3& tau) const noexcept {
+  return tau.cwiseAbs().maxCoeff() > sim_.max_abs_torque ? Status::kDiverged : Status::kOk;
+}
+
+Status ClosedLoop::sample_controller() noexcept {
+  Status st;
+  if (sim_.mode == ControlMode::kContinuous) {
+    if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
+      qdd_prev_ = steps_ == 0 ? Vector3::Zero() : Vector3((qd_.head<kNumRigid>() - thd_prev_) / sim_.dt);
+      thd_prev_ = qd_.head<kNumRigid>();
+    }
+    st = controller_.evaluate(t_, q_, qd_, qdd_prev_, controller_.state(), out_, ds_[0]);
+  } else {
+    if (steps_ % steps_per_control_ != 0) return Status::kOk;  // torque held
+    Vector3 estimate = qdd_prev_;
+    if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
+      estimate = steps_ == 0 ? Vector3::Zero() : Vector3((qd_.head<kNumRigid>() - thd_prev_) / sim_.control_period);
+      thd_prev_ = qd_.head<kNumRigid>();
+    }
+    st = controller_.step(t_, q_, qd_, estimate, sim_.control_period, out_);
+  }
+  if (st != Status::kOk) return st;
+  st = check_torque(out_.tau);
+  tau_held_ = saturate(out_.tau);
+  return st;
+}
+
+Status ClosedLoop::continuous_step() noexcept {
+  const double h = sim_.dt;
+  ControllerState& s = controller_.state();
+  // Stage 1 was evaluated at the end of the previous step (or in reset): out_, ds_[0], tau_held_.
+  Status st = forward_dynamics(plant_, data_, q_, qd_, tau_held_);
+  if (st != Status::kOk) return st;
+  const Vector3 first_stage_acceleration = data_.acceleration.head<kNumRigid>();
+  if (sim_.integrator == Integrator::kSemiImplicitEuler) {
+    qd_stage_ = qd_ + h * data_.acceleration;
+    q_stage_ = q_ + h * qd_stage_;
+    s_stage_.W = s.W + h * ds_[0].W;
+    s_stage_.ehd = s.ehd + h * ds_[0].ehd;
+    s_stage_.eh = s.eh + h * s_stage_.ehd;
+  } else {
+    kq_[0] = qd_;
+    kqd_[0] = data_.acceleration;
+    const double c[3] = {0.5 * h, 0.5 * h, h};
+    for (int i = 1; i < 4; ++i) {
+      q_stage_ = q_ + c[i - 1] * kq_[i - 1];
+      qd_stage_ = qd_ + c[i - 1] * kqd_[i - 1];
+      axpy(s_stage_, s, c[i - 1], ds_[i - 1]);
+      st = controller_.evaluate(t_ + c[i - 1], q_stage_, qd_stage_, qdd_prev_, s_stage_, stage_out_, ds_[i]);
+      if (st != Status::kOk) return st;
+      st = check_torque(stage_out_.tau);
+      if (st != Status::kOk) return st;
+      st = forward_dynamics(plant_, data_, q_stage_, qd_stage_, saturate(stage_out_.tau));
+      if (st != Status::kOk) return st;
+      kq_[i] = qd_stage_;
+      kqd_[i] = data_.acceleration;
+    }
+    const double w = h / 6.0;
+    q_stage_ = q_ + w * (kq_[0] + 2.0 * kq_[1] + 2.0 * kq_[2] + kq_[3]);
+    qd_stage_ = qd_ + w * (kqd_[0] + 2.0 * kqd_[1] + 2.0 * kqd_[2] + kqd_[3]);
+    s_stage_.W = s.W + w * (ds_[0].W + 2.0 * ds_[1].W + 2.0 * ds_[2].W + ds_[3].W);
+    s_stage_.eh = s.eh + w * (ds_[0].eh + 2.0 * ds_[1].eh + 2.0 * ds_[2].eh + ds_[3].eh);
+    s_stage_.ehd = s.ehd + w * (ds_[0].ehd + 2.0 * ds_[1].ehd + 2.0 * ds_[2].ehd + ds_[3].ehd);
+  }
+  if (!q_stage_.allFinite() || !qd_stage_.allFinite() || !s_stage_.W.allFinite() || !s_stage_.eh.allFinite() ||
+      !s_stage_.ehd.allFinite()) {
+    return Status::kNonFiniteState;
+  }
+  q_ = q_stage_;
+  qd_ = qd_stage_;
+  s.W = s_stage_.W;
+  s.eh = s_stage_.eh;
+  s.ehd = s_stage_.ehd;
+  if (sim_.acceleration_source == AccelerationSource::kPreviousComputed) qdd_prev_ = first_stage_acceleration;
+  return Status::kOk;
+}
+
+Status ClosedLoop::sampled_step() noexcept {
+  const Status st = integrator_step(plant_, data_, ws_, sim_.integrator, q_, qd_, tau_held_, sim_.dt);
+  if (st != Status::kOk) return st;
+  // The plant's rigid acceleration at the start of this plant step (RK4 keeps stage 1 in k_qd[0]).
+  qdd_prev_ = sim_.integrator == Integrator::kRK4 ? Vector3(ws_.k_qd[0].head<kNumRigid>())
+                                                  : Vector3(data_.acceleration.head<kNumRigid>());
+  return Status::kOk;
+}
+
+Status ClosedLoop::after_step() noexcept {
+  ++steps_;
+  t_ = steps_ * sim_.dt;
+  Status st = Status::kOk;
+  const double limit = sim_.max_abs_state;
+  if (q_.cwiseAbs().maxCoeff() > limit || qd_.cwiseAbs().maxCoeff() > limit) st = Status::kDiverged;
+  const Status sample = sample_controller();  // outputs for this row = next step's first stage
+  if (st == Status::kOk) st = sample;
+  if (st != Status::kOk || steps_ % sim_.record_every == 0 || steps_ == total_steps_) record_row();
+  return st;
+}
+
+Status ClosedLoop::step() noexcept {
+  if (status_ != Status::kOk) return status_;
+  Status st = sim_.mode == ControlMode::kContinuous ? continuous_step() : sampled_step();
+  if (st == Status::kOk) st = after_step();
+  status_ = st;
+  return st;
+}
+
+RunResult ClosedLoop::run() noexcept {
+  while (status_ == Status::kOk && steps_ < total_steps_) step();
+  RunResult r;
+  r.status = status_;
+  r.steps_completed = steps_;
+  r.t_stop = t_;
+  return r;
+}
+
+void ClosedLoop::record_row() noexcept {
+  if (record_.rows >= record_capacity_) return;  // stepping past the configured duration
+  const int nd = plant_.n_dof();
+  const std::size_t r = static_cast<std::size_t>(record_.rows);
+  controller_.config().trajectory.evaluate(t_, desired_now_);
+  record_.t[r] = t_;
+  for (int i = 0; i < nd; ++i) {
+    record_.q[r * nd + i] = q_(i);
+    record_.qd[r * nd + i] = qd_(i);
+  }
+  for (int i = 0; i < 3; ++i) {
+    record_.tau[3 * r + i] = tau_held_(i);
+    record_.th_d[3 * r + i] = desired_now_.position(i);
+    record_.th_h[3 * r + i] = out_.reference.position(i);
+    record_.e[3 * r + i] = q_(i) - desired_now_.position(i);
+    record_.f_hat[3 * r + i] = out_.f_hat(i);
+    record_.F[3 * r + i] = out_.F(i);
+  }
+  record_.weight_norm[r] = out_.weight_norm;
+  ++record_.rows;
+}
+
+}  // namespace flexspace

@@ -1,0 +1,39 @@
+#include "flexspace/control/nominal_model.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace flexspace {
+
+namespace {
+
+const NominalModelConfig& validated(const NominalModelConfig& c) {
+  const std::string err = validation_error(c.params);
+  if (!err.empty()) throw std::invalid_argument("NominalModelConfig.params: " + err);
+  const auto check = [](double v, const char* field) {
+    if (!(v > 0.0) || !std::isfinite(v)) {
+      std::ostringstream os;
+      os.precision(17);
+      os << "NominalModelConfig." << field << " = " << v << " must be positive and finite";
+      throw std::invalid_argument(os.str());
+    }
+  };
+  check(c.mass_scale, "mass_scale");
+  check(c.bias_scale, "bias_scale");
+  return c;
+}
+
+}  // namespace
+
+NominalModel::NominalModel(const NominalModelConfig& config)
+    : config_(validated(config)), model_(config_.params), data_(model_) {}
+
+void NominalModel::evaluate(const ConstVectorRef& q, const ConstVectorRef& qd) noexcept {
+  reduced_dynamics(model_, data_, q, qd);
+  D0_ = config_.mass_scale * data_.reduced_mass.topLeftCorner<kNumRigid, kNumRigid>();
+  C0_ = config_.bias_scale * data_.reduced_bias.head<kNumRigid>();
+}
+
+}  // namespace flexspace

@@ -1,0 +1,526 @@
+// Thin layer over cpp/include/flexspace/control and sim: array conversion and string enums only.
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <sstream>
+
+#include "common.hpp"
+#include "flexspace/control/controller.hpp"
+#include "flexspace/sim/closed_loop.hpp"
+
+namespace flexspace::py_bindings {
+
+namespace {
+
+std::string shape_text(const Array& a) {
+  std::string s = "(";
+  for (py::ssize_t i = 0; i < a.ndim(); ++i) s += std::to_string(a.shape(i)) + (i + 1 < a.ndim() ? ", " : "");
+  return s + (a.ndim() == 1 ? ",)" : ")");
+}
+
+void check_finite_array(const Array& a, const char* name) {
+  const double* p = a.data();
+  for (py::ssize_t k = 0; k < a.size(); ++k) {
+    if (!std::isfinite(p[k])) {
+      std::ostringstream os;
+      os.precision(17);
+      os << name << " contains " << p[k] << " at flat index " << k << ": every entry must be finite";
+      throw py::value_error(os.str());
+    }
+  }
+}
+
+// A 2-D float64 array with finite entries; rows/cols < 0 mean "any". ValueError naming `name`.
+Eigen::Map<const RowMatrix> checked_matrix(const Array& a, const char* name, py::ssize_t rows, py::ssize_t cols) {
+  if (a.ndim() != 2 || (rows >= 0 && a.shape(0) != rows) || (cols >= 0 && a.shape(1) != cols)) {
+    throw py::value_error(std::string(name) + " must have shape (" + (rows >= 0 ? std::to_string(rows) : "N") + ", " +
+                          (cols >= 0 ? std::to_string(cols) : "M") + "), got " + shape_text(a));
+  }
+  check_finite_array(a, name);
+  return Eigen::Map<const RowMatrix>(a.data(), a.shape(0), a.shape(1));
+}
+
+// Any 1-D array (finite) into a std::vector.
+std::vector<double> to_vector_1d(const Array& a, const char* name) {
+  if (a.ndim() != 1) throw py::value_error(std::string(name) + " must be 1-D, got shape " + shape_text(a));
+  check_finite_array(a, name);
+  return std::vector<double>(a.data(), a.data() + a.size());
+}
+
+// A 2-D array (or an empty array when allowed) into row-major std::vector storage.
+std::vector<double> to_vector_2d(const Array& a, const char* name, py::ssize_t cols, bool allow_empty) {
+  if (allow_empty && a.size() == 0) return {};
+  checked_matrix(a, name, -1, cols);
+  return std::vector<double>(a.data(), a.data() + a.size());
+}
+
+RowMatrix as_matrix(const std::vector<double>& v, py::ssize_t cols) {
+  if (cols <= 0 || v.size() % static_cast<std::size_t>(cols) != 0) {
+    RowMatrix m(1, static_cast<Eigen::Index>(v.size()));
+    for (std::size_t i = 0; i < v.size(); ++i) m(0, i) = v[i];
+    return m;
+  }
+  const Eigen::Index rows = static_cast<Eigen::Index>(v.size() / cols);
+  return Eigen::Map<const RowMatrix>(v.data(), rows, cols);
+}
+
+Eigen::VectorXd as_numpy(const std::vector<double>& v) {
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+Vector3 vec3(const Array& a, const char* name) { return checked_vector(a, name, 3); }
+
+// String enums ---------------------------------------------------------------------------------
+
+const char* bound_name(WeightBound b) {
+  switch (b) {
+    case WeightBound::kNone: return "none";
+    case WeightBound::kProjection: return "projection";
+    case WeightBound::kSigma: return "sigma";
+  }
+  return "unknown";
+}
+WeightBound parse_bound(const std::string& s) {
+  if (s == "none") return WeightBound::kNone;
+  if (s == "projection") return WeightBound::kProjection;
+  if (s == "sigma") return WeightBound::kSigma;
+  throw py::value_error("RbfConfig.bound = '" + s + "' is unknown: use 'none', 'projection' or 'sigma'");
+}
+const char* integrator_name(Integrator i) {
+  return i == Integrator::kRK4 ? "rk4" : i == Integrator::kSemiImplicitEuler ? "semi_implicit_euler" : "unknown";
+}
+Integrator parse_sim_integrator(const std::string& s) {
+  if (s == "rk4") return Integrator::kRK4;
+  if (s == "semi_implicit_euler") return Integrator::kSemiImplicitEuler;
+  throw py::value_error("SimulationConfig.integrator = '" + s + "' is unknown: use 'rk4' or 'semi_implicit_euler'");
+}
+const char* mode_name(ControlMode m) {
+  return m == ControlMode::kContinuous ? "continuous" : m == ControlMode::kSampled ? "sampled" : "unknown";
+}
+ControlMode parse_mode(const std::string& s) {
+  if (s == "continuous") return ControlMode::kContinuous;
+  if (s == "sampled") return ControlMode::kSampled;
+  throw py::value_error("SimulationConfig.mode = '" + s + "' is unknown: use 'continuous' or 'sampled'");
+}
+const char* source_name(AccelerationSource a) {
+  return a == AccelerationSource::kPreviousComputed   ? "previous"
+         : a == AccelerationSource::kFiniteDifference ? "finite_difference"
+                                                      : "unknown";
+}
+AccelerationSource parse_source(const std::string& s) {
+  if (s == "previous") return AccelerationSource::kPreviousComputed;
+  if (s == "finite_difference") return AccelerationSource::kFiniteDifference;
+  throw py::value_error("SimulationConfig.acceleration_source = '" + s +
+                        "' is unknown: use 'previous' or 'finite_difference'");
+}
+
+std::string status_text(Status s) { return s == Status::kOk ? std::string() : std::string(to_string(s)); }
+
+// Handles ---------------------------------------------------------------------------------------
+
+struct ControllerHandle {
+  ControllerHandle(const ControllerConfig& c, int n_modes) : ctl(c, n_modes) {}
+  Controller ctl;
+  ControllerOutput out;
+  py::ssize_t nd() const { return ctl.n_dof(); }
+};
+
+struct RbfHandle {
+  RbfHandle(const RbfConfig& c, int n_modes) : net(c, n_modes) {}
+  RbfNetwork net;
+  void activate(const Array& X) {
+    const auto x = checked_vector(X, "X", net.n_features());
+    RbfInput in = x;
+    net.compute_activations(in);
+  }
+  RbfWeights weights(const Array& W) const {
+    return RbfWeights(checked_matrix(W, "W", net.n_nodes(), kNumRigid));
+  }
+};
+
+py::dict record_dict(const ClosedLoop& cl) {
+  const SimulationRecord& r = cl.record();
+  const Eigen::Index n = r.rows, nd = cl.plant().n_dof();
+  const auto mat = [n](const std::vector<double>& v, Eigen::Index cols) {
+    return RowMatrix(Eigen::Map<const RowMatrix>(v.data(), n, cols));
+  };
+  const auto vec = [n](const std::vector<double>& v) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(v.data(), n)); };
+  py::dict d;
+  d["t"] = vec(r.t);
+  d["q"] = mat(r.q, nd);
+  d["qd"] = mat(r.qd, nd);
+  d["tau"] = mat(r.tau, 3);
+  d["th_d"] = mat(r.th_d, 3);
+  d["th_h"] = mat(r.th_h, 3);
+  d["e"] = mat(r.e, 3);
+  d["f_hat"] = mat(r.f_hat, 3);
+  d["F"] = mat(r.F, 3);
+  d["weight_norm"] = vec(r.weight_norm);
+  d["status"] = status_text(cl.status());
+  d["steps_completed"] = cl.steps();
+  d["t_stop"] = cl.time();
+  return d;
+}
+
+}  // namespace
+
+void expose_control(py::module_& m) {
+  // ---- trajectories
+  py::class_<DesiredTrajectory>(m, "DesiredTrajectory",
+                                "Desired joint-space trajectory th_d(t) = (th0d, th1d, th2d) with derivatives.")
+      .def(py::init<>(), "The paper's trajectory (same as DesiredTrajectory.paper()).")
+      .def_static("paper", &DesiredTrajectory::paper,
+                  "th0d = 0, th1d = cos(pi t/3) + pi/3, th2d = sin(pi t/3) - pi/3 (model-spec section 3).")
+      .def_static(
+          "sinusoid",
+          [](const Array& offset, const Array& amplitude, const Array& angular_frequency, const Array& phase) {
+            SinusoidSpec s;
+            s.offset = vec3(offset, "offset");
+            s.amplitude = vec3(amplitude, "amplitude");
+            s.angular_frequency = vec3(angular_frequency, "angular_frequency");
+            s.phase = vec3(phase, "phase");
+            return DesiredTrajectory::sinusoid(s);
+          },
+          py::arg("offset"), py::arg("amplitude"), py::arg("angular_frequency"), py::arg("phase"),
+          "th = offset + amplitude * sin(angular_frequency * t + phase), per axis (3-vectors).")
+      .def_static(
+          "constant", [](const Array& position) { return DesiredTrajectory::constant(vec3(position, "position")); },
+          py::arg("position"))
+      .def_static(
+          "quintic",
+          [](const Array& start, const Array& goal, double t_start, double duration) {
+            QuinticSpec s;
+            s.start = vec3(start, "start");
+            s.goal = vec3(goal, "goal");
+            s.t_start = t_start;
+            s.duration = duration;
+            return DesiredTrajectory::quintic(s);
+          },
+          py::arg("start"), py::arg("goal"), py::arg("t_start"), py::arg("duration"),
+          "Rest-to-rest quintic from start to goal over [t_start, t_start + duration], held outside.")
+      .def_static(
+          "table",
+          [](const Array& time, const Array& position, const Array& velocity, const Array& acceleration) {
+            if (time.ndim() != 1) throw py::value_error("time must be 1-D, got shape " + shape_text(time));
+            const py::ssize_t n = time.shape(0);
+            TableSpec s;
+            s.time.assign(time.data(), time.data() + n);
+            const auto P = checked_matrix(position, "position", n, 3);
+            const auto V = checked_matrix(velocity, "velocity", n, 3);
+            const auto A = checked_matrix(acceleration, "acceleration", n, 3);
+            for (py::ssize_t k = 0; k < n; ++k) {
+              s.position.emplace_back(P.row(k).transpose());
+              s.velocity.emplace_back(V.row(k).transpose());
+              s.acceleration.emplace_back(A.row(k).transpose());
+            }
+            return DesiredTrajectory::table(s);
+          },
+          py::arg("time"), py::arg("position"), py::arg("velocity"), py::arg("acceleration"),
+          "Knots time (N,), position/velocity/acceleration (N, 3); quintic Hermite per segment, the end "
+          "knots' positions held outside [time[0], time[-1]].")
+      .def(
+          "evaluate",
+          [](const DesiredTrajectory& d, double t) {
+            TrajectorySample s;
+            d.evaluate(t, s);
+            return py::make_tuple(Eigen::Vector3d(s.position), Eigen::Vector3d(s.velocity),
+                                  Eigen::Vector3d(s.acceleration));
+          },
+          py::arg("t"), "(position, velocity, acceleration) at time t, each of shape (3,).")
+      .def(
+          "sample",
+          [](const DesiredTrajectory& d, const Array& t) {
+            if (t.ndim() != 1) throw py::value_error("t must be 1-D, got shape " + shape_text(t));
+            RowMatrix P(t.shape(0), 3), V(t.shape(0), 3), A(t.shape(0), 3);
+            TrajectorySample s;
+            for (py::ssize_t k = 0; k < t.shape(0); ++k) {
+              d.evaluate(t.data()[k], s);
+              P.row(k) = s.position.transpose();
+              V.row(k) = s.velocity.transpose();
+              A.row(k) = s.acceleration.transpose();
+            }
+            return py::make_tuple(P, V, A);
+          },
+          py::arg("t"), "(position, velocity, acceleration), each (len(t), 3), at the times t.")
+      .def_property_readonly("kind", [](const DesiredTrajectory& d) { return std::string(d.kind_name()); })
+      .def("__repr__", [](const DesiredTrajectory& d) { return std::string("DesiredTrajectory(kind='") + d.kind_name() + "')"; });
+
+  // ---- nominal model
+  py::class_<NominalModelConfig>(m, "NominalModelConfig",
+                                 "Controller's model: D0 = mass_scale D_req(params), C0 = bias_scale C_req(params).")
+      .def(py::init<>())
+      .def_readwrite("params", &NominalModelConfig::params)
+      .def_readwrite("mass_scale", &NominalModelConfig::mass_scale)
+      .def_readwrite("bias_scale", &NominalModelConfig::bias_scale);
+
+  // ---- RBF
+  py::class_<RbfConfig>(m, "RbfConfig", "Gaussian RBF network and its weight law (see rbf_network.hpp).")
+      .def(py::init<>())
+      .def_readwrite("n_nodes", &RbfConfig::n_nodes)
+      .def_readwrite("input_indices", &RbfConfig::input_indices,
+                     "Indices into X = (th, th', th'', eta, eta') (length 9 + 2n), in order.")
+      .def_property(
+          "input_offset", [](const RbfConfig& c) { return as_numpy(c.input_offset); },
+          [](RbfConfig& c, const Array& a) { c.input_offset = to_vector_1d(a, "RbfConfig.input_offset"); },
+          "Per selected input (empty = 0): X_scaled = (X - input_offset) / input_scale.")
+      .def_property(
+          "input_scale", [](const RbfConfig& c) { return as_numpy(c.input_scale); },
+          [](RbfConfig& c, const Array& a) { c.input_scale = to_vector_1d(a, "RbfConfig.input_scale"); },
+          "Per selected input, > 0 (empty = 1).")
+      .def_property(
+          "widths", [](const RbfConfig& c) { return as_numpy(c.widths); },
+          [](RbfConfig& c, const Array& a) { c.widths = to_vector_1d(a, "RbfConfig.widths"); }, "(n_nodes,) sigma_j > 0.")
+      .def_property(
+          "centres",
+          [](const RbfConfig& c) {
+            const py::ssize_t cols = !c.input_indices.empty() ? static_cast<py::ssize_t>(c.input_indices.size())
+                                     : c.n_nodes > 0          ? static_cast<py::ssize_t>(c.centres.size() / c.n_nodes)
+                                                              : 0;
+            return as_matrix(c.centres, cols);
+          },
+          [](RbfConfig& c, const Array& a) { c.centres = to_vector_2d(a, "RbfConfig.centres", -1, true); },
+          "(n_nodes, n_inputs) centres in scaled input units.")
+      .def_readwrite("gamma", &RbfConfig::gamma)
+      .def_property(
+          "P", [](const RbfConfig& c) { return as_matrix(c.P, 6); },
+          [](RbfConfig& c, const Array& a) {
+            const auto P = checked_matrix(a, "RbfConfig.P", 6, 6);
+            c.P.assign(P.data(), P.data() + 36);
+          },
+          "6x6 solution of P A + A^T P = -Q, A = [[0, I], [-kp, -kv]].")
+      .def_property(
+          "bound", [](const RbfConfig& c) { return std::string(bound_name(c.bound)); },
+          [](RbfConfig& c, const std::string& s) { c.bound = parse_bound(s); }, "'none', 'projection' or 'sigma'.")
+      .def_readwrite("max_weight_norm", &RbfConfig::max_weight_norm)
+      .def_readwrite("sigma", &RbfConfig::sigma)
+      .def_property(
+          "initial_weights",
+          [](const RbfConfig& c) { return c.initial_weights.empty() ? RowMatrix(0, 3) : as_matrix(c.initial_weights, 3); },
+          [](RbfConfig& c, const Array& a) {
+            c.initial_weights = to_vector_2d(a, "RbfConfig.initial_weights", kNumRigid, true);
+          },
+          "(n_nodes, 3) or empty (zero).");
+
+  py::class_<RbfHandle>(m, "RbfNetwork", "The RBF network on its own (for tests and analysis).")
+      .def(py::init<const RbfConfig&, int>(), py::arg("config"), py::arg("n_modes"))
+      .def_property_readonly("n_nodes", [](const RbfHandle& h) { return h.net.n_nodes(); })
+      .def_property_readonly("n_inputs", [](const RbfHandle& h) { return h.net.n_inputs(); })
+      .def_property_readonly("n_features", [](const RbfHandle& h) { return h.net.n_features(); })
+      .def_property_readonly("initial_weights", [](const RbfHandle& h) { return RowMatrix(h.net.initial_weights()); })
+      .def(
+          "activations",
+          [](RbfHandle& h, const Array& X) {
+            h.activate(X);
+            return Eigen::VectorXd(h.net.activations());
+          },
+          py::arg("X"), "alpha(X), (n_nodes,), for the full feature vector X (9 + 2n,).")
+      .def(
+          "output",
+          [](RbfHandle& h, const Array& W, const Array& X) {
+            const RbfWeights w = h.weights(W);
+            h.activate(X);
+            return Eigen::Vector3d(h.net.output(w));
+          },
+          py::arg("W"), py::arg("X"), "f_hat = W^T alpha(X), (3,).")
+      .def(
+          "weight_derivative",
+          [](RbfHandle& h, const Array& x6, const Array& W, const Array& X) {
+            const TrackingState x = checked_vector(x6, "x", 6);
+            const RbfWeights w = h.weights(W);
+            h.activate(X);
+            RbfWeights dW;
+            h.net.weight_derivative(x, w, dW);
+            return RowMatrix(dW);
+          },
+          py::arg("x"), py::arg("W"), py::arg("X"), "W' (n_nodes, 3) for x = (e_r, e_r') (6,).");
+
+  // ---- hybrid and controller config
+  py::class_<HybridConfig>(m, "HybridConfig", "Hybrid trajectory: e_h'' + a e_h' + b e_h = F, F = -K_F z.")
+      .def(py::init<>())
+      .def_readwrite("enabled", &HybridConfig::enabled)
+      .def_property(
+          "a", [](const HybridConfig& c) { return Eigen::Vector3d(c.a); },
+          [](HybridConfig& c, const Array& v) { c.a = vec3(v, "HybridConfig.a"); })
+      .def_property(
+          "b", [](const HybridConfig& c) { return Eigen::Vector3d(c.b); },
+          [](HybridConfig& c, const Array& v) { c.b = vec3(v, "HybridConfig.b"); })
+      .def_property(
+          "K_F",
+          [](const HybridConfig& c) {
+            if (c.K_F.empty()) return RowMatrix(3, 0);
+            return as_matrix(c.K_F, c.K_F.size() % 3 == 0 ? static_cast<py::ssize_t>(c.K_F.size() / 3) : -1);
+          },
+          [](HybridConfig& c, const Array& a) {
+            if (a.size() == 0) {
+              c.K_F.clear();
+              return;
+            }
+            const auto K = checked_matrix(a, "HybridConfig.K_F", kNumRigid, -1);
+            c.K_F.assign(K.data(), K.data() + K.size());
+          },
+          "(3, 2n + 6) LQR gain, z = (eta, e, eta', e').");
+
+  py::class_<ControllerConfig>(m, "ControllerConfig", "Computed torque + optional RBF compensation + optional hybrid.")
+      .def(py::init<>())
+      .def_readwrite("nominal", &ControllerConfig::nominal)
+      .def_readwrite("trajectory", &ControllerConfig::trajectory)
+      .def_property(
+          "kp", [](const ControllerConfig& c) { return Eigen::Vector3d(c.kp); },
+          [](ControllerConfig& c, const Array& v) { c.kp = vec3(v, "ControllerConfig.kp"); })
+      .def_property(
+          "kv", [](const ControllerConfig& c) { return Eigen::Vector3d(c.kv); },
+          [](ControllerConfig& c, const Array& v) { c.kv = vec3(v, "ControllerConfig.kv"); })
+      .def_readwrite("use_rbf", &ControllerConfig::use_rbf)
+      .def_readwrite("rbf", &ControllerConfig::rbf)
+      .def_readwrite("hybrid", &ControllerConfig::hybrid);
+
+  // ---- controller
+  py::class_<ControllerHandle>(m, "Controller", "The control law on measured (q, q'); holds W, e_h, e_h'.")
+      .def(py::init<const ControllerConfig&, int>(), py::arg("config"), py::arg("n_modes"))
+      .def_property_readonly("n_modes", [](const ControllerHandle& h) { return h.ctl.n_modes(); })
+      .def_property_readonly("n_dof", [](const ControllerHandle& h) { return h.ctl.n_dof(); })
+      .def(
+          "evaluate",
+          [](ControllerHandle& h, double t, const Array& q, const Array& qd, const Array& qdd_estimate) {
+            const auto qv = checked_vector(q, "q", h.nd());
+            const auto qdv = checked_vector(qd, "qd", h.nd());
+            const Vector3 est = vec3(qdd_estimate, "qdd_estimate");
+            ControllerOutput o;
+            ControllerState ds = h.ctl.initial_state();
+            raise_on(h.ctl.evaluate(t, qv, qdv, est, h.ctl.state(), o, ds), "Controller.evaluate");
+            py::dict d;
+            d["tau"] = Eigen::Vector3d(o.tau);
+            d["th_d"] = Eigen::Vector3d(o.desired.position);
+            d["thd_d"] = Eigen::Vector3d(o.desired.velocity);
+            d["thdd_d"] = Eigen::Vector3d(o.desired.acceleration);
+            d["th_h"] = Eigen::Vector3d(o.reference.position);
+            d["thd_h"] = Eigen::Vector3d(o.reference.velocity);
+            d["thdd_h"] = Eigen::Vector3d(o.reference.acceleration);
+            d["e"] = Eigen::Vector3d(o.e);
+            d["ed"] = Eigen::Vector3d(o.ed);
+            d["er"] = Eigen::Vector3d(o.er);
+            d["erd"] = Eigen::Vector3d(o.erd);
+            d["f_hat"] = Eigen::Vector3d(o.f_hat);
+            d["F"] = Eigen::Vector3d(o.F);
+            d["weight_norm"] = o.weight_norm;
+            d["dW"] = RowMatrix(ds.W);
+            d["deh"] = Eigen::Vector3d(ds.eh);
+            d["dehd"] = Eigen::Vector3d(ds.ehd);
+            return d;
+          },
+          py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"),
+          "Evaluate the law with the internal state (not advanced); a dict of every signal and the "
+          "state derivatives dW, deh (= e_h'), dehd (= e_h'').")
+      .def(
+          "step",
+          [](ControllerHandle& h, double t, const Array& q, const Array& qd, const Array& qdd_estimate, double dt) {
+            const auto qv = checked_vector(q, "q", h.nd());
+            const auto qdv = checked_vector(qd, "qd", h.nd());
+            const Vector3 est = vec3(qdd_estimate, "qdd_estimate");
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            raise_on(h.ctl.step(t, qv, qdv, est, dt, h.out), "Controller.step");
+            return Eigen::Vector3d(h.out.tau);
+          },
+          py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
+          "Evaluate, then advance W (explicit Euler) and e_h, e_h' (semi-implicit Euler) by dt; returns tau.")
+      .def(
+          "step_into",
+          [](ControllerHandle& h, py::array tau_out, double t, const Array& q, const Array& qd, const Array& qdd_estimate,
+             double dt) {
+            auto tau = writable_vector(tau_out, "tau_out", 3);
+            const auto qv = checked_vector(q, "q", h.nd());
+            const auto qdv = checked_vector(qd, "qd", h.nd());
+            const Vector3 est = vec3(qdd_estimate, "qdd_estimate");
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            raise_on(h.ctl.step(t, qv, qdv, est, dt, h.out), "Controller.step");
+            tau = h.out.tau;
+          },
+          py::arg("tau_out"), py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
+          "As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.")
+      .def("reset", [](ControllerHandle& h) { h.ctl.reset(); }, "W = initial weights, e_h = e_h' = 0.")
+      .def_property(
+          "weights", [](const ControllerHandle& h) { return RowMatrix(h.ctl.state().W); },
+          [](ControllerHandle& h, const Array& W) {
+            h.ctl.state().W = checked_matrix(W, "weights", h.ctl.state().W.rows(), kNumRigid);
+          },
+          "RBF weights (n_nodes, 3); (0, 3) without RBF.")
+      .def_property(
+          "eh", [](const ControllerHandle& h) { return Eigen::Vector3d(h.ctl.state().eh); },
+          [](ControllerHandle& h, const Array& v) { h.ctl.state().eh = vec3(v, "eh"); })
+      .def_property(
+          "ehd", [](const ControllerHandle& h) { return Eigen::Vector3d(h.ctl.state().ehd); },
+          [](ControllerHandle& h, const Array& v) { h.ctl.state().ehd = vec3(v, "ehd"); });
+
+  // ---- simulation
+  py::class_<SimulationConfig>(m, "SimulationConfig", "Closed-loop run settings (see closed_loop.hpp).")
+      .def(py::init<>())
+      .def_readwrite("duration", &SimulationConfig::duration)
+      .def_readwrite("dt", &SimulationConfig::dt)
+      .def_property(
+          "integrator", [](const SimulationConfig& c) { return std::string(integrator_name(c.integrator)); },
+          [](SimulationConfig& c, const std::string& s) { c.integrator = parse_sim_integrator(s); })
+      .def_property(
+          "mode", [](const SimulationConfig& c) { return std::string(mode_name(c.mode)); },
+          [](SimulationConfig& c, const std::string& s) { c.mode = parse_mode(s); })
+      .def_readwrite("control_period", &SimulationConfig::control_period)
+      .def_property(
+          "acceleration_source", [](const SimulationConfig& c) { return std::string(source_name(c.acceleration_source)); },
+          [](SimulationConfig& c, const std::string& s) { c.acceleration_source = parse_source(s); })
+      .def_readwrite("record_every", &SimulationConfig::record_every)
+      .def_property(
+          "torque_saturation", [](const SimulationConfig& c) { return Eigen::Vector3d(c.torque_saturation); },
+          [](SimulationConfig& c, const Array& v) {
+            if (v.ndim() != 1 || v.shape(0) != 3) {
+              throw py::value_error("SimulationConfig.torque_saturation must have shape (3,), got " + shape_text(v));
+            }
+            for (int i = 0; i < 3; ++i) {
+              if (std::isnan(v.data()[i])) throw py::value_error("SimulationConfig.torque_saturation[" + std::to_string(i) + "] is NaN");
+            }
+            c.torque_saturation = Eigen::Map<const Vector3>(v.data());
+          },
+          "[N m] per-axis limit (inf = none).")
+      .def_readwrite("max_abs_state", &SimulationConfig::max_abs_state)
+      .def_readwrite("max_abs_torque", &SimulationConfig::max_abs_torque);
+
+  py::class_<ClosedLoop>(m, "ClosedLoop", "Plant + controller stepped together (continuous or sampled-data).")
+      .def(py::init<const PlantParams&, const ControllerConfig&, const SimulationConfig&>(), py::arg("plant_params"),
+           py::arg("controller_config"), py::arg("sim_config"))
+      .def_property_readonly("n_dof", [](const ClosedLoop& c) { return c.plant().n_dof(); })
+      .def_property_readonly("total_steps", &ClosedLoop::total_steps)
+      .def_property_readonly("steps_per_control", &ClosedLoop::steps_per_control)
+      .def(
+          "run",
+          [](ClosedLoop& c, const Array& q0, const Array& qd0) {
+            const py::ssize_t nd = c.plant().n_dof();
+            c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
+            {
+              py::gil_scoped_release release;
+              c.run();
+            }
+            return record_dict(c);
+          },
+          py::arg("q0"), py::arg("qd0"),
+          "Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of "
+          "arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status "
+          "('' if ok), steps_completed, t_stop. On failure the rows up to it are kept.")
+      .def(
+          "reset",
+          [](ClosedLoop& c, const Array& q0, const Array& qd0) {
+            const py::ssize_t nd = c.plant().n_dof();
+            c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
+          },
+          py::arg("q0"), py::arg("qd0"))
+      .def(
+          "step", [](ClosedLoop& c) { raise_on(c.step(), "ClosedLoop.step"); },
+          "One plant step of dt; RuntimeError with the status text on failure.")
+      .def("record", &record_dict, "The record so far, as run() returns it.")
+      .def_property_readonly("status", [](const ClosedLoop& c) { return status_text(c.status()); })
+      .def_property_readonly("steps", &ClosedLoop::steps)
+      .def_property_readonly("t", &ClosedLoop::time)
+      .def_property_readonly("q", [](const ClosedLoop& c) { return Eigen::VectorXd(c.q()); })
+      .def_property_readonly("qd", [](const ClosedLoop& c) { return Eigen::VectorXd(c.qd()); })
+      .def_property_readonly("tau", [](const ClosedLoop& c) { return Eigen::Vector3d(c.last_output().tau); },
+                             "Last commanded torque (before saturation).");
+}
+
+}  // namespace flexspace::py_bindings

@@ -1,0 +1,74 @@
+"""Animation of a saved run: the arm drawn in the inertial frame (system centre of mass at the
+origin, where momentum conservation keeps it), the flexible link's deflection magnified."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+
+from .params import PlantParams  # noqa: E402
+from .plant import Plant  # noqa: E402
+
+
+def arm_polylines(plant: Plant, q: np.ndarray, exaggerate: float, points: int = 30) -> tuple[np.ndarray, np.ndarray]:
+    """(rigid polyline base -> O1 -> O2, flexible link points) with eta scaled by `exaggerate`."""
+    qx = np.array(q, dtype=float)
+    qx[3:] *= exaggerate
+    b = plant.body_positions(qx)
+    rigid = np.vstack([b["base"], b["joint1"], b["joint2"]])
+    link = plant.flexible_link_points(qx, np.linspace(0.0, plant.params.l2, points))
+    return rigid, link
+
+
+def animate(
+    signals: Mapping[str, np.ndarray],
+    meta: Mapping[str, Any],
+    out: Path,
+    exaggerate: float = 20.0,
+    fps: int = 20,
+    duration: float | None = None,
+) -> Path:
+    plant_dict = dict(meta.get("plant", {}))
+    plant_dict["damping_ratio"] = tuple(plant_dict.get("damping_ratio", ()))
+    plant = Plant(PlantParams(**plant_dict) if plant_dict else PlantParams.paper())
+    t, q = signals["t"], signals["q"]
+    if duration is not None:
+        keep = t <= duration
+        t, q = t[keep], q[keep]
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    stride = max(1, round(1.0 / (fps * dt)))
+    frames = range(0, t.size, stride)
+    reach = plant.params.l0 + plant.params.l1 + plant.params.l2 + 0.5
+
+    fig, ax = plt.subplots(figsize=(5, 5), dpi=80)
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.plot([0], [0], "k+", ms=10)
+    (rigid_line,) = ax.plot([], [], "o-", color="tab:blue", lw=3)
+    (link_line,) = ax.plot([], [], "-", color="tab:orange", lw=2)
+    title = ax.set_title("")
+    scheme = meta.get("scheme", "")
+
+    def draw(k: int):
+        rigid, link = arm_polylines(plant, q[k], exaggerate)
+        rigid_line.set_data(rigid[:, 0], rigid[:, 1])
+        link_line.set_data(link[:, 0], link[:, 1])
+        title.set_text(f"{scheme}  t = {t[k]:.2f} s  (deflection x{exaggerate:g})")
+        return rigid_line, link_line, title
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(out, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return out

@@ -1,0 +1,232 @@
+"""From a validated Scenario to the numbers a controller needs: the RBF layout, P, the LQR gain.
+
+``controller_spec(scenario)`` returns a plain ``ControllerSpec`` (NumPy arrays only). Both the C++
+closed loop (``to_core``) and the NumPy reference (``reference_control``) consume it, so they
+run exactly the same design.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from . import _core
+from .config import RBF_INPUT_GROUPS, Scenario, TrajectoryConfig
+from .design import HybridDesign, hybrid_lqr, lyapunov_matrix
+from .params import PlantParams
+from .plant import Plant
+
+
+def feature_slices(n_modes: int) -> dict[str, slice]:
+    """Where each input group sits in the RBF feature vector X = (th, th', th'', eta, eta')."""
+    n = n_modes
+    return {
+        "theta": slice(0, 3),
+        "theta_rate": slice(3, 6),
+        "theta_acc": slice(6, 9),
+        "eta": slice(9, 9 + n),
+        "eta_rate": slice(9 + n, 9 + 2 * n),
+    }
+
+
+@dataclasses.dataclass
+class RbfSpec:
+    input_indices: np.ndarray  # (m_in,) indices into X
+    input_offset: np.ndarray  # (m_in,)
+    input_scale: np.ndarray  # (m_in,)
+    centres: np.ndarray  # (nodes, m_in) scaled units
+    widths: np.ndarray  # (nodes,)
+    gamma: float
+    P: np.ndarray  # (6, 6)
+    bound: str = "none"
+    max_weight_norm: float = 0.0
+    sigma: float = 0.0
+
+    @property
+    def n_nodes(self) -> int:
+        return self.centres.shape[0]
+
+
+@dataclasses.dataclass
+class ControllerSpec:
+    n_modes: int
+    nominal_params: PlantParams
+    mass_scale: float
+    bias_scale: float
+    trajectory: TrajectoryConfig
+    kp: np.ndarray
+    kv: np.ndarray
+    use_rbf: bool
+    rbf: RbfSpec
+    hybrid_enabled: bool
+    a: np.ndarray
+    b: np.ndarray
+    K_F: np.ndarray  # (3, 2n+6); zeros when hybrid is off
+    hybrid_design: HybridDesign | None
+
+
+def rbf_spec(scenario: Scenario) -> RbfSpec:
+    s = scenario.rbf
+    slices = feature_slices(scenario.plant.n_modes)
+    idx, scale = [], []
+    for group in s.inputs:
+        sl = slices[group]
+        idx.extend(range(sl.start, sl.stop))
+        scale.extend([float(s.scale.get(group, 1.0))] * (sl.stop - sl.start))
+    m_in = len(idx)
+    lo, hi = s.centre_range
+    if s.centres == "line":
+        centres = np.repeat(np.linspace(lo, hi, s.nodes)[:, None], m_in, axis=1)
+    elif s.centres == "random":
+        centres = np.random.default_rng(s.seed).uniform(lo, hi, size=(s.nodes, m_in))
+    else:
+        centres = np.asarray(s.explicit_centres, dtype=float)
+        if centres.shape != (s.nodes, m_in):
+            raise ValueError(
+                f"[rbf].centre_values must be {s.nodes} rows of {m_in} numbers (one per selected input), got {centres.shape}"
+            )
+    kp, kv = scenario.controller.kp, scenario.controller.kv
+    Q = np.diag(s.Q) if isinstance(s.Q, tuple) else s.Q * np.eye(6)
+    return RbfSpec(
+        input_indices=np.asarray(idx, dtype=int),
+        input_offset=np.zeros(m_in),
+        input_scale=np.asarray(scale),
+        centres=centres,
+        widths=np.full(s.nodes, s.width),
+        gamma=s.gamma,
+        P=lyapunov_matrix(kp, kv, Q),
+        bound=s.bound,
+        max_weight_norm=s.max_weight_norm,
+        sigma=s.sigma,
+    )
+
+
+def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    i = scenario.initial
+    n = scenario.plant.n_modes
+    q0 = np.concatenate([i.theta, i.eta or np.zeros(n)])
+    qd0 = np.concatenate([i.theta_rate, i.eta_rate or np.zeros(n)])
+    return q0.astype(float), qd0.astype(float)
+
+
+def hybrid_design(scenario: Scenario) -> HybridDesign:
+    """The LQR of the hybrid trajectory at the scenario's design point (model-spec erratum 5)."""
+    lqr = scenario.lqr
+    params = scenario.plant if lqr.flexible_blocks == "plant" else scenario.nominal_params
+    plant = Plant(params)
+    q_design = initial_state(scenario)[0] if lqr.design_point == "initial" else np.asarray(lqr.design_point, float)
+    D = plant.mass_matrix(q_design)
+    nz = 2 * plant.n_dof
+    q_w = np.diag(lqr.q) if isinstance(lqr.q, tuple) else lqr.q * np.eye(nz)
+    r_w = np.diag(lqr.r) if isinstance(lqr.r, tuple) else lqr.r * np.eye(3)
+    # At rest C_ff = 0 (velocity products vanish); structural damping, if any, stays.
+    return hybrid_lqr(D, plant.stiffness, plant.damping, lqr.a, lqr.b, q_w, r_w, q_design=q_design)
+
+
+def controller_spec(scenario: Scenario) -> ControllerSpec:
+    scheme = scenario.controller.scheme
+    use_rbf = scheme in ("rbf", "hybrid")
+    hybrid = scheme in ("hybrid", "hybrid_without_rbf")
+    n = scenario.plant.n_modes
+    design = hybrid_design(scenario) if hybrid else None
+    return ControllerSpec(
+        n_modes=n,
+        nominal_params=scenario.nominal_params,
+        mass_scale=scenario.nominal.mass_scale,
+        bias_scale=scenario.nominal.bias_scale,
+        trajectory=scenario.trajectory,
+        kp=np.asarray(scenario.controller.kp),
+        kv=np.asarray(scenario.controller.kv),
+        use_rbf=use_rbf,
+        rbf=rbf_spec(scenario),
+        hybrid_enabled=hybrid,
+        a=np.asarray(scenario.lqr.a),
+        b=np.asarray(scenario.lqr.b),
+        K_F=design.K_F if design is not None else np.zeros((3, 2 * (3 + n))),
+        hybrid_design=design,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# To the C++ core
+
+
+def core_trajectory(t: TrajectoryConfig):
+    T = _core.DesiredTrajectory
+    if t.kind == "paper":
+        return T.paper()
+    if t.kind == "sinusoid":
+        return T.sinusoid(np.array(t.offset), np.array(t.amplitude), np.array(t.angular_frequency), np.array(t.phase))
+    if t.kind == "constant":
+        return T.constant(np.array(t.position))
+    if t.kind == "quintic":
+        return T.quintic(np.array(t.start), np.array(t.goal), float(t.t_start), float(t.duration))
+    return T.table(
+        np.array(t.time), np.array(t.table_position), np.array(t.table_velocity), np.array(t.table_acceleration)
+    )
+
+
+def core_controller_config(spec: ControllerSpec):
+    c = _core.ControllerConfig()
+    nominal = _core.NominalModelConfig()
+    nominal.params = spec.nominal_params.to_cpp()
+    nominal.mass_scale = spec.mass_scale
+    nominal.bias_scale = spec.bias_scale
+    c.nominal = nominal
+    c.trajectory = core_trajectory(spec.trajectory)
+    c.kp = spec.kp
+    c.kv = spec.kv
+    c.use_rbf = spec.use_rbf
+    r = _core.RbfConfig()
+    r.n_nodes = spec.rbf.n_nodes
+    r.input_indices = [int(i) for i in spec.rbf.input_indices]
+    r.input_offset = spec.rbf.input_offset
+    r.input_scale = spec.rbf.input_scale
+    r.centres = spec.rbf.centres
+    r.widths = spec.rbf.widths
+    r.gamma = spec.rbf.gamma
+    r.P = spec.rbf.P
+    r.bound = spec.rbf.bound
+    r.max_weight_norm = spec.rbf.max_weight_norm
+    r.sigma = spec.rbf.sigma
+    c.rbf = r
+    h = _core.HybridConfig()
+    h.enabled = spec.hybrid_enabled
+    h.a = spec.a
+    h.b = spec.b
+    h.K_F = spec.K_F
+    c.hybrid = h
+    return c
+
+
+def core_simulation_config(scenario: Scenario):
+    s = scenario.simulation
+    c = _core.SimulationConfig()
+    c.duration = s.duration
+    c.dt = s.dt
+    c.integrator = s.integrator
+    c.mode = s.mode
+    c.control_period = s.control_period
+    c.acceleration_source = s.acceleration_source
+    c.record_every = s.record_every
+    c.torque_saturation = np.array(s.torque_saturation)
+    c.max_abs_state = s.max_abs_state
+    c.max_abs_torque = s.max_abs_torque if math.isfinite(s.max_abs_torque) else float("inf")
+    return c
+
+
+__all__ = [
+    "RBF_INPUT_GROUPS",
+    "ControllerSpec",
+    "RbfSpec",
+    "controller_spec",
+    "core_controller_config",
+    "core_simulation_config",
+    "core_trajectory",
+    "feature_slices",
+    "hybrid_design",
+    "initial_state",
+    "rbf_spec",
+]

@@ -1,0 +1,427 @@
+"""Scenario configuration: TOML files -> validated dataclasses.
+
+A scenario names the plant, the controller's nominal model, the desired trajectory, the initial
+state, the controller and its gains, the RBF network, the LQR design of the hybrid trajectory and
+the simulation settings. Unknown keys, wrong types and bad values raise ``ConfigError`` naming
+the key (``[rbf].width = -1 ...``). See ``docs/controllers.md`` for every key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
+
+from .params import PlantParams
+
+SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
+RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
+
+
+class ConfigError(ValueError):
+    """A scenario file or mapping is invalid; the message names the key and the value."""
+
+
+def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"[{where}] must be a table, got {type(table).__name__}")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ConfigError(f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _number(
+    where: str, key: str, value: Any, *, positive: bool = False, nonneg: bool = False, allow_inf: bool = False
+) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"[{where}].{key} = {value!r} must be a number")
+    v = float(value)
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise ConfigError(f"[{where}].{key} = {value!r} must be finite")
+    if positive and not v > 0:
+        raise ConfigError(f"[{where}].{key} = {value!r} must be positive")
+    if nonneg and v < 0:
+        raise ConfigError(f"[{where}].{key} = {value!r} must be >= 0")
+    return v
+
+
+def _vector(
+    where: str, key: str, value: Any, size: int | None = 3, *, positive: bool = False, allow_inf: bool = False
+) -> tuple[float, ...]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and size is not None:
+        value = [value] * size
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"[{where}].{key} = {value!r} must be a number or a list")
+    if size is not None and len(value) != size:
+        raise ConfigError(f"[{where}].{key} = {value!r} must have {size} entries, got {len(value)}")
+    return tuple(_number(where, f"{key}[{i}]", v, positive=positive, allow_inf=allow_inf) for i, v in enumerate(value))
+
+
+def _choice(where: str, key: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ConfigError(f"[{where}].{key} = {value!r} is not one of {', '.join(choices)}")
+    return value
+
+
+@dataclasses.dataclass(frozen=True)
+class NominalConfig:
+    """The controller's model: D0 = mass_scale * D_req(params), C0 = bias_scale * C_req(params)."""
+
+    mass_scale: float = 0.9
+    bias_scale: float = 0.9
+    params: Mapping[str, Any] = dataclasses.field(default_factory=dict)  # overrides of the plant's
+
+
+@dataclasses.dataclass(frozen=True)
+class TrajectoryConfig:
+    kind: str = "paper"  # paper | sinusoid | constant | quintic | table
+    offset: tuple[float, ...] = (0.0, 0.0, 0.0)
+    amplitude: tuple[float, ...] = (0.0, 0.0, 0.0)
+    angular_frequency: tuple[float, ...] = (0.0, 0.0, 0.0)
+    phase: tuple[float, ...] = (0.0, 0.0, 0.0)
+    position: tuple[float, ...] = (0.0, 0.0, 0.0)
+    start: tuple[float, ...] = (0.0, 0.0, 0.0)
+    goal: tuple[float, ...] = (0.0, 0.0, 0.0)
+    t_start: float = 0.0
+    duration: float = 1.0
+    time: tuple[float, ...] = ()
+    table_position: tuple[tuple[float, ...], ...] = ()
+    table_velocity: tuple[tuple[float, ...], ...] = ()
+    table_acceleration: tuple[tuple[float, ...], ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class InitialConfig:
+    theta: tuple[float, ...] = (0.1, 1.5, -0.5)
+    theta_rate: tuple[float, ...] = (0.0, 0.0, 0.0)
+    eta: tuple[float, ...] = ()  # empty = zeros
+    eta_rate: tuple[float, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSettings:
+    scheme: str = "hybrid"
+    kp: tuple[float, ...] = (1.0, 1.0, 1.0)
+    kv: tuple[float, ...] = (3.0, 3.0, 3.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class RbfSettings:
+    """Gaussian RBF network. Centres: "line" puts c_j = linspace(centre_range) in every scaled
+    input (the usual choice in RBF-compensation papers); "random" draws them uniformly in
+    centre_range with `seed`; "explicit" takes `centres` (nodes x inputs, scaled units)."""
+
+    nodes: int = 7
+    inputs: tuple[str, ...] = RBF_INPUT_GROUPS
+    scale: Mapping[str, float] = dataclasses.field(default_factory=dict)  # per group, default 1
+    centres: str = "line"
+    centre_range: tuple[float, float] = (-1.0, 1.0)
+    explicit_centres: tuple[tuple[float, ...], ...] = ()
+    seed: int = 0
+    width: float = 3.0
+    gamma: float = 20.0
+    Q: float | tuple[float, ...] = 50.0
+    bound: str = "none"
+    max_weight_norm: float = 0.0
+    sigma: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class LqrSettings:
+    a: tuple[float, ...] = (1.0, 1.0, 1.0)
+    b: tuple[float, ...] = (50.0, 50.0, 50.0)
+    q: float | tuple[float, ...] = 1.0  # scalar -> q I, list -> diagonal of length 2n+6
+    r: float | tuple[float, ...] = 1.0
+    design_point: str | tuple[float, ...] = "initial"  # "initial" (q(0) at rest) or explicit q
+    flexible_blocks: str = "plant"  # nominal flexible blocks: "plant" or "nominal" parameters
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationSettings:
+    duration: float = 8.0
+    dt: float = 1e-3
+    integrator: str = "rk4"
+    mode: str = "continuous"
+    control_period: float = 1e-3
+    acceleration_source: str = "previous"
+    record_every: int = 1
+    torque_saturation: tuple[float, ...] = (math.inf, math.inf, math.inf)
+    max_abs_state: float = 1e6
+    max_abs_torque: float = math.inf
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    name: str = "scenario"
+    description: str = ""
+    plant: PlantParams = dataclasses.field(default_factory=PlantParams.paper)
+    nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
+    trajectory: TrajectoryConfig = dataclasses.field(default_factory=TrajectoryConfig)
+    initial: InitialConfig = dataclasses.field(default_factory=InitialConfig)
+    controller: ControllerSettings = dataclasses.field(default_factory=ControllerSettings)
+    rbf: RbfSettings = dataclasses.field(default_factory=RbfSettings)
+    lqr: LqrSettings = dataclasses.field(default_factory=LqrSettings)
+    simulation: SimulationSettings = dataclasses.field(default_factory=SimulationSettings)
+
+    def with_scheme(self, scheme: str) -> Scenario:
+        _choice("controller", "scheme", scheme, SCHEMES)
+        return dataclasses.replace(self, controller=dataclasses.replace(self.controller, scheme=scheme))
+
+    def replace(self, section: str | None = None, **changes: Any) -> Scenario:
+        """Copy with top-level fields, or fields of one section, replaced (validated again)."""
+        if section is None:
+            return dataclasses.replace(self, **changes)
+        current = getattr(self, section)
+        updated = (
+            current.replace(**changes) if isinstance(current, PlantParams) else dataclasses.replace(current, **changes)
+        )
+        return dataclasses.replace(self, **{section: updated})
+
+    @property
+    def nominal_params(self) -> PlantParams:
+        try:
+            return self.plant.replace(**dict(self.nominal.params))
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"[nominal.params]: {exc}") from exc
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing
+
+
+def _parse_nominal(t: Mapping[str, Any], plant: PlantParams) -> NominalConfig:
+    _check_keys(t, {"mass_scale", "bias_scale", "params"}, "nominal")
+    params = dict(t.get("params", {}))
+    _check_keys(params, {f.name for f in dataclasses.fields(PlantParams)}, "nominal.params")
+    try:
+        plant.replace(**params)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"[nominal.params]: {exc}") from exc
+    return NominalConfig(
+        mass_scale=_number("nominal", "mass_scale", t.get("mass_scale", 0.9), positive=True),
+        bias_scale=_number("nominal", "bias_scale", t.get("bias_scale", 0.9), positive=True),
+        params=params,
+    )
+
+
+def _parse_trajectory(t: Mapping[str, Any]) -> TrajectoryConfig:
+    kind = _choice("trajectory", "kind", t.get("kind", "paper"), ("paper", "sinusoid", "constant", "quintic", "table"))
+    allowed = {
+        "paper": set(),
+        "sinusoid": {"offset", "amplitude", "angular_frequency", "phase"},
+        "constant": {"position"},
+        "quintic": {"start", "goal", "t_start", "duration"},
+        "table": {"time", "position", "velocity", "acceleration"},
+    }[kind] | {"kind"}
+    _check_keys(t, allowed, "trajectory")
+    w = "trajectory"
+    if kind == "table":
+        time = _vector(w, "time", t.get("time", []), None)
+        if len(time) < 2:
+            raise ConfigError("[trajectory].time must have at least 2 knots")
+        if any(b <= a for a, b in zip(time, time[1:])):
+            raise ConfigError(f"[trajectory].time = {list(time)} must be strictly increasing")
+
+        def rows(key: str, required: bool) -> tuple[tuple[float, ...], ...]:
+            value = t.get(key)
+            if value is None:
+                if required:
+                    raise ConfigError(f"[trajectory].{key} is required for kind = 'table'")
+                return tuple((0.0, 0.0, 0.0) for _ in time)
+            if not isinstance(value, list) or len(value) != len(time):
+                raise ConfigError(f"[trajectory].{key} must be a list of {len(time)} rows of 3 numbers")
+            return tuple(_vector(w, f"{key}[{i}]", row) for i, row in enumerate(value))
+
+        return TrajectoryConfig(
+            kind=kind,
+            time=time,
+            table_position=rows("position", True),
+            table_velocity=rows("velocity", False),
+            table_acceleration=rows("acceleration", False),
+        )
+    kwargs: dict[str, Any] = {"kind": kind}
+    for key in ("offset", "amplitude", "angular_frequency", "phase", "position", "start", "goal"):
+        if key in t:
+            kwargs[key] = _vector(w, key, t[key])
+    if "t_start" in t:
+        kwargs["t_start"] = _number(w, "t_start", t["t_start"])
+    if "duration" in t:
+        kwargs["duration"] = _number(w, "duration", t["duration"], positive=True)
+    return TrajectoryConfig(**kwargs)
+
+
+def _parse_initial(t: Mapping[str, Any], n_modes: int) -> InitialConfig:
+    _check_keys(t, {"theta", "theta_rate", "eta", "eta_rate"}, "initial")
+    d = InitialConfig()
+    return InitialConfig(
+        theta=_vector("initial", "theta", t.get("theta", list(d.theta))),
+        theta_rate=_vector("initial", "theta_rate", t.get("theta_rate", [0.0] * 3)),
+        eta=_vector("initial", "eta", t.get("eta", [0.0] * n_modes), n_modes),
+        eta_rate=_vector("initial", "eta_rate", t.get("eta_rate", [0.0] * n_modes), n_modes),
+    )
+
+
+def _parse_controller(t: Mapping[str, Any]) -> ControllerSettings:
+    _check_keys(t, {"scheme", "kp", "kv"}, "controller")
+    return ControllerSettings(
+        scheme=_choice("controller", "scheme", t.get("scheme", "hybrid"), SCHEMES),
+        kp=_vector("controller", "kp", t.get("kp", 1.0), positive=True),
+        kv=_vector("controller", "kv", t.get("kv", 3.0), positive=True),
+    )
+
+
+def _parse_rbf(t: Mapping[str, Any]) -> RbfSettings:
+    allowed = {f.name for f in dataclasses.fields(RbfSettings)} - {"explicit_centres"} | {"centre_values"}
+    _check_keys(t, allowed, "rbf")
+    w = "rbf"
+    nodes = t.get("nodes", 7)
+    if isinstance(nodes, bool) or not isinstance(nodes, int) or not 1 <= nodes <= 512:
+        raise ConfigError(f"[rbf].nodes = {nodes!r} must be an integer from 1 to 512")
+    inputs = t.get("inputs", list(RBF_INPUT_GROUPS))
+    if not isinstance(inputs, list) or not inputs:
+        raise ConfigError(f"[rbf].inputs = {inputs!r} must be a non-empty list of {list(RBF_INPUT_GROUPS)}")
+    for name in inputs:
+        _choice(w, "inputs", name, RBF_INPUT_GROUPS)
+    if len(set(inputs)) != len(inputs):
+        raise ConfigError(f"[rbf].inputs = {inputs!r} has duplicates")
+    scale = dict(t.get("scale", {}))
+    _check_keys(scale, set(RBF_INPUT_GROUPS), "rbf.scale")
+    for k, v in scale.items():
+        _number("rbf.scale", k, v, positive=True)
+    centres = _choice(w, "centres", t.get("centres", "line"), ("line", "random", "explicit"))
+    explicit = ()
+    if centres == "explicit":
+        vals = t.get("centre_values")
+        if not isinstance(vals, list) or len(vals) != nodes:
+            raise ConfigError(f"[rbf].centre_values must be a list of {nodes} rows when centres = 'explicit'")
+        explicit = tuple(_vector(w, f"centre_values[{i}]", row, None) for i, row in enumerate(vals))
+    elif "centre_values" in t:
+        raise ConfigError("[rbf].centre_values is only used with centres = 'explicit'")
+    cr = _vector(w, "centre_range", t.get("centre_range", [-1.0, 1.0]), 2)
+    if not cr[0] < cr[1]:
+        raise ConfigError(f"[rbf].centre_range = {list(cr)} must be increasing")
+    seed = t.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ConfigError(f"[rbf].seed = {seed!r} must be an integer")
+    Q = t.get("Q", 50.0)
+    Q = _number(w, "Q", Q, positive=True) if not isinstance(Q, list) else _vector(w, "Q", Q, 6, positive=True)
+    bound = _choice(w, "bound", t.get("bound", "none"), ("none", "projection", "sigma"))
+    mwn = _number(w, "max_weight_norm", t.get("max_weight_norm", 0.0), nonneg=True)
+    if bound == "projection" and mwn <= 0:
+        raise ConfigError("[rbf].max_weight_norm must be positive when bound = 'projection'")
+    return RbfSettings(
+        nodes=nodes,
+        inputs=tuple(inputs),
+        scale=scale,
+        centres=centres,
+        centre_range=(cr[0], cr[1]),
+        explicit_centres=explicit,
+        seed=seed,
+        width=_number(w, "width", t.get("width", 3.0), positive=True),
+        gamma=_number(w, "gamma", t.get("gamma", 20.0), positive=True),
+        Q=Q,
+        bound=bound,
+        max_weight_norm=mwn,
+        sigma=_number(w, "sigma", t.get("sigma", 0.0), nonneg=True),
+    )
+
+
+def _parse_lqr(t: Mapping[str, Any], n_modes: int) -> LqrSettings:
+    _check_keys(t, {f.name for f in dataclasses.fields(LqrSettings)}, "lqr")
+    w = "lqr"
+    nz = 2 * (3 + n_modes)
+
+    def weight(key: str, default: float, size: int):
+        v = t.get(key, default)
+        return _number(w, key, v, positive=True) if not isinstance(v, list) else _vector(w, key, v, size, positive=True)
+
+    dp = t.get("design_point", "initial")
+    if isinstance(dp, str):
+        _choice(w, "design_point", dp, ("initial",))
+    else:
+        dp = _vector(w, "design_point", dp, 3 + n_modes)
+    return LqrSettings(
+        a=_vector(w, "a", t.get("a", 1.0), positive=True),
+        b=_vector(w, "b", t.get("b", 50.0), positive=True),
+        q=weight("q", 1.0, nz),
+        r=weight("r", 1.0, 3),
+        design_point=dp,
+        flexible_blocks=_choice(w, "flexible_blocks", t.get("flexible_blocks", "plant"), ("plant", "nominal")),
+    )
+
+
+def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
+    _check_keys(t, {f.name for f in dataclasses.fields(SimulationSettings)}, "simulation")
+    w = "simulation"
+    d = SimulationSettings()
+    dt = _number(w, "dt", t.get("dt", d.dt), positive=True)
+    period = _number(w, "control_period", t.get("control_period", dt), positive=True)
+    ratio = period / dt
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ConfigError(f"[simulation].control_period = {period} must be an integer multiple of dt = {dt}")
+    rec = t.get("record_every", 1)
+    if isinstance(rec, bool) or not isinstance(rec, int) or rec < 1:
+        raise ConfigError(f"[simulation].record_every = {rec!r} must be a positive integer")
+    sat = t.get("torque_saturation", math.inf)
+    return SimulationSettings(
+        duration=_number(w, "duration", t.get("duration", d.duration), positive=True),
+        dt=dt,
+        integrator=_choice(w, "integrator", t.get("integrator", "rk4"), ("rk4", "semi_implicit_euler")),
+        mode=_choice(w, "mode", t.get("mode", "continuous"), ("continuous", "sampled")),
+        control_period=period,
+        acceleration_source=_choice(
+            w, "acceleration_source", t.get("acceleration_source", "previous"), ("previous", "finite_difference")
+        ),
+        record_every=rec,
+        torque_saturation=_vector(w, "torque_saturation", sat, positive=True, allow_inf=True),
+        max_abs_state=_number(w, "max_abs_state", t.get("max_abs_state", d.max_abs_state), positive=True),
+        max_abs_torque=_number(w, "max_abs_torque", t.get("max_abs_torque", math.inf), positive=True, allow_inf=True),
+    )
+
+
+def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
+    """Validate a parsed TOML document (or any mapping of the same shape)."""
+    sections = {"plant", "nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation"}
+    _check_keys(data, sections | {"name", "description"}, "top level")
+    try:
+        plant = PlantParams.from_mapping(data.get("plant", {}))
+    except ValueError as exc:
+        raise ConfigError(f"[plant]: {exc}") from exc
+    name = data.get("name", "scenario")
+    if not isinstance(name, str):
+        raise ConfigError(f"name = {name!r} must be a string")
+    return Scenario(
+        name=name,
+        description=str(data.get("description", "")),
+        plant=plant,
+        nominal=_parse_nominal(data.get("nominal", {}), plant),
+        trajectory=_parse_trajectory(data.get("trajectory", {})),
+        initial=_parse_initial(data.get("initial", {}), plant.n_modes),
+        controller=_parse_controller(data.get("controller", {})),
+        rbf=_parse_rbf(data.get("rbf", {})),
+        lqr=_parse_lqr(data.get("lqr", {}), plant.n_modes),
+        simulation=_parse_simulation(data.get("simulation", {})),
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"scenario file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    try:
+        return scenario_from_mapping(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc

@@ -1,0 +1,89 @@
+"""The reproduction report: our numbers beside the paper's, every open choice stated."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from .config import Scenario
+
+# The paper's Section 4 figures (JESTR 14(1) 2021): tracking errors "at approximately 4 s later"
+# and Table 1's modal amplitudes late in the run.
+PAPER_TRACKING_ERROR = (5e-4, 7.5e-3, 2e-3)  # rad: th0, th1, th2 under hybrid + RBF
+PAPER_TABLE1 = {"rbf": (0.1, 0.001), "hybrid": (0.002, 0.00005)}  # m: eta1, eta2
+
+SCHEME_TITLES = {
+    "computed_torque": "computed torque alone (Eq. 8)",
+    "rbf": "RBF compensation (Eq. 17, 25)",
+    "hybrid": "hybrid trajectory + RBF (Eq. 29, 25)",
+    "hybrid_without_rbf": "hybrid trajectory, RBF off (ablation)",
+}
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3g}" if x == x else "n/a"
+
+
+def _vec(v) -> str:
+    return ", ".join(_fmt(float(x)) for x in v)
+
+
+def choices_table(s: Scenario) -> str:
+    r, lq, sim = s.rbf, s.lqr, s.simulation
+    rows = [
+        ("integrator, step", f"{sim.integrator}, dt = {sim.dt:g} s, {sim.mode} mode"),
+        ("RBF input th''", "plant's rigid acceleration at the first stage of the previous step" if sim.acceleration_source == "previous" else "finite difference of measured th' over the control period"),
+        ("RBF inputs", ", ".join(r.inputs)),
+        ("RBF input scaling", ", ".join(f"{g}/{r.scale.get(g, 1.0):g}" for g in r.inputs)),
+        ("RBF nodes, centres, width", f"{r.nodes}, {r.centres} over {list(r.centre_range)}, sigma = {r.width:g}"),
+        ("adaptation gain gamma, Q", f"{r.gamma:g}, {r.Q}"),
+        ("weight bound", r.bound),
+        ("command generator a, b", f"{list(lq.a)}, {list(lq.b)}"),
+        ("LQR weights q, r", f"{lq.q}, {lq.r}"),
+        ("LQR design point", f"{lq.design_point} (at rest, C_ff = 0), flexible blocks from the {lq.flexible_blocks} parameters"),
+        ("modes, shapes", f"n = {s.plant.n_modes}, {s.plant.shapes} (unnormalised, int phi^2 = l2)"),
+        ("gains kp, kv", f"{list(s.controller.kp)}, {list(s.controller.kv)}"),
+        ("nominal model", f"D0 = {s.nominal.mass_scale:g} D_req, C0 = {s.nominal.bias_scale:g} C_req" + (f", parameters {dict(s.nominal.params)}" if s.nominal.params else "")),
+    ]
+    out = ["| choice | value |", "|---|---|"]
+    out += [f"| {a} | {b} |" for a, b in rows]
+    return "\n".join(out)
+
+
+def scheme_table(metrics: Mapping[str, Mapping[str, Any]], statuses: Mapping[str, str]) -> str:
+    out = [
+        "| scheme | max abs e after 4 s (th0, th1, th2) [rad] | max abs eta after 7 s (eta1, eta2) [m] | vibration after 7 s [m] | vibration t <= 1 s [m] | peak abs tau [N m] | status |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for scheme, m in metrics.items():
+        out.append(
+            f"| {SCHEME_TITLES.get(scheme, scheme)} | {_vec(m['tracking_error_after'])} | {_vec(m['deflection_late'][:2])} | "
+            f"{_vec(m['vibration_late'][:2])} | {_vec(m['vibration_early'][:2])} | {_vec(m['peak_torque'])} | {statuses.get(scheme) or 'ok'} |"
+        )
+    return "\n".join(out)
+
+
+def paper_comparison(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    out = ["| figure | paper | ours |", "|---|---|---|"]
+    if "hybrid" in metrics:
+        ours = metrics["hybrid"]["tracking_error_after"]
+        for j, name in enumerate(("th0", "th1", "th2")):
+            out.append(f"| tracking error {name} after 4 s (hybrid + RBF) [rad] | {PAPER_TRACKING_ERROR[j]:g} | {_fmt(ours[j])} |")
+    for scheme in ("rbf", "hybrid"):
+        if scheme in metrics:
+            d, v = metrics[scheme]["deflection_late"], metrics[scheme]["vibration_late"]
+            for i in range(2):
+                out.append(
+                    f"| Table 1, eta{i + 1}, {SCHEME_TITLES[scheme]} [m] | {PAPER_TABLE1[scheme][i]:g} | "
+                    f"{_fmt(d[i])} (envelope), {_fmt(v[i])} (vibration) |"
+                )
+    return "\n".join(out)
+
+
+def write_report(path: Path, sections: list[tuple[str, str]]) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = "\n\n".join(f"## {title}\n\n{body}" if title else body for title, body in sections)
+    path.write_text(text.rstrip() + "\n")
+    return path

@@ -1,0 +1,39 @@
+# C++ unit tests (GoogleTest, Debian libgtest-dev), run by ctest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(FLEXSPACE_ALLOC_COUNTER ${CMAKE_CURRENT_SOURCE_DIR}/support/alloc_counter.cpp CACHE INTERNAL "")
+
+function(flexspace_add_gtest name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE flexspace::core GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(FLEXSPACE_HAVE_CONTROLLER)
+    target_compile_definitions(${name} PRIVATE FLEXSPACE_HAVE_CONTROLLER=1)
+  endif()
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${name} PRIVATE -Wall -Wextra)
+  endif()
+  # PRE_TEST: the test list is read when ctest runs, not at build time.
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 30
+    PROPERTIES LABELS cpp TIMEOUT 120)
+endfunction()
+
+flexspace_add_gtest(flexspace_test_plant test_plant.cpp)
+# The allocation test replaces the global allocation functions: its own executable.
+flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_ALLOC_COUNTER})
+
+if(FLEXSPACE_HAVE_CONTROLLER)
+  flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp)
+  target_compile_definitions(flexspace_test_closed_loop PRIVATE
+    FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+  # Loads a controller configuration file and prints a summary (used by the Python
+  # writer's test, tests/python/test_flight_config.py, through FLEXSPACE_CONFIG_CHECK).
+  add_executable(flexspace_config_check flexspace_config_check.cpp)
+  target_link_libraries(flexspace_config_check PRIVATE flexspace::core)
+  add_test(NAME config_check.example_file
+    COMMAND flexspace_config_check ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg)
+  set_tests_properties(config_check.example_file PROPERTIES LABELS cpp)
+else()
+  message(STATUS "flexspace tests: controller sources missing, closed-loop tests not built")
+endif()

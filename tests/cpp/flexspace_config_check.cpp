@@ -1,0 +1,35 @@
+// flexspace_config_check FILE: loads a controller configuration file (the C++ reader a flight
+// build uses), builds the Controller, evaluates it once at the paper's initial state and prints
+//   ok <summary> tau0=(...)
+// Exit status 0 when the file loads, 1 with the reader's message on stderr otherwise.
+#include <cstdio>
+#include <exception>
+
+#include "flexspace/control/config_io.hpp"
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: %s CONFIG_FILE\n", argv[0]);
+    return 2;
+  }
+  try {
+    using namespace flexspace;
+    const ControllerConfig cfg = load_controller_config(argv[1]);
+    const int n = cfg.nominal.params.n_modes;
+    Controller controller(cfg, n);
+    VectorX q = VectorX::Zero(kNumRigid + n), qd = VectorX::Zero(kNumRigid + n);
+    q.head<3>() << 0.1, 1.5, -0.5;
+    ControllerOutput out;
+    const Status s = controller.step(0.0, q, qd, Vector3::Zero(), 1e-3, out);
+    if (s != Status::kOk) {
+      std::fprintf(stderr, "%s: controller step failed: %s\n", argv[1], to_string(s));
+      return 1;
+    }
+    std::printf("ok %s tau0=(%.17g,%.17g,%.17g)\n", summarize_controller_config(cfg).c_str(), out.tau(0),
+                out.tau(1), out.tau(2));
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,196 @@
+// The hot path allocates nothing: counted heap allocations (replaced operator new + malloc
+// family, see support/alloc_counter.hpp) over 10,000 plant RK4 steps and 10,000 closed-loop
+// steps, for n_modes = 1..6. Construction and reset() may allocate; the loop may not.
+//
+// Built with -DEIGEN_RUNTIME_NO_MALLOC (preset check-malloc), the loops additionally run under
+// Eigen::internal::set_is_malloc_allowed(false), so an Eigen allocation asserts at its source.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "flexspace/dynamics/dynamics.hpp"
+#include "flexspace/integrators/integrators.hpp"
+#include "support/alloc_counter.hpp"
+#ifdef FLEXSPACE_HAVE_CONTROLLER
+#include "flexspace/sim/closed_loop.hpp"
+#include "support/scenarios.hpp"
+#endif
+
+namespace fs = flexspace;
+using fs::testing::AllocationScope;
+
+namespace {
+
+constexpr int kSteps = 10000;
+// Open-loop plant step: 0.2 ms (at 1 ms the n = 6 arm's stiffest free-floating mode is beyond
+// RK4's stability limit under a constant torque; the closed loop at 1 ms is fine).
+constexpr double kPlantDt = 2e-4;
+
+//! Forbids Eigen heap allocations in scope when EIGEN_RUNTIME_NO_MALLOC is defined.
+struct EigenNoMalloc {
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
+  ~EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
+#endif
+};
+
+volatile double g_sink = 0.0;
+
+TEST(AllocationCounter, SeesOperatorNewAndEigenMalloc) {
+  // The harness must be able to fail: a vector and a dynamic Eigen vector are both counted.
+  {
+    AllocationScope scope;
+    std::vector<double> v(100, 1.0);
+    g_sink = g_sink + v[7];
+    EXPECT_GE(scope.news(), 1);
+    EXPECT_GE(scope.total(), 1);
+  }
+  if (fs::testing::malloc_counted()) {
+    AllocationScope scope;
+    Eigen::VectorXd x = Eigen::VectorXd::Constant(100, 2.0);
+    g_sink = g_sink + x.sum();
+    EXPECT_GE(scope.mallocs(), 1) << "Eigen's malloc is not counted";
+  } else {
+    GTEST_SKIP() << "malloc-family calls are not counted on this platform (operator new only)";
+  }
+}
+
+class PlantAllocations : public ::testing::TestWithParam<int> {};
+
+TEST_P(PlantAllocations, Rk4StepsAllocateNothing) {
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  params.damping_ratio.fill(0.01);
+  const fs::Model model(params);
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  const int nd = model.n_dof();
+  fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  q.head<3>() << 0.1, 1.5, -0.5;
+  fs::Vector3 tau;
+  fs::Status status = fs::Status::kOk;
+  std::int64_t allocations = 0, news = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      const double t = kPlantDt * k;
+      tau << 0.0, 0.1 * std::sin(t), -0.01 * std::cos(t);
+      status = fs::integrator_step(model, data, ws, fs::Integrator::kRK4, q, qd, tau, kPlantDt);
+      if (k % 2 == 1) {  // the other hot-path entry points, too
+        fs::reduced_dynamics(model, data, q, qd);
+        g_sink = g_sink + fs::total_energy(model, data, q, qd);
+      }
+    }
+    allocations = scope.total();
+    news = scope.news();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " RK4 steps, n_modes = " << GetParam();
+  EXPECT_EQ(news, 0);
+  EXPECT_TRUE(q.allFinite());
+}
+
+TEST_P(PlantAllocations, SemiImplicitEulerAndRolloutAllocateNothing) {
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  const fs::Model model(params);
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  const int nd = model.n_dof();
+  fs::VectorX q0 = fs::VectorX::Zero(nd), qd0 = fs::VectorX::Zero(nd);
+  q0.head<3>() << 0.1, 1.5, -0.5;
+  const int steps = 1000;
+  std::vector<double> q_out((steps + 1) * nd), qd_out((steps + 1) * nd);
+  const double tau[3] = {0.0, 0.05, -0.01};
+  fs::RolloutResult result;
+  fs::Status status = fs::Status::kOk;
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    result = fs::rollout(model, data, ws, fs::Integrator::kRK4, q0, qd0, tau, false, steps, kPlantDt,
+                         q_out.data(), qd_out.data());
+    fs::VectorX q = q0, qd = qd0;
+    for (int k = 0; k < steps && status == fs::Status::kOk; ++k) {
+      status = fs::integrator_step(model, data, ws, fs::Integrator::kSemiImplicitEuler, q, qd,
+                                   Eigen::Map<const fs::Vector3>(tau), 1e-4);
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(result.status, fs::Status::kOk);
+  EXPECT_EQ(result.steps_completed, steps);
+  EXPECT_EQ(status, fs::Status::kOk);
+  EXPECT_EQ(allocations, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, PlantAllocations, ::testing::Range(1, fs::kMaxModes + 1),
+                         [](const auto& info) { return "n" + std::to_string(info.param); });
+
+#ifdef FLEXSPACE_HAVE_CONTROLLER
+class ClosedLoopAllocations : public ::testing::TestWithParam<int> {};
+
+TEST_P(ClosedLoopAllocations, HybridRbfStepsAllocateNothing) {
+  const int n = GetParam();
+  for (const fs::ControlMode mode : {fs::ControlMode::kContinuous, fs::ControlMode::kSampled}) {
+    fs::SimulationConfig sim = fs::testing::short_simulation(kSteps);
+    sim.mode = mode;
+    if (mode == fs::ControlMode::kSampled) {
+      sim.dt = 5e-4;
+      sim.control_period = 1e-3;
+      sim.acceleration_source = fs::AccelerationSource::kFiniteDifference;
+      sim.duration = kSteps * sim.dt;
+    }
+    fs::ClosedLoop loop(fs::testing::plant_params(n), fs::testing::hybrid_rbf_config(n), sim);
+    loop.reset(fs::testing::initial_q(n), fs::VectorX::Zero(fs::kNumRigid + n));  // may allocate
+    fs::Status status = fs::Status::kOk;
+    int steps = 0;
+    std::int64_t allocations = 0, news = 0;
+    {
+      AllocationScope scope;
+      [[maybe_unused]] EigenNoMalloc guard;
+      for (; steps < kSteps && status == fs::Status::kOk; ++steps) status = loop.step();
+      allocations = scope.total();
+      news = scope.news();
+    }
+    EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status) << " after " << steps << " steps";
+    EXPECT_EQ(steps, kSteps);
+    EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps
+                              << " closed-loop steps, n_modes = " << n << ", mode "
+                              << static_cast<int>(mode);
+    EXPECT_EQ(news, 0);
+    EXPECT_GT(loop.last_output().weight_norm, 0.0) << "the RBF did not adapt: not the hot path tested";
+  }
+}
+
+TEST_P(ClosedLoopAllocations, ControllerStepAllocatesNothing) {
+  // The flight-software entry point on its own: measured (q, qd) in, tau out, no plant.
+  const int n = GetParam();
+  fs::Controller controller(fs::testing::hybrid_rbf_config(n), n);
+  controller.reset();
+  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
+  fs::ControllerOutput out;
+  fs::Status status = fs::Status::kOk;
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      const double t = 1e-3 * k;
+      q(1) = 1.5 + 0.1 * std::sin(t);
+      qd(1) = 0.1 * std::cos(t);
+      status = controller.step(t, q, qd, fs::Vector3::Zero(), 1e-3, out);
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(out.tau.allFinite());
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, ClosedLoopAllocations, ::testing::Range(1, fs::kMaxModes + 1),
+                         [](const auto& info) { return "n" + std::to_string(info.param); });
+#endif
+
+}  // namespace

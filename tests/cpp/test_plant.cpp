@@ -1,0 +1,228 @@
+// Plant unit tests: structure of D, forward dynamics against its definition, failure statuses,
+// and the noexcept contract of the hot path.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <type_traits>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+
+#include "flexspace/dynamics/dynamics.hpp"
+#include "flexspace/integrators/integrators.hpp"
+
+namespace fs = flexspace;
+
+namespace {
+
+// --- noexcept contract of the hot path. In C++17 noexcept is part of a function's type, so the
+// --- check is on the declared signature (a noexcept(expr) test would also judge the copy of the
+// --- by-value Eigen::Ref arguments, which Eigen does not mark noexcept).
+template <class F>
+struct is_noexcept_function : std::false_type {};
+template <class R, class... A>
+struct is_noexcept_function<R (*)(A...) noexcept> : std::true_type {};
+template <auto F>
+inline constexpr bool is_noexcept_v = is_noexcept_function<decltype(F)>::value;
+
+static_assert(is_noexcept_v<&fs::mass_matrix>);
+static_assert(is_noexcept_v<&fs::bias_forces>);
+static_assert(is_noexcept_v<&fs::mass_matrix_and_bias>);
+static_assert(is_noexcept_v<&fs::forward_dynamics>);
+static_assert(is_noexcept_v<&fs::reduced_dynamics>);
+static_assert(is_noexcept_v<&fs::kinetic_energy>);
+static_assert(is_noexcept_v<&fs::potential_energy>);
+static_assert(is_noexcept_v<&fs::total_energy>);
+static_assert(is_noexcept_v<&fs::angular_momentum>);
+static_assert(is_noexcept_v<&fs::integrator_step>);
+static_assert(is_noexcept_v<&fs::rollout>);
+static_assert(is_noexcept_v<&fs::to_string>);
+static_assert(!is_noexcept_v<&fs::validation_error>);  // the trait can tell the difference
+
+fs::PlantParams params_with_modes(int n, fs::ShapeFamily family = fs::ShapeFamily::kCantilever) {
+  fs::PlantParams p = fs::PlantParams::paper();
+  p.n_modes = n;
+  p.shapes = family;
+  return p;
+}
+
+// A random but physically sensible state: angles within +-pi, small modal coordinates.
+void random_state(std::mt19937& rng, int nd, fs::VectorX& q, fs::VectorX& qd) {
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), rate(-1.0, 1.0), modal(-0.02, 0.02);
+  q.resize(nd);
+  qd.resize(nd);
+  for (int i = 0; i < nd; ++i) {
+    q(i) = i < fs::kNumRigid ? angle(rng) : modal(rng);
+    qd(i) = i < fs::kNumRigid ? rate(rng) : 10.0 * modal(rng);
+  }
+}
+
+class PlantTest : public ::testing::TestWithParam<std::pair<int, fs::ShapeFamily>> {};
+
+TEST_P(PlantTest, MassMatrixIsSymmetricPositiveDefiniteAndIndependentOfBaseAttitude) {
+  const fs::Model model(params_with_modes(GetParam().first, GetParam().second));
+  fs::Data data(model);
+  const int nd = model.n_dof();
+  std::mt19937 rng(1234);
+  for (int trial = 0; trial < 50; ++trial) {
+    fs::VectorX q, qd;
+    random_state(rng, nd, q, qd);
+    const fs::MatrixX D = fs::mass_matrix(model, data, q);
+    ASSERT_EQ(D.rows(), nd);
+    ASSERT_EQ(D.cols(), nd);
+    const double scale = D.cwiseAbs().maxCoeff();
+    EXPECT_LE((D - D.transpose()).cwiseAbs().maxCoeff(), 1e-13 * scale);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Eigen::MatrixXd(D), Eigen::EigenvaluesOnly);
+    EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0) << "D not positive definite at trial " << trial;
+
+    fs::VectorX q_rotated = q;
+    q_rotated(0) += 1.2345;
+    const fs::MatrixX D_rotated = fs::mass_matrix(model, data, q_rotated);
+    EXPECT_LE((D - D_rotated).cwiseAbs().maxCoeff(), 1e-12 * scale) << "D depends on th0";
+  }
+}
+
+TEST_P(PlantTest, ForwardDynamicsSatisfiesEquationsOfMotion) {
+  const fs::Model model(params_with_modes(GetParam().first, GetParam().second));
+  fs::Data data(model);
+  const int nd = model.n_dof();
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> torque(-2.0, 2.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    fs::VectorX q, qd;
+    random_state(rng, nd, q, qd);
+    const fs::Vector3 tau(torque(rng), torque(rng), torque(rng));
+    ASSERT_EQ(fs::forward_dynamics(model, data, q, qd, tau), fs::Status::kOk);
+    const fs::VectorX qdd = data.acceleration;
+    fs::mass_matrix_and_bias(model, data, q, qd);
+    fs::VectorX generalized_force = fs::VectorX::Zero(nd);
+    generalized_force.head<3>() = tau;
+    const fs::VectorX residual = data.mass_matrix * qdd + data.bias_forces - generalized_force;
+    const double scale = 1.0 + data.mass_matrix.cwiseAbs().maxCoeff() * qdd.cwiseAbs().maxCoeff() +
+                         data.bias_forces.cwiseAbs().maxCoeff();
+    EXPECT_LE(residual.cwiseAbs().maxCoeff(), 1e-11 * scale) << "trial " << trial;
+
+    // The combined pass agrees with the separate ones.
+    const fs::MatrixX D = data.mass_matrix;
+    const fs::VectorX h = data.bias_forces;
+    EXPECT_EQ(fs::mass_matrix(model, data, q), D);
+    EXPECT_TRUE(fs::bias_forces(model, data, q, qd).isApprox(h, 1e-13));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AllModeCounts, PlantTest,
+    ::testing::Values(std::pair{1, fs::ShapeFamily::kCantilever}, std::pair{2, fs::ShapeFamily::kCantilever},
+                      std::pair{3, fs::ShapeFamily::kCantilever}, std::pair{4, fs::ShapeFamily::kCantilever},
+                      std::pair{5, fs::ShapeFamily::kCantilever}, std::pair{6, fs::ShapeFamily::kCantilever},
+                      std::pair{2, fs::ShapeFamily::kPolynomial}, std::pair{4, fs::ShapeFamily::kPolynomial}),
+    [](const auto& info) {
+      return std::string(info.param.second == fs::ShapeFamily::kCantilever ? "cantilever" : "polynomial") +
+             std::to_string(info.param.first);
+    });
+
+TEST(PlantStatus, NonFiniteInputIsReported) {
+  const fs::Model model(fs::PlantParams::paper());
+  fs::Data data(model);
+  const int nd = model.n_dof();
+  const fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  const fs::Vector3 tau = fs::Vector3::Zero();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < nd; ++i) {
+    fs::VectorX bad = q;
+    bad(i) = nan;
+    EXPECT_EQ(fs::forward_dynamics(model, data, bad, qd, tau), fs::Status::kNonFiniteInput);
+    bad(i) = inf;
+    EXPECT_EQ(fs::forward_dynamics(model, data, q, bad, tau), fs::Status::kNonFiniteInput);
+  }
+  fs::Vector3 bad_tau = tau;
+  bad_tau(2) = nan;
+  EXPECT_EQ(fs::forward_dynamics(model, data, q, qd, bad_tau), fs::Status::kNonFiniteInput);
+  EXPECT_EQ(fs::forward_dynamics(model, data, q, qd, tau), fs::Status::kOk);
+}
+
+TEST(PlantStatus, WrongSizeIsReported) {
+  const fs::Model model(fs::PlantParams::paper());
+  fs::Data data(model);
+  const int nd = model.n_dof();
+  const fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  const fs::VectorX longer = fs::VectorX::Zero(nd + 1), shorter = fs::VectorX::Zero(nd - 1);
+  const fs::Vector3 tau = fs::Vector3::Zero();
+  const Eigen::Vector2d short_tau = Eigen::Vector2d::Zero();
+  EXPECT_EQ(fs::forward_dynamics(model, data, longer, qd, tau), fs::Status::kBadSize);
+  EXPECT_EQ(fs::forward_dynamics(model, data, q, shorter, tau), fs::Status::kBadSize);
+  EXPECT_EQ(fs::forward_dynamics(model, data, q, qd, short_tau), fs::Status::kBadSize);
+
+  fs::IntegratorWorkspace ws(model);
+  fs::VectorX q_long = longer, qd_long = longer;
+  EXPECT_EQ(fs::integrator_step(model, data, ws, fs::Integrator::kRK4, q_long, qd_long, tau, 1e-3),
+            fs::Status::kBadSize);
+  EXPECT_EQ(q_long, longer);
+
+  std::vector<double> q_out(2 * (nd + 1)), qd_out(2 * (nd + 1));
+  const fs::RolloutResult r = fs::rollout(model, data, ws, fs::Integrator::kRK4, longer, longer,
+                                          tau.data(), false, 1, 1e-3, q_out.data(), qd_out.data());
+  EXPECT_EQ(r.status, fs::Status::kBadSize);
+  EXPECT_EQ(r.steps_completed, 0);
+}
+
+TEST(PlantStatus, FailedIntegratorStepLeavesStateUnchanged) {
+  const fs::Model model(fs::PlantParams::paper());
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  const int nd = model.n_dof();
+  fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  q.head<3>() << 0.1, 1.5, -0.5;
+  const fs::VectorX q0 = q, qd0 = qd;
+  const fs::Vector3 bad_tau(0.0, std::numeric_limits<double>::quiet_NaN(), 0.0);
+  for (const auto method : {fs::Integrator::kRK4, fs::Integrator::kSemiImplicitEuler}) {
+    EXPECT_EQ(fs::integrator_step(model, data, ws, method, q, qd, bad_tau, 1e-3),
+              fs::Status::kNonFiniteInput);
+    EXPECT_EQ(q, q0);
+    EXPECT_EQ(qd, qd0);
+  }
+  // A torque that is finite but absurd makes the state overflow: reported, state kept.
+  const fs::Vector3 huge_tau(0.0, 1e308, -1e308);
+  const fs::Status s = fs::integrator_step(model, data, ws, fs::Integrator::kRK4, q, qd, huge_tau, 1e3);
+  EXPECT_NE(s, fs::Status::kOk) << fs::to_string(s);
+  EXPECT_EQ(q, q0);
+  EXPECT_EQ(qd, qd0);
+}
+
+TEST(PlantStatus, EveryStatusHasAName) {
+  for (int i = 0; i <= 5; ++i) {
+    const char* name = fs::to_string(static_cast<fs::Status>(i));
+    ASSERT_NE(name, nullptr);
+    EXPECT_STRNE(name, "unknown status");
+  }
+}
+
+TEST(PlantRk4, ConvergesAtFourthOrder) {
+  // Error after 20 ms against a 64x finer reference drops ~16x per halving of dt.
+  const fs::Model model(fs::PlantParams::paper());
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  const int nd = model.n_dof();
+  fs::VectorX q0 = fs::VectorX::Zero(nd), qd0 = fs::VectorX::Zero(nd);
+  q0.head<3>() << 0.1, 1.5, -0.5;
+  qd0.head<3>() << 0.0, 0.3, -0.2;
+  const fs::Vector3 tau(0.0, 0.2, -0.01);
+  const double T = 0.02;
+  auto integrate = [&](int steps) {
+    fs::VectorX q = q0, qd = qd0;
+    for (int k = 0; k < steps; ++k) {
+      EXPECT_EQ(fs::integrator_step(model, data, ws, fs::Integrator::kRK4, q, qd, tau, T / steps),
+                fs::Status::kOk);
+    }
+    return q;
+  };
+  const fs::VectorX reference = integrate(1280);  // dt = 1/64 of the coarser dt below
+  const double e1 = (integrate(20) - reference).norm();  // dt = 1 ms
+  const double e2 = (integrate(40) - reference).norm();
+  EXPECT_GT(e1 / e2, 10.0) << e1 << " " << e2;
+}
+
+}  // namespace
