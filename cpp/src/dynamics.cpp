@@ -12,10 +12,13 @@ inline Vector2 unit(double a) { return {std::cos(a), std::sin(a)}; }
 inline Vector2 normal(double a) { return {-std::sin(a), std::cos(a)}; }
 inline double cross(const Vector2& a, const Vector2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-// Fills the velocity coefficients of every body (docs/model.md, "kinematics pass"):
+// Fills the velocity coefficients of every body (docs/model.md section 2, "kinematics pass"):
 //   beam point x:  v(x) = sum_k beta_k(x) M_k q',  beta = (1, x, phi_1..phi_n)
 //   link centroid: v_C1 = J_C1 q'
 // and, when `with_bias`, their velocity-product accelerations b_k = (d/dt M_k) q', a_C1.
+// Each M_k is the Jacobian dP_k/dq of the position coefficient P_k (r(x) = sum_k beta_k P_k with
+// P = (O2, e2, eta_i n2)), which is what makes h = sum A^T (dA/dt) q' the Lagrangian bias
+// (docs/model.md section 5).
 void kinematics(const Model& model, Data& d, const ConstVectorRef& q, const ConstVectorRef& qd,
                 bool with_bias) {
   const PlantParams& p = model.params();
@@ -76,6 +79,7 @@ void kinematics(const Model& model, Data& d, const ConstVectorRef& q, const Cons
   for (int k = 0; k < nb; ++k) d.momentum_bias += g(k) * b.segment<2>(2 * k);
 }
 
+// D = sum_kl G_kl M_k^T M_l + m1 J_C1^T J_C1 - (1/M) P^T P + rotational terms (docs/model.md 5).
 void assemble_mass_matrix(const Model& model, Data& d) {
   const PlantParams& p = model.params();
   auto& D = d.mass_matrix;
@@ -89,6 +93,8 @@ void assemble_mass_matrix(const Model& model, Data& d) {
   D(1, 1) += p.J1;
 }
 
+// h = the same quadratic forms with one factor replaced by the velocity-product accelerations,
+// plus [0; K eta + C_d eta'] (docs/model.md 5).
 void assemble_bias(const Model& model, Data& d, const ConstVectorRef& q, const ConstVectorRef& qd) {
   const PlantParams& p = model.params();
   const int n = model.n_modes();

@@ -141,25 +141,22 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
   }
 
   activations_ = RbfActivations::Zero(n_nodes_);
+  distance_sq_ = RbfActivations::Zero(n_nodes_);
   scaled_ = RbfInput::Zero(ni);
 }
 
 void RbfNetwork::compute_activations(const RbfInput& features) noexcept {
   const int ni = n_inputs();
   for (int i = 0; i < ni; ++i) scaled_(i) = (features(input_indices_[i]) - offset_(i)) * inv_scale_(i);
-  for (int j = 0; j < n_nodes_; ++j) {
-    double d2 = 0.0;
-    for (int i = 0; i < ni; ++i) {
-      const double d = scaled_(i) - centres_(j, i);
-      d2 += d * d;
-    }
-    activations_(j) = std::exp(-d2 * inv_width_sq_(j));
-  }
+  // |X - c_j|^2 accumulated input by input, vectorised over the nodes; then one vector exp.
+  distance_sq_.setZero();
+  for (int i = 0; i < ni; ++i) distance_sq_.array() += (centres_.col(i).array() - scaled_(i)).square();
+  activations_.array() = (-distance_sq_.array() * inv_width_sq_.array()).exp();
 }
 
 Vector3 RbfNetwork::output(const RbfWeights& W) const noexcept {
-  Vector3 y = Vector3::Zero();
-  for (int j = 0; j < n_nodes_; ++j) y += activations_(j) * W.row(j).transpose();
+  Vector3 y;
+  y.noalias() = W.transpose() * activations_;
   return y;
 }
 
@@ -167,7 +164,7 @@ void RbfNetwork::weight_derivative(const TrackingState& x, const RbfWeights& W, 
   // W' = gamma alpha (x^T P B) = gamma alpha ((P B)^T x)^T, an n_nodes x 3 outer product.
   const Vector3 g = gamma_ * (PB_.transpose() * x);
   dW.resize(n_nodes_, kNumRigid);
-  for (int j = 0; j < n_nodes_; ++j) dW.row(j) = activations_(j) * g.transpose();
+  dW.noalias() = activations_ * g.transpose();
   if (bound_ == WeightBound::kSigma) {
     dW -= (gamma_ * sigma_) * W;
   } else if (bound_ == WeightBound::kProjection) {

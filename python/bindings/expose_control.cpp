@@ -70,6 +70,33 @@ Eigen::VectorXd as_numpy(const std::vector<double>& v) {
 
 Vector3 vec3(const Array& a, const char* name) { return checked_vector(a, name, 3); }
 
+// The fast path of step_into: a native, aligned, C-contiguous float64 ndarray of length n with
+// finite entries is used in place (no conversion object, no copy); anything else goes through
+// Array (forcecast, copied into `holder`) and checked_vector, which also words the errors.
+const double* fast_vector(const py::object& o, const char* name, py::ssize_t n, Array& holder, bool writable = false) {
+  if (py::isinstance<py::array>(o)) {
+    namespace d = py::detail;
+    const auto* p = d::array_proxy(o.ptr());
+    const auto* descr = d::array_descriptor_proxy(p->descr);
+    int flags = d::npy_api::NPY_ARRAY_C_CONTIGUOUS_ | d::npy_api::NPY_ARRAY_ALIGNED_;
+    if (writable) flags |= d::npy_api::NPY_ARRAY_WRITEABLE_;
+    if (p->nd == 1 && p->dimensions[0] == n && descr->type_num == d::npy_api::NPY_DOUBLE_ &&
+        descr->byteorder != '>' && (p->flags & flags) == flags) {
+      const double* x = reinterpret_cast<const double*>(p->data);
+      bool finite = true;
+      for (py::ssize_t i = 0; i < n; ++i) finite = finite && std::isfinite(x[i]);
+      if (finite || writable) return x;
+    }
+  }
+  if (writable) {
+    py::array a = py::reinterpret_borrow<py::object>(o);
+    return writable_vector(a, name, n).data();
+  }
+  holder = Array::ensure(o);
+  if (!holder) throw py::value_error(std::string(name) + " must be a float array of shape (" + std::to_string(n) + ",)");
+  return checked_vector(holder, name, n).data();
+}
+
 // String enums ---------------------------------------------------------------------------------
 
 const char* bound_name(WeightBound b) {
@@ -425,15 +452,17 @@ void expose_control(py::module_& m) {
           "Evaluate, then advance W (explicit Euler) and e_h, e_h' (semi-implicit Euler) by dt; returns tau.")
       .def(
           "step_into",
-          [](ControllerHandle& h, py::array tau_out, double t, const Array& q, const Array& qd, const Array& qdd_estimate,
-             double dt) {
-            auto tau = writable_vector(tau_out, "tau_out", 3);
-            const auto qv = checked_vector(q, "q", h.nd());
-            const auto qdv = checked_vector(qd, "qd", h.nd());
-            const Vector3 est = vec3(qdd_estimate, "qdd_estimate");
+          [](ControllerHandle& h, const py::object& tau_out, double t, const py::object& q, const py::object& qd,
+             const py::object& qdd_estimate, double dt) {
+            Array htau, hq, hqd, hest;
+            double* tau = const_cast<double*>(fast_vector(tau_out, "tau_out", 3, htau, true));
+            const Eigen::Map<const Eigen::VectorXd> qv(fast_vector(q, "q", h.nd(), hq), h.nd());
+            const Eigen::Map<const Eigen::VectorXd> qdv(fast_vector(qd, "qd", h.nd(), hqd), h.nd());
+            const Eigen::Map<const Vector3> est(fast_vector(qdd_estimate, "qdd_estimate", 3, hest));
             if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
             raise_on(h.ctl.step(t, qv, qdv, est, dt, h.out), "Controller.step");
-            tau = h.out.tau;
+            Eigen::Map<Vector3> tau_map(tau);
+            tau_map = h.out.tau;
           },
           py::arg("tau_out"), py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
           "As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import numbers
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -54,8 +53,7 @@ class PlantParams:
             elif f.name == "damping_ratio":
                 if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
                     raise ValueError(
-                        f"PlantParams.damping_ratio = {value!r} is invalid: must be a sequence of numbers, "
-                        "one per mode"
+                        f"PlantParams.damping_ratio = {value!r} is invalid: must be a sequence of numbers, one per mode"
                     )
                 ratios = tuple(value)
                 for i, z in enumerate(ratios):
@@ -103,6 +101,6 @@ class PlantParams:
         p.shapes = _SHAPES[self.shapes]
         ratios = [0.0] * _core.MAX_MODES
         for i, z in enumerate(self.damping_ratio[: _core.MAX_MODES]):
-            ratios[i] = float(z) if math.isfinite(float(z)) else float("nan")
+            ratios[i] = float(z)  # NaN and inf are passed on for the C++ check to name
         p.damping_ratio = ratios
         return p

@@ -82,7 +82,7 @@ class NumpyDynamics:
         self.params = params
 
     def mass_matrix_and_bias(self, q, qd):
-        return self._rd.mass_matrix(self.params, q), self._rd.bias_forces(self.params, q, qd)
+        return self._rd.mass_matrix_and_bias(self.params, q, qd)
 
 
 class CppDynamics:

@@ -205,11 +205,7 @@ def _kinematics(params: PlantParams, q: np.ndarray, qd: np.ndarray | None):
     # d^2/dt^2 (l e(phi)) with phi'' = 0 is -l phi'^2 e(phi)
     a[1] = -p.l0 * w0**2 * e0 - p.a1 * w1**2 * e1
     # d^2/dt^2 (x e2 + u n2) with zero second derivatives: -(x w2^2 + 2 u' w2) e2 - u w2^2 n2
-    a[2:] = (
-        (-p.l0 * w0**2 * e0 - p.l1 * w1**2 * e1)
-        - np.outer(x * w2**2 + 2.0 * ud * w2, e2)
-        - np.outer(u * w2**2, n2)
-    )
+    a[2:] = (-p.l0 * w0**2 * e0 - p.l1 * w1**2 * e1) - np.outer(x * w2**2 + 2.0 * ud * w2, e2) - np.outer(u * w2**2, n2)
     return beam.point_mass, J, a
 
 
@@ -259,9 +255,7 @@ def bias_forces(params: PlantParams, q: np.ndarray, qd: np.ndarray) -> np.ndarra
     return _mass_and_bias(params, q, qd)[1]
 
 
-def mass_matrix_and_bias(
-    params: PlantParams, q: np.ndarray, qd: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def mass_matrix_and_bias(params: PlantParams, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(D, h) from one kinematics pass."""
     return _mass_and_bias(params, q, qd)
 
@@ -272,9 +266,7 @@ def kinetic_energy(params: PlantParams, q: np.ndarray, qd: np.ndarray) -> float:
     return 0.5 * float(qd @ mass_matrix(params, q) @ qd)
 
 
-def forward_dynamics(
-    params: PlantParams, q: np.ndarray, qd: np.ndarray, tau: np.ndarray
-) -> np.ndarray:
+def forward_dynamics(params: PlantParams, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """q'' from D q'' + h = [tau; 0] by a Cholesky factorisation of D (which raises
     ``numpy.linalg.LinAlgError`` if D is not positive definite)."""
     D, h = _mass_and_bias(params, q, qd)

@@ -13,10 +13,9 @@ that the stiffness term (which is large for the higher modes) cannot hide an err
 
 from __future__ import annotations
 
+import flexspace
 import numpy as np
 import pytest
-
-import flexspace
 from flexspace import PlantParams
 
 STEP = 1e-5

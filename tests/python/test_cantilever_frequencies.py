@@ -2,8 +2,9 @@
 
 * Roots of 1 + cos z cosh z = 0 are solved (not tabulated), to rounding.
 * The unnormalised eigenfunctions satisfy the clamped-free boundary conditions, phi_i(l2) = +-2
-  and int phi_i^2 = l2; K_ii = EI int phi_i''^2 = EI b_i^4 l2; for the paper's numbers
-  k_1 = 494.4945 N m and k_2 = 19420.75 N m (model-spec section 1), to 1e-6 relative.
+  and int phi_i^2 = l2; int phi_i and int x phi_i have closed forms 2 s_i / b_i and 2 / b_i^2;
+  K_ii = EI int phi_i''^2 = EI b_i^4 l2; for the paper's numbers k_1 = 494.4945 N m and
+  k_2 = 19420.75 N m (model-spec section 1), to 1e-6 relative.
 * Base mass and inertia made huge (1e9) and the joints locked: the link is a cantilever on an
   immovable root, so its frequencies are b_i^2 sqrt(EI / rho), to 1e-6 relative. The residual
   coupling to the base is O(m_arm / m0, J_arm / J0) ~ 1e-9, and is checked to shrink as 1/m0.
@@ -11,10 +12,9 @@
 
 from __future__ import annotations
 
+import flexspace
 import numpy as np
 import pytest
-
-import flexspace
 from flexspace import PlantParams, _core
 
 # b_i l2 to 20 digits (Blevins, "Formulas for natural frequency and mode shape", Table 8-1).
@@ -60,6 +60,19 @@ def test_cantilever_shape_normalisation_and_boundary_conditions(l2: float) -> No
     np.testing.assert_array_equal(plant.shape_gram - np.diag(np.diag(plant.shape_gram)), 0.0)
 
 
+@pytest.mark.parametrize("l2", [1.0, 0.3, 4.0])
+def test_cantilever_modal_integrals_match_closed_forms(l2: float) -> None:
+    """phi^(4) = b^4 phi with phi(0) = phi^(1)(0) = phi^(2)(l2) = phi^(3)(l2) = 0 integrates by
+    parts to int phi dx = -phi^(3)(0) / b^4 = 2 s / b and int x phi dx = phi^(2)(0) / b^4 = 2 / b^2
+    (closed forms the C++ core does not use: it integrates by composite Gauss-Legendre)."""
+    plant = flexspace.Plant(PlantParams.paper(n_modes=6, l2=l2))
+    bl = ROOTS
+    b = bl / l2
+    s = (np.cosh(bl) + np.cos(bl)) / (np.sinh(bl) + np.sin(bl))
+    np.testing.assert_allclose(plant.shape_integral, 2 * s / b, rtol=1e-13)
+    np.testing.assert_allclose(plant.shape_first_moment, 2 / b**2, rtol=1e-13)
+
+
 @pytest.mark.parametrize("EI,l2", [(40.0, 1.0), (7.5, 2.0), (1e3, 0.5)])
 def test_modal_stiffness_is_EI_b4_l2(EI: float, l2: float) -> None:
     plant = flexspace.Plant(PlantParams.paper(n_modes=6, EI=EI, l2=l2))
@@ -94,7 +107,9 @@ def test_huge_base_with_locked_joints_gives_cantilever_frequencies(n: int, overr
         assert w.shape == (n,)
         np.testing.assert_allclose(w, clamped_frequencies(params), rtol=1e-6)
         # with the base attitude locked too the answer is the same limit
-        np.testing.assert_allclose(plant.natural_frequencies(q, joints="clamped"), clamped_frequencies(params), rtol=1e-6)
+        np.testing.assert_allclose(
+            plant.natural_frequencies(q, joints="clamped"), clamped_frequencies(params), rtol=1e-6
+        )
 
 
 def test_cantilever_limit_converges_as_one_over_base_mass() -> None:

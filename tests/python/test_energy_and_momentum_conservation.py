@@ -23,10 +23,9 @@ energy and the integrator's order is measured on the stiff part of the motion to
 
 from __future__ import annotations
 
+import flexspace
 import numpy as np
 import pytest
-
-import flexspace
 
 Q0 = np.array([0.1, 1.5, -0.5, 5e-3, -1e-4])
 QD0 = np.array([0.0, 1.0, -1.0, 0.0, 0.0])
@@ -77,8 +76,8 @@ def test_angular_momentum_conserved_with_joint_torques(plant: flexspace.Plant) -
     E = energies(plant, traj)
     assert np.ptp(E) > 0.1 * E[0]
     # L is computed body by body; it must equal dT/dth0' = (D q')_0 (th0 is cyclic).
-    for q, qd, l in zip(traj.q[::1000], traj.qd[::1000], L[::1000]):
-        assert (plant.mass_matrix(q) @ qd)[0] == pytest.approx(l, rel=1e-13)
+    for q, qd, momentum in zip(traj.q[::1000], traj.qd[::1000], L[::1000]):
+        assert (plant.mass_matrix(q) @ qd)[0] == pytest.approx(momentum, rel=1e-13)
 
 
 def test_energy_change_equals_work_of_per_step_torques(plant: flexspace.Plant) -> None:
@@ -101,8 +100,8 @@ def test_energy_change_equals_work_of_per_step_torques(plant: flexspace.Plant) -
 def test_energy_change_equals_work_integrated_alongside(plant: flexspace.Plant) -> None:
     """Smooth torques tau(t) and W' = tau(t) . th' integrated by one Python RK4 with the state.
 
-    dt = 1e-4 as in the energy test: E - E0 - W is RK4's own error, O(dt^4) (measured: 2.3e-7
-    of max |W| at dt = 2.5e-4, 6e-9 at 1e-4), not a property of the model."""
+    dt = 1e-4 as in the energy test: E - E0 - W is RK4's own error, O(dt^4) (measured: 1.1e-7
+    of max |W| at dt = 2.5e-4, 1.1e-9 at 1e-4), not a property of the model."""
     dt, duration = 1e-4, 0.5
 
     def tau_of(t: float) -> np.ndarray:

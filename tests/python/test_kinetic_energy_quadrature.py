@@ -20,10 +20,9 @@ The cantilever shapes are evaluated from the spec's formula in extended precisio
 
 from __future__ import annotations
 
+import flexspace
 import numpy as np
 import pytest
-
-import flexspace
 from flexspace import PlantParams
 
 PANELS, POINTS = 8, 24  # exact to rounding for these entire integrands (wavenumbers <= 17.3/l2)

@@ -8,10 +8,9 @@ so these properties must hold for any eta.
 
 from __future__ import annotations
 
+import flexspace
 import numpy as np
 import pytest
-
-import flexspace
 from flexspace import PlantParams
 
 EPS = np.finfo(float).eps

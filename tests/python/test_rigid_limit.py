@@ -20,10 +20,9 @@ phi' = S th' (phi0 = th0, phi1 = th0 + th1, phi2 = th0 + th1 + th2), D_rr = S^T 
 
 from __future__ import annotations
 
+import flexspace
 import numpy as np
 import pytest
-
-import flexspace
 from flexspace import PlantParams
 
 

@@ -1,0 +1,234 @@
+// flight_loop: a flight-software-style control loop around the flexspace controller.
+//
+// A fixed-rate loop (1 kHz by default) paced by absolute deadlines on CLOCK_MONOTONIC
+// (clock_nanosleep with TIMER_ABSTIME, so timing errors do not accumulate). Each cycle:
+//   sense    read the plant's (q, q') as a sensor would (a copy; the controller never sees the
+//            plant object) and estimate th'' by finite differences of the measured rates;
+//   control  Controller::step(t, q, q', th''_est, period) -> tau (noexcept, allocation-free);
+//   actuate  hold tau over the period and advance the simulated plant (integrator_step).
+// A cycle whose work ends after its deadline is a deadline miss. The loop does not try to
+// catch up lost time with bursts: after a miss the next deadline is the first one still ahead.
+// At the end one line summarises steps, misses, the worst cycle time and the tracking error.
+//
+//   flight_loop [--duration S] [--rate HZ] [--config FILE] [--substeps N] [--cpu N] [--no-sleep]
+//
+// Without --config the controller is computed torque on the paper's nominal model; pass a file
+// written by flexspace.flight_config.write_controller_config (or save_controller_config), e.g.
+// examples/hybrid_rbf_n2.cfg, for the paper's hybrid + RBF scheme.
+#include <sched.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "flexspace/control/config_io.hpp"
+#include "flexspace/control/controller.hpp"
+#include "flexspace/integrators/integrators.hpp"
+
+namespace {
+
+using flexspace::Status;
+
+struct Options {
+  double duration = 2.0;  //!< [s]
+  double rate = 1000.0;   //!< [Hz]
+  std::string config;     //!< controller configuration file; empty = computed torque defaults
+  int substeps = 1;       //!< plant integration steps per control period
+  int cpu = -1;           //!< pin to this CPU (sched_setaffinity); -1 = no pinning
+  bool sleep = true;      //!< false: run back to back (no pacing, no misses counted)
+};
+
+void usage(const char* argv0) {
+  std::printf(
+      "usage: %s [--duration S] [--rate HZ] [--config FILE] [--substeps N] [--cpu N] [--no-sleep]\n"
+      "  --duration S   simulated and wall-clock run time (default 2)\n"
+      "  --rate HZ      control rate (default 1000)\n"
+      "  --config FILE  controller configuration file (docs/config-file.md); default: computed\n"
+      "                 torque on the paper's nominal model\n"
+      "  --substeps N   RK4 plant steps per control period (default 1)\n"
+      "  --cpu N        pin the process to CPU N\n"
+      "  --no-sleep     do not pace the loop (as fast as possible)\n",
+      argv0);
+}
+
+bool parse(int argc, char** argv, Options& o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", name);
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    const auto number = [&](const char* name) {
+      const char* v = value(name);
+      char* end = nullptr;
+      const double x = std::strtod(v, &end);
+      if (end == v || *end != '\0' || !std::isfinite(x)) {
+        std::fprintf(stderr, "%s: '%s' is not a number\n", name, v);
+        std::exit(2);
+      }
+      return x;
+    };
+    if (a == "--duration") {
+      o.duration = number("--duration");
+    } else if (a == "--rate") {
+      o.rate = number("--rate");
+    } else if (a == "--config") {
+      o.config = value("--config");
+    } else if (a == "--substeps") {
+      o.substeps = static_cast<int>(number("--substeps"));
+    } else if (a == "--cpu") {
+      o.cpu = static_cast<int>(number("--cpu"));
+    } else if (a == "--no-sleep") {
+      o.sleep = false;
+    } else if (a == "--help" || a == "-h") {
+      usage(argv[0]);
+      std::exit(0);
+    } else {
+      std::fprintf(stderr, "unknown option '%s'\n", a.c_str());
+      usage(argv[0]);
+      return false;
+    }
+  }
+  if (!(o.duration > 0.0) || !(o.rate > 0.0) || o.rate > 1e6 || o.substeps < 1) {
+    std::fprintf(stderr, "need --duration > 0, 0 < --rate <= 1e6, --substeps >= 1\n");
+    return false;
+  }
+  return true;
+}
+
+inline std::int64_t to_ns(const timespec& t) { return std::int64_t(t.tv_sec) * 1000000000LL + t.tv_nsec; }
+inline timespec from_ns(std::int64_t ns) {
+  timespec t;
+  t.tv_sec = static_cast<time_t>(ns / 1000000000LL);
+  t.tv_nsec = static_cast<long>(ns % 1000000000LL);
+  return t;
+}
+inline std::int64_t now_ns() noexcept {
+  timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return to_ns(t);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace flexspace;
+  Options opt;
+  if (!parse(argc, argv, opt)) return 2;
+
+  if (opt.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(opt.cpu, &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0) {
+      std::fprintf(stderr, "sched_setaffinity(cpu %d): %s\n", opt.cpu, std::strerror(errno));
+      return 2;
+    }
+  }
+
+  // --- initialisation (may allocate and throw) ---------------------------------------------
+  ControllerConfig config;
+  try {
+    if (!opt.config.empty()) config = load_controller_config(opt.config);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  }
+  const int n = config.nominal.params.n_modes;
+  PlantParams plant_params = PlantParams::paper();  // the "true" plant: the paper's arm
+  plant_params.n_modes = n;
+  const Model plant(plant_params);
+  Data data(plant);
+  IntegratorWorkspace ws(plant);
+  Controller controller(config, n);
+  controller.reset();
+
+  const int nd = plant.n_dof();
+  VectorX q = VectorX::Zero(nd), qd = VectorX::Zero(nd);  // plant state (the environment)
+  q.head<3>() << 0.1, 1.5, -0.5;                           // the paper's initial attitude/joints
+  VectorX q_meas = q, qd_meas = qd;                        // what the sensors deliver
+  Vector3 thd_prev = qd.head<3>(), qdd_est = Vector3::Zero();
+  ControllerOutput out;
+
+  const double period = 1.0 / opt.rate;
+  const double plant_dt = period / opt.substeps;
+  const std::int64_t period_ns = std::llround(1e9 * period);
+  const long long steps = std::max(1LL, std::llround(opt.duration * opt.rate));
+
+  long long k = 0, misses = 0;
+  std::int64_t max_step_ns = 0, total_step_ns = 0, max_late_ns = 0;
+  Status status = Status::kOk;
+  const char* failed_in = "";
+  double max_abs_e = 0.0;
+
+  // --- the loop (no allocation, no exception) ----------------------------------------------
+  const std::int64_t start = now_ns();
+  std::int64_t deadline = start + period_ns;
+  for (; k < steps; ++k) {
+    const std::int64_t t0 = now_ns();
+    const double t = k * period;
+
+    // sense
+    q_meas = q;
+    qd_meas = qd;
+    if (k > 0) qdd_est = (qd_meas.head<3>() - thd_prev) / period;
+    thd_prev = qd_meas.head<3>();
+
+    // control
+    status = controller.step(t, q_meas, qd_meas, qdd_est, period, out);
+    if (status != Status::kOk) {
+      failed_in = "control";
+      break;
+    }
+
+    // actuate (the simulated plant stands in for the actuators and the dynamics)
+    for (int i = 0; i < opt.substeps && status == Status::kOk; ++i) {
+      status = integrator_step(plant, data, ws, Integrator::kRK4, q, qd, out.tau, plant_dt);
+    }
+    if (status != Status::kOk) {
+      failed_in = "plant";
+      break;
+    }
+    max_abs_e = std::max(max_abs_e, out.e.cwiseAbs().maxCoeff());
+
+    const std::int64_t t1 = now_ns();
+    const std::int64_t work = t1 - t0;
+    total_step_ns += work;
+    max_step_ns = std::max(max_step_ns, work);
+    if (!opt.sleep) continue;
+    if (t1 > deadline) {
+      ++misses;
+      max_late_ns = std::max(max_late_ns, t1 - deadline);
+      // Re-phase on the grid: the next deadline is the first one still in the future.
+      const std::int64_t behind = (t1 - deadline) / period_ns + 1;
+      deadline += behind * period_ns;
+    }
+    const timespec wake = from_ns(deadline);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &wake, nullptr) == EINTR) {
+    }
+    deadline += period_ns;
+  }
+  const double wall = 1e-9 * (now_ns() - start);
+
+  // Tracking error at the final state: th - th_d(t_end).
+  TrajectorySample desired;
+  config.trajectory.evaluate(k * period, desired);
+  const Vector3 e_final = q.head<3>() - desired.position;
+  std::printf(
+      "flight_loop: status=%s%s%s steps=%lld rate_hz=%g wall_s=%.3f misses=%lld max_late_us=%.1f "
+      "max_step_us=%.2f mean_step_us=%.2f final_tracking_error_rad=(%.3e,%.3e,%.3e) max_abs_error_rad=%.3e "
+      "controller=\"%s\"\n",
+      to_string(status), *failed_in ? " in " : "", failed_in, k, opt.rate, wall, misses, 1e-3 * max_late_ns,
+      1e-3 * max_step_ns, k > 0 ? 1e-3 * total_step_ns / k : 0.0, e_final(0), e_final(1), e_final(2), max_abs_e,
+      summarize_controller_config(config).c_str());
+  return status == Status::kOk ? 0 : 1;
+}

@@ -1,0 +1,248 @@
+"""Controller configuration files for flight builds.
+
+``write_controller_config(config, path)`` writes a ``_core.ControllerConfig`` (gains, nominal
+model, trajectory, RBF centres and widths, the LQR gain K_F, ...) as the plain ``key = value``
+text that the C++ library reads with ``flexspace::load_controller_config`` -- no Python, TOML
+or NumPy on the flight side. The format is specified in ``docs/config-file.md``; the C++ writer
+(``flexspace::save_controller_config``) emits the same keys. Every float is written with
+``repr`` (the shortest string that reads back to the same double), so the C++ side loads
+exactly the numbers Python designed.
+
+Typical use::
+
+    from flexspace import build, config
+    from flexspace.flight_config import write_controller_config
+
+    scenario = config.load_scenario("scenario.toml")
+    spec = build.controller_spec(scenario)
+    write_controller_config(build.core_controller_config(spec), "controller.cfg",
+                            trajectory=spec.trajectory)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "flexspace-controller 1"
+
+_PLANT_FIELDS = ("m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI")
+_TRAJECTORY_KINDS = ("paper", "sinusoid", "constant", "quintic", "table")
+
+
+def _num(x: Any) -> str:
+    v = float(x)
+    if math.isnan(v):
+        return "nan"
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return repr(v)
+
+
+def _nums(values: Iterable[Any]) -> list[str]:
+    return [_num(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+def _line(key: str, tokens: Iterable[str] | str) -> str:
+    if isinstance(tokens, str):
+        tokens = [tokens]
+    tokens = list(tokens)
+    return f"{key} = {' '.join(tokens)}".rstrip() + "\n"
+
+
+def _rows(key: str, values: Any, cols: int) -> str:
+    """A row-major matrix, `cols` numbers per line, joined by continuation backslashes."""
+    flat = _nums(values)
+    if not flat:
+        return f"{key} =\n"
+    cols = cols if cols > 0 else len(flat)
+    indent = " " * (len(key) + 3)
+    chunks = [" ".join(flat[i : i + cols]) for i in range(0, len(flat), cols)]
+    return f"{key} = " + (" \\\n" + indent).join(chunks) + "\n"
+
+
+def _vec3(name: str, v: Any) -> list[str]:
+    a = np.asarray(v, dtype=float).ravel()
+    if a.shape != (3,):
+        raise ValueError(f"{name} must have 3 entries, got shape {np.shape(v)}")
+    return _nums(a)
+
+
+def _enum_name(value: Any) -> str:
+    name = getattr(value, "name", None)
+    if name is None:
+        name = str(value).rsplit(".", 1)[-1]
+    name = str(name)
+    if len(name) > 1 and name[0] == "k" and name[1].isupper():  # C++-style kCantilever
+        name = name[1:]
+    return name.lower()
+
+
+# ---------------------------------------------------------------------------------------------
+# Trajectory: from an explicit spec, from spec getters on the core object, or recognised
+
+
+def _get(obj: Any, name: str) -> Any:
+    if isinstance(obj, dict):
+        return obj[name]
+    return getattr(obj, name)
+
+
+def _trajectory_from_spec(spec: Any) -> str:
+    """`spec`: a flexspace.config.TrajectoryConfig or a dict with the same field names."""
+    kind = str(_get(spec, "kind"))
+    if kind not in _TRAJECTORY_KINDS:
+        raise ValueError(f"trajectory kind {kind!r} is not one of {_TRAJECTORY_KINDS}")
+    out = _line("trajectory", kind)
+    if kind == "sinusoid":
+        for f in ("offset", "amplitude", "angular_frequency", "phase"):
+            out += _line(f"trajectory.{f}", _vec3(f"trajectory.{f}", _get(spec, f)))
+    elif kind == "constant":
+        out += _line("trajectory.position", _vec3("trajectory.position", _get(spec, "position")))
+    elif kind == "quintic":
+        out += _line("trajectory.start", _vec3("trajectory.start", _get(spec, "start")))
+        out += _line("trajectory.goal", _vec3("trajectory.goal", _get(spec, "goal")))
+        out += _line("trajectory.t_start", _num(_get(spec, "t_start")))
+        out += _line("trajectory.duration", _num(_get(spec, "duration")))
+    elif kind == "table":
+        time = np.asarray(_get(spec, "time"), dtype=float).ravel()
+        out += _rows("trajectory.time", time, 0)
+        for f in ("table_position", "table_velocity", "table_acceleration"):
+            m = np.asarray(_get(spec, f), dtype=float)
+            if m.shape != (time.size, 3):
+                raise ValueError(f"trajectory.{f} must be ({time.size}, 3), got {m.shape}")
+            out += _rows(f"trajectory.{f}", m, 3)
+    return out
+
+
+def _same_trajectory(a: Any, b: Any) -> bool:
+    t = np.linspace(-1.0, 20.0, 211)
+    return all(np.array_equal(x, y) for x, y in zip(a.sample(t), b.sample(t)))
+
+
+def _trajectory_from_core(traj: Any) -> str:
+    """Read a _core.DesiredTrajectory: its spec getters when the binding has them, otherwise the
+    kinds that can be recognised exactly (the paper's trajectory, a constant)."""
+    kind = str(traj.kind)
+    getters = {
+        "sinusoid": "sinusoid_spec",
+        "constant": "constant_position",
+        "quintic": "quintic_spec",
+        "table": "table_spec",
+    }
+    getter = getters.get(kind)
+    if getter is not None and hasattr(traj, getter):
+        s = getattr(traj, getter)
+        s = s() if callable(s) else s
+        if kind == "constant":
+            return _trajectory_from_spec({"kind": "constant", "position": s})
+        if kind == "table":
+            return _trajectory_from_spec(
+                {
+                    "kind": "table",
+                    "time": _get(s, "time"),
+                    "table_position": _get(s, "position"),
+                    "table_velocity": _get(s, "velocity"),
+                    "table_acceleration": _get(s, "acceleration"),
+                }
+            )
+        return _trajectory_from_spec({"kind": kind, **{f: _get(s, f) for f in _spec_fields(kind)}})
+    core = type(traj)
+    if kind == "sinusoid" and hasattr(core, "paper") and _same_trajectory(traj, core.paper()):
+        return _line("trajectory", "paper")
+    if kind == "constant":
+        position = traj.evaluate(0.0)[0]
+        candidate = core.constant(np.asarray(position, dtype=float))
+        if _same_trajectory(traj, candidate):
+            return _trajectory_from_spec({"kind": "constant", "position": position})
+    raise ValueError(
+        f"cannot read the parameters of this {kind!r} trajectory from the core object; pass its "
+        "specification too: write_controller_config(config, path, trajectory=spec) with a "
+        "flexspace.config.TrajectoryConfig (e.g. build.controller_spec(scenario).trajectory)"
+    )
+
+
+def _spec_fields(kind: str) -> tuple[str, ...]:
+    return {
+        "sinusoid": ("offset", "amplitude", "angular_frequency", "phase"),
+        "quintic": ("start", "goal", "t_start", "duration"),
+    }[kind]
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def controller_config_text(config: Any, trajectory: Any = None) -> str:
+    """The file's text for a ``_core.ControllerConfig`` (see :func:`write_controller_config`)."""
+    nominal = config.nominal
+    p = nominal.params
+    n = int(p.n_modes)
+    out = "# flexspace controller configuration (docs/config-file.md), written by flexspace.flight_config\n"
+    out += _line("format", FORMAT)
+    out += "\n# Nominal model: D0 = mass_scale D_req(nominal), C0 = bias_scale C_req(nominal)\n"
+    for f in _PLANT_FIELDS:
+        out += _line(f"nominal.{f}", _num(getattr(p, f)))
+    out += _line("nominal.n_modes", str(n))
+    out += _line("nominal.shapes", _enum_name(p.shapes))
+    out += _rows("nominal.damping_ratio", list(p.damping_ratio)[:n], 0)
+    out += _line("nominal.mass_scale", _num(nominal.mass_scale))
+    out += _line("nominal.bias_scale", _num(nominal.bias_scale))
+
+    out += "\n# Desired trajectory\n"
+    out += _trajectory_from_spec(trajectory) if trajectory is not None else _trajectory_from_core(config.trajectory)
+
+    out += "\n# Computed torque gains (diagonal)\n"
+    out += _line("kp", _vec3("kp", config.kp))
+    out += _line("kv", _vec3("kv", config.kv))
+
+    r = config.rbf
+    indices = [int(i) for i in r.input_indices]
+    out += "\n# RBF compensation: centres are n_nodes rows of len(input_indices) scaled inputs\n"
+    out += _line("use_rbf", "true" if config.use_rbf else "false")
+    out += _line("rbf.n_nodes", str(int(r.n_nodes)))
+    out += _line("rbf.input_indices", [str(i) for i in indices])
+    out += _rows("rbf.input_offset", r.input_offset, 0)
+    out += _rows("rbf.input_scale", r.input_scale, 0)
+    out += _rows("rbf.centres", r.centres, len(indices))
+    out += _rows("rbf.widths", r.widths, 0)
+    out += _line("rbf.gamma", _num(r.gamma))
+    P = np.asarray(r.P, dtype=float)
+    out += _rows("rbf.P", P if P.size else [], 6)
+    out += _line("rbf.bound", _enum_name(r.bound))
+    out += _line("rbf.max_weight_norm", _num(r.max_weight_norm))
+    out += _line("rbf.sigma", _num(r.sigma))
+    out += _rows("rbf.initial_weights", np.asarray(r.initial_weights, dtype=float), 3)
+
+    h = config.hybrid
+    K = np.asarray(h.K_F, dtype=float)
+    out += "\n# Hybrid trajectory: e_h'' + a e_h' + b e_h = F, F = -K_F z, z = (eta, e, eta', e')\n"
+    out += _line("hybrid.enabled", "true" if h.enabled else "false")
+    out += _line("hybrid.a", _vec3("hybrid.a", h.a))
+    out += _line("hybrid.b", _vec3("hybrid.b", h.b))
+    out += _rows("hybrid.K_F", K, K.shape[1] if K.ndim == 2 else 0)
+    return out
+
+
+def write_controller_config(config: Any, path: str | os.PathLike[str], trajectory: Any = None) -> Path:
+    """Write ``config`` (a ``flexspace._core.ControllerConfig``) to ``path`` for
+    ``flexspace::load_controller_config`` in C++.
+
+    ``trajectory`` optionally gives the desired trajectory's specification (a
+    ``flexspace.config.TrajectoryConfig`` or a dict with its field names: ``kind`` and the
+    fields of that kind). Without it the trajectory is read from ``config.trajectory``; a
+    trajectory whose parameters the core object does not expose and that cannot be recognised
+    (only the paper's trajectory and constants can) raises ``ValueError``.
+    Returns the path written.
+    """
+    text = controller_config_text(config, trajectory)
+    path = Path(path)
+    path.write_text(text, encoding="ascii")
+    return path
+
+
+__all__ = ["FORMAT", "controller_config_text", "write_controller_config"]

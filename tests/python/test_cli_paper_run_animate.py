@@ -1,0 +1,89 @@
+"""The command-line tool end to end: run, paper (quick), animate, and its error handling."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flexspace.cli import main
+from flexspace.simulation import load_result
+
+SHORT = """
+name = "short"
+[controller]
+scheme = "{scheme}"
+[rbf]
+inputs = ["theta", "theta_rate", "eta", "eta_rate"]
+scale = {{ eta = 0.03, eta_rate = 3.0 }}
+width = 4.0
+gamma = 300.0
+[simulation]
+duration = 0.5
+dt = 0.001
+"""
+
+
+@pytest.mark.parametrize("scheme", ["computed_torque", "rbf", "hybrid", "hybrid_without_rbf"])
+def test_run_writes_npz_csv_plots_and_report(tmp_path, scheme, capsys):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(SHORT.format(scheme=scheme))
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out)]) == 0
+    signals, meta = load_result(out / f"{scheme}.npz")
+    n = signals["t"].shape[0]
+    assert n == 501 and signals["q"].shape == (n, 5) and signals["tau"].shape == (n, 3)
+    assert meta["scheme"] == scheme and meta["status"] == ""
+    header = (out / f"{scheme}.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["t", "th0", "th1", "th2"] and "weight_norm" in header
+    data = np.loadtxt(out / f"{scheme}.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(data[:, 0], signals["t"])
+    report = (out / "report.md").read_text()
+    assert "max abs e after 4 s" in report and "integrator, step" in report
+    assert len(list(out.glob("*.png"))) >= 5
+    assert "status ok" in capsys.readouterr().out
+
+
+def test_paper_quick_writes_the_contract_files(tmp_path):
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--quick"]) == 0
+    for sub in (out, out / "as_printed"):
+        for scheme in ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf"):
+            signals, meta = load_result(sub / f"{scheme}.npz")
+            n = signals["t"].shape[0]
+            assert signals["q"].shape == (n, 5) and signals["qd"].shape == (n, 5) and signals["tau"].shape == (n, 3)
+            assert signals["t"][-1] == pytest.approx(8.0)
+        for k in range(2, 8):
+            assert next(sub.glob(f"fig{k}_*.png")).stat().st_size > 1000
+    report = (out / "report.md").read_text()
+    for needle in ("0.0075", "Table 1", "As printed", "Choices of paper.toml", "gamma"):
+        assert needle in report
+
+
+def test_animate_writes_a_gif(tmp_path):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(SHORT.format(scheme="hybrid"))
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out)]) == 0
+    gif = tmp_path / "arm.gif"
+    assert main(["animate", str(out / "hybrid.npz"), "--out", str(gif), "--fps", "10", "--duration", "0.3"]) == 0
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.n_frames >= 3 and im.size == (400, 400)
+
+
+def test_cli_reports_config_errors_without_a_traceback(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("[rbf]\nwidth = -2.0\n")
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "width" in err and "Traceback" not in err
+
+
+def test_metadata_is_json(tmp_path):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(SHORT.format(scheme="hybrid"))
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    with np.load(tmp_path / "o" / "hybrid.npz") as data:
+        meta = json.loads(str(data["metadata"]))
+    assert meta["design"]["mu"] > 0 and len(meta["design"]["K_F"]) == 3

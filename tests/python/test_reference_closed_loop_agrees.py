@@ -1,0 +1,31 @@
+"""The pure-NumPy reference closed loop (flexspace.reference_control, with the NumPy plant of
+flexspace.reference_dynamics) and the C++ closed loop run the same design to round-off.
+
+Short runs: the RBF-only loop amplifies round-off (see docs/reproduction.md), so agreement is
+checked over 0.2 s, where it is still a test of the equations and not of chaos."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from flexspace import build, reference_control
+from flexspace.cli import bundled_scenario
+from flexspace.config import load_scenario
+from flexspace.simulation import run
+
+
+@pytest.mark.parametrize("scheme", ["computed_torque", "rbf", "hybrid", "hybrid_without_rbf"])
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_numpy_reference_matches_cpp(scheme, mode):
+    s = load_scenario(bundled_scenario("paper")).with_scheme(scheme)
+    s = dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, duration=0.2, mode=mode))
+    cpp = run(s)
+    ref = reference_control.simulate(s, build.controller_spec(s), backend="numpy")
+    assert ref["status"] == "" and cpp.ok
+    n = ref["t"].shape[0]
+    assert cpp["t"].shape[0] >= n
+    for key in ("q", "qd", "tau", "th_h", "f_hat", "F", "weight_norm"):
+        a, b = cpp[key][:n], ref[key]
+        scale = max(1.0, float(np.max(np.abs(b))))
+        assert np.max(np.abs(a - b)) <= 1e-9 * scale, key
