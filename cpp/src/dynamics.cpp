@@ -12,97 +12,93 @@ inline Vector2 unit(double a) { return {std::cos(a), std::sin(a)}; }
 inline Vector2 normal(double a) { return {-std::sin(a), std::cos(a)}; }
 inline double cross(const Vector2& a, const Vector2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-// Fills the velocity coefficients of every body (docs/model.md section 2, "kinematics pass"):
-//   beam point x:  v(x) = sum_k beta_k(x) M_k q',  beta = (1, x, phi_1..phi_n)
-//   link centroid: v_C1 = J_C1 q'
-// and, when `with_bias`, their velocity-product accelerations b_k = (d/dt M_k) q', a_C1.
-// Each M_k is the Jacobian dP_k/dq of the position coefficient P_k (r(x) = sum_k beta_k P_k with
-// P = (O2, e2, eta_i n2)), which is what makes h = sum A^T (dA/dt) q' the Lagrangian bias
-// (docs/model.md section 5).
-void kinematics(const Model& model, Data& d, const ConstVectorRef& q, const ConstVectorRef& qd,
-                bool with_bias) {
+// The mass matrix and the bias forces in closed form (docs/model.md, "closed-form assembly").
+//
+// In absolute-rate coordinates psi' = (w0, w1, w2, eta') with w0 = th0', w1 = th0' + th1',
+// w2 = w1 + th2', the velocity of every moving point is a sum over the extended basis
+// (beam: 1, x, phi_i; the link-1 centroid c) of beta_k(x) M_k psi', where the M_k are sparse:
+//   M_1 = [l0 n0, l1 n1, 0, 0],  M_c = [l0 n0, a1 n1, 0, 0],  M_x = [0, 0, n2, 0],
+//   M_phi_i = [0, 0, -eta_i e2, n2 in column eta_i].
+// With Gt the effective Gram of the Model (the fixed centre of mass folded in),
+//   D_abs = sum_kl Gt_kl M_k^T M_l + diag(J0, J1, 0..),   h_abs = sum_k M_k^T Bt_k,
+//   Bt_k = sum_l Gt_kl b_l,  b_l = (d/dt M_l) psi' (the velocity-product accelerations),
+// and the relative-angle quantities are D = T^T D_abs T, h = T^T h_abs with the constant
+// T = d psi / d q (lower-triangular ones on the rigid block): suffix sums over rigid rows/columns.
+// Writing the sparse sums out keeps one evaluation at a few hundred flops (n = 2).
+void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstVectorRef& qd, bool with_mass,
+              bool with_bias) {
   const PlantParams& p = model.params();
-  const int n = model.n_modes(), nb = model.n_basis();
+  const int n = model.n_modes(), c = model.n_basis();  // c: index of the link-1 centroid in Gt
+  const auto& G = model.effective_gram();
+  const double l0 = p.l0, l1 = p.l1, a1 = p.a1;
   const double phi0 = q(0), phi1 = phi0 + q(1), phi2 = phi1 + q(2);
-  const Vector2 e0 = unit(phi0), e1 = unit(phi1), e2 = unit(phi2);
-  const Vector2 n0 = normal(phi0), n1 = normal(phi1), n2 = normal(phi2);
+  const double s0 = std::sin(phi0), c0 = std::cos(phi0), s1 = std::sin(phi1), c1 = std::cos(phi1);
+  const double s2 = std::sin(phi2), c2 = std::cos(phi2);
+  const Vector2 e0(c0, s0), e1(c1, s1), e2(c2, s2), n0(-s0, c0), n1(-s1, c1), n2(-s2, c2);
+  const double c01 = c0 * c1 + s0 * s1;  // cos(phi1 - phi0) = n0.n1
+  const double c02 = c0 * c2 + s0 * s2;  // n0.n2
+  const double c12 = c1 * c2 + s1 * s2;  // n1.n2
+  const double s02 = s2 * c0 - c2 * s0;  // sin(phi2 - phi0) = n0.e2
+  const double s12 = s2 * c1 - c2 * s1;  // n1.e2
+  const auto eta = q.tail(n);
 
-  auto& M = d.basis_jacobian;  // columns: th0, th1, th2, eta_1..eta_n (relative angles)
-  M.setZero();
-  // basis 1: rigid translation of the link root O2
-  M.block<2, 1>(0, 0) = p.l0 * n0 + p.l1 * n1;
-  M.block<2, 1>(0, 1) = p.l1 * n1;
-  // basis x: rotation of the undeformed link about O2
-  M.block<2, 1>(2, 0) = n2;
-  M.block<2, 1>(2, 1) = n2;
-  M.block<2, 1>(2, 2) = n2;
-  // basis phi_i: deflection rate along n2 and rotation of the deflection
-  for (int i = 0; i < n; ++i) {
-    const int r = 2 * (2 + i);
-    const Vector2 rot = -q(3 + i) * e2;
-    M.block<2, 1>(r, 0) = rot;
-    M.block<2, 1>(r, 1) = rot;
-    M.block<2, 1>(r, 2) = rot;
-    M.block<2, 1>(r, 3 + i) = n2;
+  if (with_mass) {
+    auto& D = d.mass_matrix;
+    D(0, 0) = l0 * l0 * (G(0, 0) + 2.0 * G(0, c) + G(c, c)) + p.J0;
+    D(0, 1) = l0 * c01 * (l1 * (G(0, 0) + G(0, c)) + a1 * (G(0, c) + G(c, c)));
+    D(1, 1) = l1 * l1 * G(0, 0) + 2.0 * l1 * a1 * G(0, c) + a1 * a1 * G(c, c) + p.J1;
+    double v0 = 0.0, v1 = 0.0, d22 = G(1, 1);
+    for (int i = 0; i < n; ++i) {
+      const int ki = 2 + i;
+      const double g0 = G(0, ki) + G(c, ki), g1 = l1 * G(0, ki) + a1 * G(c, ki);
+      v0 += g0 * eta(i);
+      v1 += g1 * eta(i);
+      D(0, 3 + i) = l0 * g0 * c02;
+      D(1, 3 + i) = g1 * c12;
+      D(2, 3 + i) = G(1, ki);
+      for (int j = 0; j < n; ++j) {
+        D(3 + i, 3 + j) = G(ki, 2 + j);
+        d22 += G(ki, 2 + j) * eta(i) * eta(j);
+      }
+    }
+    D(0, 2) = l0 * ((G(0, 1) + G(c, 1)) * c02 - v0 * s02);
+    D(1, 2) = (l1 * G(0, 1) + a1 * G(c, 1)) * c12 - v1 * s12;
+    D(2, 2) = d22;
+    // To relative angles: rows then columns, suffix sums over the rigid block.
+    for (int j = 0; j < d.n_dof; ++j) {
+      for (int i = j; i < d.n_dof; ++i) D(i, j) = D(j, i);  // fill the lower triangle first
+    }
+    D.row(1) += D.row(2);
+    D.row(0) += D.row(1);
+    D.col(1) += D.col(2);
+    D.col(0) += D.col(1);
   }
-  auto& J1 = d.link1_jacobian;
-  J1.setZero();
-  J1.col(0) = p.l0 * n0 + p.a1 * n1;
-  J1.col(1) = p.a1 * n1;
 
-  const auto& U = model.beam_gram_factor();
-  const auto& g = model.beam_moment();
-  // Factored Jacobian: sum_j N_j^T N_j = sum_kl G_kl M_k^T M_l with N_j = sum_k U_jk M_k.
-  for (int j = 0; j < nb; ++j) {
-    auto Nj = d.factored_jacobian.middleRows<2>(2 * j);
-    Nj.setZero();
-    for (int k = j; k < nb; ++k) Nj.noalias() += U(j, k) * M.middleRows<2>(2 * k);
+  if (with_bias) {
+    const double w0 = qd(0), w1 = w0 + qd(1), w2 = w1 + qd(2);
+    const auto etad = qd.tail(n);
+    Vector2 b[kMaxBasis + 1];
+    b[0] = -l0 * w0 * w0 * e0 - l1 * w1 * w1 * e1;
+    b[1] = -w2 * w2 * e2;
+    for (int i = 0; i < n; ++i) b[2 + i] = -2.0 * etad(i) * w2 * e2 - eta(i) * w2 * w2 * n2;
+    b[c] = -l0 * w0 * w0 * e0 - a1 * w1 * w1 * e1;
+    Vector2 B[kMaxBasis + 1];
+    for (int k = 0; k <= c; ++k) {
+      Vector2 acc = Vector2::Zero();
+      for (int l = 0; l <= c; ++l) acc += G(k, l) * b[l];
+      B[k] = acc;
+    }
+    auto& h = d.bias_forces;
+    h(0) = l0 * n0.dot(B[0] + B[c]);
+    h(1) = n1.dot(l1 * B[0] + a1 * B[c]);
+    Vector2 rot = Vector2::Zero();
+    for (int i = 0; i < n; ++i) rot += eta(i) * B[2 + i];
+    h(2) = n2.dot(B[1]) - e2.dot(rot);
+    for (int j = 0; j < n; ++j) h(3 + j) = n2.dot(B[2 + j]);
+    h.tail(n).noalias() += model.stiffness() * eta + model.damping() * etad;
+    h(1) += h(2);
+    h(0) += h(1);
   }
-  d.momentum_jacobian = p.m1 * J1;
-  for (int k = 0; k < nb; ++k) d.momentum_jacobian.noalias() += g(k) * M.middleRows<2>(2 * k);
-
-  if (!with_bias) return;
-  const double w0 = qd(0), w1 = w0 + qd(1), w2 = w1 + qd(2);
-  auto& b = d.basis_bias;
-  b.segment<2>(0) = -p.l0 * w0 * w0 * e0 - p.l1 * w1 * w1 * e1;
-  b.segment<2>(2) = -w2 * w2 * e2;
-  for (int i = 0; i < n; ++i) {
-    b.segment<2>(2 * (2 + i)) = -2.0 * qd(3 + i) * w2 * e2 - q(3 + i) * w2 * w2 * n2;
-  }
-  d.link1_bias = -p.l0 * w0 * w0 * e0 - p.a1 * w1 * w1 * e1;
-  for (int j = 0; j < nb; ++j) {
-    Vector2 bj = Vector2::Zero();
-    for (int k = j; k < nb; ++k) bj += U(j, k) * b.segment<2>(2 * k);
-    d.factored_bias.segment<2>(2 * j) = bj;
-  }
-  d.momentum_bias = p.m1 * d.link1_bias;
-  for (int k = 0; k < nb; ++k) d.momentum_bias += g(k) * b.segment<2>(2 * k);
-}
-
-// D = sum_kl G_kl M_k^T M_l + m1 J_C1^T J_C1 - (1/M) P^T P + rotational terms (docs/model.md 5).
-void assemble_mass_matrix(const Model& model, Data& d) {
-  const PlantParams& p = model.params();
-  auto& D = d.mass_matrix;
-  D.noalias() = d.factored_jacobian.transpose() * d.factored_jacobian;
-  D.noalias() += p.m1 * d.link1_jacobian.transpose() * d.link1_jacobian;
-  // The base translation is eliminated by the fixed centre of mass: subtract M |v_c|^2.
-  D.noalias() -= (1.0 / model.total_mass()) * d.momentum_jacobian.transpose() * d.momentum_jacobian;
-  D(0, 0) += p.J0 + p.J1;  // phi0' = th0',  phi1' = th0' + th1'
-  D(0, 1) += p.J1;
-  D(1, 0) += p.J1;
-  D(1, 1) += p.J1;
-}
-
-// h = the same quadratic forms with one factor replaced by the velocity-product accelerations,
-// plus [0; K eta + C_d eta'] (docs/model.md 5).
-void assemble_bias(const Model& model, Data& d, const ConstVectorRef& q, const ConstVectorRef& qd) {
-  const PlantParams& p = model.params();
-  const int n = model.n_modes();
-  auto& h = d.bias_forces;
-  h.noalias() = d.factored_jacobian.transpose() * d.factored_bias;
-  h.noalias() += p.m1 * d.link1_jacobian.transpose() * d.link1_bias;
-  h.noalias() -= (1.0 / model.total_mass()) * d.momentum_jacobian.transpose() * d.momentum_bias;
-  h.tail(n).noalias() += model.stiffness() * q.tail(n) + model.damping() * qd.tail(n);
 }
 
 bool all_finite(const ConstVectorRef& v) { return v.allFinite(); }
@@ -110,23 +106,19 @@ bool all_finite(const ConstVectorRef& v) { return v.allFinite(); }
 }  // namespace
 
 const MatrixX& mass_matrix(const Model& model, Data& data, const ConstVectorRef& q) noexcept {
-  kinematics(model, data, q, q, false);
-  assemble_mass_matrix(model, data);
+  assemble(model, data, q, q, true, false);
   return data.mass_matrix;
 }
 
 const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef& q,
                            const ConstVectorRef& qd) noexcept {
-  kinematics(model, data, q, qd, true);
-  assemble_bias(model, data, q, qd);
+  assemble(model, data, q, qd, false, true);
   return data.bias_forces;
 }
 
 void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
                           const ConstVectorRef& qd) noexcept {
-  kinematics(model, data, q, qd, true);
-  assemble_mass_matrix(model, data);
-  assemble_bias(model, data, q, qd);
+  assemble(model, data, q, qd, true, true);
 }
 
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,

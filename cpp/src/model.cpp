@@ -115,7 +115,13 @@ Model::Model(const PlantParams& params) : params_(params) {
   if (llt.info() != Eigen::Success) {
     throw std::invalid_argument("the shape functions are linearly dependent on (1, x): beam mass Gram is singular");
   }
-  beam_gram_factor_ = llt.matrixU();
+  effective_gram_ = ExtendedBasisMatrix::Zero(nb + 1, nb + 1);
+  effective_gram_.topLeftCorner(nb, nb) = beam_gram_;
+  effective_gram_(nb, nb) = params.m1;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxBasis + 1, 1> first_moment(nb + 1);
+  first_moment.head(nb) = beam_moment_;
+  first_moment(nb) = params.m1;
+  effective_gram_.noalias() -= (1.0 / total_mass_) * first_moment * first_moment.transpose();
 }
 
 }  // namespace flexspace

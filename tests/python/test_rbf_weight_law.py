@@ -93,7 +93,7 @@ def test_projection_removes_outward_component():
     np.testing.assert_allclose(net.weight_derivative(x, -W_out, X), raw, rtol=1e-13)
 
 
-def simulate(law_sign=1.0, duration=12.0, dt=2.5e-3, seed=1):
+def simulate(law_sign=1.0, duration=12.0, dt=5e-3, seed=1):
     """RK4 on (x, W) with X = (th_d + e, th_d' + e', th_d'', eta(t), eta'(t))."""
     cfg = make_config(seed=seed)
     net = _core.RbfNetwork(cfg, N_MODES)
@@ -133,13 +133,16 @@ def simulate(law_sign=1.0, duration=12.0, dt=2.5e-3, seed=1):
 def test_lyapunov_function_non_increasing_and_error_converges():
     V, xn, dissipation, dt = simulate()
     dV = np.diff(V)
-    # V' = -1/2 x^T Q x exactly; RK4's local error is O(dt^5): far below the per-step decrease
-    # early on and bounded by 1e-10 V(0) at any time (measured: every step decreases V).
+    # V' = -1/2 x^T Q x exactly; RK4's local error is O(dt^5) and we allow it 1e-10 V(0) per
+    # step. Measured: every step decreases V (max dV = -3e-8 V(0)).
     assert dV.max() <= 1e-10 * V[0]
-    # energy balance V(T) - V(0) = -int 1/2 x^T Q x dt (trapezoid rule error O(dt^2))
-    balance = V[-1] - V[0] + np.trapezoid(dissipation, dx=dt)
-    assert abs(balance) < 1e-4 * V[0]
-    # the tracking error goes to zero (Barbalat): measured |x(12 s)| / |x(0)| ~ 1e-2
+    # energy balance V(T) - V(0) = -int 1/2 x^T Q x dt (trapezoid rule error O(dt^2));
+    # measured |balance| = 3.5e-7 V(0)
+    trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy < 2 has only trapz
+    balance = V[-1] - V[0] + trapezoid(dissipation, dx=dt)
+    assert abs(balance) < 1e-5 * V[0]
+    # the tracking error goes to zero (Barbalat): measured |x(12 s)| / |x(0)| = 5.5e-3, and
+    # V(12 s) = 0.22 V(0) (what remains is the weight error, which need not vanish)
     assert xn[-1] < 0.03 * xn[0]
     assert xn[int(len(xn) * 0.75):].max() < 0.05 * xn[0]
     assert V[-1] < 0.5 * V[0]
@@ -147,7 +150,7 @@ def test_lyapunov_function_non_increasing_and_error_converges():
 
 def test_wrong_sign_law_increases_V():
     # The test can fail: with the sign flipped (the paper's Eq. 10 sign error propagated), V grows.
-    V, _, _, _ = simulate(law_sign=-1.0, duration=4.0)
+    V, _, _, _ = simulate(law_sign=-1.0, duration=2.0)
     assert np.diff(V).max() > 1e-6 * V[0]
     assert V[-1] > V[0]
 

@@ -104,7 +104,7 @@ def test_table_matches_knots_and_is_c2():
     for t in time[1:-1]:
         left, right = traj.evaluate(t - eps), traj.evaluate(t + eps)
         for x_l, x_r in zip(left, right):
-            np.testing.assert_allclose(x_l, x_r, atol=1e-6)
+            np.testing.assert_allclose(x_l, x_r, atol=1e-5)  # |jerk| * 2 eps ~ 3e-6 here
     check_derivatives(traj, [0.1, 0.5, 0.99, 1.2, 1.9], rtol=1e-5, atol=1e-5)
     # held outside the table with zero rates
     for t, k in ((-1.0, 0), (3.0, -1)):

@@ -15,7 +15,9 @@
 #endif
 
 #if defined(FLEXSPACE_ASAN)
-#include <sanitizer/allocator_interface.h>
+// Declared here: GCC ships the function in libasan but not <sanitizer/allocator_interface.h>.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 #elif defined(__GLIBC__) && !defined(FLEXSPACE_NO_MALLOC_HOOK)
 #define FLEXSPACE_INTERPOSE_MALLOC 1
 #endif

@@ -12,6 +12,7 @@ namespace flexspace {
 
 using BasisMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxBasis, kMaxBasis>;
 using BasisVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxBasis, 1>;
+using ExtendedBasisMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxBasis + 1, kMaxBasis + 1>;
 
 class Model {
  public:
@@ -38,8 +39,11 @@ class Model {
 
   //! rho * int beta_k beta_l dx for the basis beta = (1, x, phi_1..phi_n): the beam's mass Gram.
   const BasisMatrix& beam_gram() const noexcept { return beam_gram_; }
-  //! Upper-triangular U with U^T U = beam_gram (its Cholesky factor, transposed).
-  const BasisMatrix& beam_gram_factor() const noexcept { return beam_gram_factor_; }
+  //! The mass Gram of every moving point relative to the system's centre of mass: the beam basis
+  //! (1, x, phi_1..phi_n) extended by the link-1 centroid (index n_basis()), minus g g^T / M with
+  //! g the first moments. Folding the fixed centre of mass into this constant is what makes
+  //! D and h closed-form sums over the basis (docs/model.md).
+  const ExtendedBasisMatrix& effective_gram() const noexcept { return effective_gram_; }
   //! rho * int beta_k dx.
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
@@ -49,7 +53,8 @@ class Model {
   ModalVector wavenumbers_;
   ModalMatrix stiffness_, damping_, shape_gram_;
   ModalVector shape_integral_, shape_first_moment_;
-  BasisMatrix beam_gram_, beam_gram_factor_;
+  BasisMatrix beam_gram_;
+  ExtendedBasisMatrix effective_gram_;
   BasisVector beam_moment_;
 };
 

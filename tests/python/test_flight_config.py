@@ -1,0 +1,176 @@
+"""The controller configuration file written in Python (flexspace.flight_config) and read by the
+C++ library (flexspace::load_controller_config), through the small C++ tool
+``flexspace_config_check`` (tests/cpp): it loads the file, builds the Controller, takes one step
+at the paper's initial state and prints ``ok <summary> tau0=(...)`` with 17 significant digits.
+
+The tool is found through the environment variable FLEXSPACE_CONFIG_CHECK or in the C++ build
+directories under build/; without it the cross-language tests are skipped (the pure-Python ones
+still run). Build it with
+    cmake -S . -B build/cpp-tests -DFLEXSPACE_BUILD_TESTS=ON && cmake --build build/cpp-tests
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexspace import _core
+
+pytestmark = pytest.mark.skipif(
+    not hasattr(_core, "ControllerConfig"), reason="the extension has no controller layer"
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _find_tool() -> Path | None:
+    env = os.environ.get("FLEXSPACE_CONFIG_CHECK")
+    if env:
+        p = Path(env)
+        return p if p.is_file() and os.access(p, os.X_OK) else None
+    candidates = sorted(
+        (ROOT / "build").glob("*/tests/cpp/flexspace_config_check"), key=lambda p: p.stat().st_mtime, reverse=True
+    )
+    return next((p for p in candidates if os.access(p, os.X_OK)), None)
+
+
+TOOL = _find_tool()
+needs_tool = pytest.mark.skipif(TOOL is None, reason="flexspace_config_check is not built (set FLEXSPACE_CONFIG_CHECK)")
+
+
+def _check(path: Path) -> subprocess.CompletedProcess[str]:
+    assert TOOL is not None
+    return subprocess.run([str(TOOL), str(path)], capture_output=True, text=True, timeout=60, check=False)
+
+
+def _paper_config(scheme: str = "hybrid"):
+    from flexspace import build, config
+
+    scenario = config.Scenario().with_scheme(scheme)
+    spec = build.controller_spec(scenario)
+    return build.core_controller_config(spec), spec
+
+
+def _tau_at_initial_state(cfg) -> np.ndarray:
+    n = cfg.nominal.params.n_modes
+    controller = _core.Controller(cfg, n)
+    q = np.zeros(3 + n)
+    q[:3] = (0.1, 1.5, -0.5)
+    return np.asarray(controller.step(0.0, q, np.zeros(3 + n), np.zeros(3), 1e-3))
+
+
+def _parse_tau(stdout: str) -> np.ndarray:
+    m = re.search(r"tau0=\(([^)]*)\)", stdout)
+    assert m, stdout
+    return np.array([float(x) for x in m.group(1).split(",")])
+
+
+# --------------------------------------------------------------------------------------------
+# Pure Python
+
+
+def test_text_has_every_key_and_round_trips_floats():
+    from flexspace.flight_config import FORMAT, controller_config_text
+
+    cfg, _ = _paper_config()
+    text = controller_config_text(cfg)
+    assert f"format = {FORMAT}" in text
+    keys = {line.split("=", 1)[0].strip() for line in text.splitlines() if "=" in line and not line.startswith("#")}
+    for key in ("kp", "kv", "use_rbf", "rbf.centres", "rbf.widths", "rbf.P", "hybrid.K_F", "nominal.m0", "trajectory"):
+        assert key in keys
+    # K_F: 3 rows of 2n + 6 numbers that read back exactly.
+    joined = text.replace("\\\n", " ")
+    kf_line = next(line for line in joined.splitlines() if line.startswith("hybrid.K_F"))
+    values = np.array([float(v) for v in kf_line.split("=", 1)[1].split()])
+    np.testing.assert_array_equal(values, np.asarray(cfg.hybrid.K_F).ravel())
+
+
+def test_unreadable_trajectory_needs_a_spec(tmp_path):
+    from flexspace.flight_config import write_controller_config
+
+    cfg, _ = _paper_config()
+    cfg.trajectory = _core.DesiredTrajectory.quintic(np.zeros(3), np.ones(3), 0.5, 2.0)
+    if hasattr(cfg.trajectory, "quintic_spec"):
+        pytest.skip("the binding exposes the trajectory's spec: nothing to refuse")
+    with pytest.raises(ValueError, match="pass its specification"):
+        write_controller_config(cfg, tmp_path / "x.cfg")
+
+
+# --------------------------------------------------------------------------------------------
+# Python writes, C++ reads
+
+
+@needs_tool
+@pytest.mark.parametrize("scheme", ["hybrid", "rbf", "computed_torque"])
+def test_cpp_loads_python_file_and_computes_the_same_torque(tmp_path, scheme):
+    from flexspace.flight_config import write_controller_config
+
+    cfg, _ = _paper_config(scheme)
+    path = write_controller_config(cfg, tmp_path / f"{scheme}.cfg")
+    result = _check(path)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("ok "), result.stdout
+    assert "n_modes=2" in result.stdout
+    assert ("rbf=on(7 nodes x 13 inputs" in result.stdout) == bool(cfg.use_rbf)
+    assert ("hybrid=on" in result.stdout) == bool(cfg.hybrid.enabled)
+    # The same numbers on both sides: C++ from the file, Python from the object, bit for bit.
+    np.testing.assert_array_equal(_parse_tau(result.stdout), _tau_at_initial_state(cfg))
+
+
+@needs_tool
+@pytest.mark.parametrize(
+    "kind,spec",
+    [
+        ("sinusoid", {"offset": (0.1, 0.2, 0.3), "amplitude": (0.0, 0.5, 1 / 3), "angular_frequency": (1.0, 2.0, 3.0),
+                      "phase": (0.0, 0.1, -0.2)}),
+        ("constant", {"position": (0.0, 1.0 / 7.0, -0.5)}),
+        ("quintic", {"start": (0.1, 1.5, -0.5), "goal": (0.0, 2.0, -1.0), "t_start": 0.25, "duration": 3.3}),
+        ("table", {"time": (0.0, 0.5, 2.0), "table_position": ((0, 1.5, -0.5), (0, 1.6, -0.4), (0, 1.7, -0.3)),
+                   "table_velocity": ((0, 0, 0), (0, 0.1, 0.1), (0, 0, 0)),
+                   "table_acceleration": ((0, 0, 0), (0, 0, 0), (0, 0, 0))}),
+    ],
+)
+def test_every_trajectory_kind_reaches_cpp(tmp_path, kind, spec):
+    from flexspace import build, config
+    from flexspace.flight_config import write_controller_config
+
+    tc = config.TrajectoryConfig(kind=kind, **spec)
+    cfg, _ = _paper_config("computed_torque")
+    cfg.trajectory = build.core_trajectory(tc)
+    path = write_controller_config(cfg, tmp_path / f"{kind}.cfg", trajectory=tc)
+    result = _check(path)
+    assert result.returncode == 0, result.stderr
+    assert f"trajectory={kind}" in result.stdout
+    np.testing.assert_array_equal(_parse_tau(result.stdout), _tau_at_initial_state(cfg))
+
+
+@needs_tool
+def test_cpp_reports_line_and_key_of_a_bad_file(tmp_path):
+    from flexspace.flight_config import controller_config_text
+
+    cfg, _ = _paper_config()
+    text = controller_config_text(cfg).replace("kv = 3.0 3.0 3.0", "kv = 3.0 three 3.0")
+    path = tmp_path / "bad.cfg"
+    path.write_text(text)
+    line = next(i for i, s in enumerate(text.splitlines(), start=1) if s.startswith("kv ="))
+    result = _check(path)
+    assert result.returncode == 1
+    assert f"bad.cfg:{line}: key 'kv': value #2 'three' is not a number" in result.stderr
+
+
+@needs_tool
+def test_shipped_example_matches_the_python_design(tmp_path):
+    """examples/hybrid_rbf_n2.cfg is the paper scenario's design: regenerating it gives the same tau."""
+    from flexspace.flight_config import write_controller_config
+
+    shipped = _check(ROOT / "examples" / "hybrid_rbf_n2.cfg")
+    assert shipped.returncode == 0, shipped.stderr
+    cfg, _ = _paper_config()
+    fresh = _check(write_controller_config(cfg, tmp_path / "fresh.cfg"))
+    assert fresh.returncode == 0, fresh.stderr
+    np.testing.assert_allclose(_parse_tau(shipped.stdout), _parse_tau(fresh.stdout), rtol=1e-9, atol=1e-12)
