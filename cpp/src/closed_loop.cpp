@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -11,11 +12,17 @@ namespace flexspace {
 
 namespace {
 
+// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
 std::string num(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
+  std::string s;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream os;
+    os.precision(digits);
+    os << v;
+    s = os.str();
+    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
+  }
+  return s;
 }
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("SimulationConfig." + msg); }

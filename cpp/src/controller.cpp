@@ -1,6 +1,7 @@
 #include "flexspace/control/controller.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -9,11 +10,17 @@ namespace flexspace {
 
 namespace {
 
+// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
 std::string num(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
+  std::string s;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream os;
+    os.precision(digits);
+    os << v;
+    s = os.str();
+    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
+  }
+  return s;
 }
 
 void check_positive(const Vector3& v, const char* field) {

@@ -1,6 +1,7 @@
 #include "flexspace/control/nominal_model.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -9,15 +10,26 @@ namespace flexspace {
 
 namespace {
 
+// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
+std::string num(double v) {
+  std::string s;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream os;
+    os.precision(digits);
+    os << v;
+    s = os.str();
+    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
+  }
+  return s;
+}
+
 const NominalModelConfig& validated(const NominalModelConfig& c) {
   const std::string err = validation_error(c.params);
   if (!err.empty()) throw std::invalid_argument("NominalModelConfig.params: " + err);
   const auto check = [](double v, const char* field) {
     if (!(v > 0.0) || !std::isfinite(v)) {
-      std::ostringstream os;
-      os.precision(17);
-      os << "NominalModelConfig." << field << " = " << v << " must be positive and finite";
-      throw std::invalid_argument(os.str());
+      throw std::invalid_argument(std::string("NominalModelConfig.") + field + " = " + num(v) +
+                                  " must be positive and finite");
     }
   };
   check(c.mass_scale, "mass_scale");

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -12,11 +13,17 @@ namespace {
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("RbfConfig." + msg); }
 
+// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
 std::string num(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
+  std::string s;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream os;
+    os.precision(digits);
+    os << v;
+    s = os.str();
+    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
+  }
+  return s;
 }
 
 void check_count(std::size_t got, std::size_t expected, const char* field, const char* expected_text) {

@@ -12,6 +12,13 @@ namespace flexspace::py_bindings {
 
 namespace {
 
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
 std::string shape_text(const Array& a) {
   std::string s = "(";
   for (py::ssize_t i = 0; i < a.ndim(); ++i) s += std::to_string(a.shape(i)) + (i + 1 < a.ndim() ? ", " : "");
@@ -444,7 +451,7 @@ void expose_control(py::module_& m) {
             const auto qv = checked_vector(q, "q", h.nd());
             const auto qdv = checked_vector(qd, "qd", h.nd());
             const Vector3 est = vec3(qdd_estimate, "qdd_estimate");
-            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + num(dt) + " must be positive and finite");
             raise_on(h.ctl.step(t, qv, qdv, est, dt, h.out), "Controller.step");
             return Eigen::Vector3d(h.out.tau);
           },
@@ -459,7 +466,7 @@ void expose_control(py::module_& m) {
             const Eigen::Map<const Eigen::VectorXd> qv(fast_vector(q, "q", h.nd(), hq), h.nd());
             const Eigen::Map<const Eigen::VectorXd> qdv(fast_vector(qd, "qd", h.nd(), hqd), h.nd());
             const Eigen::Map<const Vector3> est(fast_vector(qdd_estimate, "qdd_estimate", 3, hest));
-            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + std::to_string(dt) + " must be positive");
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + num(dt) + " must be positive and finite");
             raise_on(h.ctl.step(t, qv, qdv, est, dt, h.out), "Controller.step");
             Eigen::Map<Vector3> tau_map(tau);
             tau_map = h.out.tau;

@@ -242,6 +242,49 @@ def _with_modes(scenario: Scenario, n: int) -> Scenario:
     return _variant(sc, dt=dt, control_period=dt)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweep as sw
+
+    spec = sw.load_sweep(args.sweep)
+    out = Path(args.out)
+    bar: Progress | None = None
+
+    def progress(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = Progress(total, "flexspace sweep")
+            bar.done = done - 1
+            if done:
+                bar.step(f"{done} chunks already on disk")
+            return
+        bar.step(f"chunk {done}/{total}")
+
+    t0 = time.perf_counter()
+    table = sw.execute(
+        spec,
+        out,
+        executor=args.executor,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        threads=args.threads,
+        progress=progress,
+    )
+    elapsed = time.perf_counter() - t0
+    plots = sw.summary_plots(table, spec, out)
+    summary = sw.summarize(table, spec)
+    text = (
+        f"# Sweep: {Path(args.sweep).name}\n\n{len(table['run'])} closed-loop runs "
+        f"({len(table['run']) // len(spec.schemes)} drawn points x {len(spec.schemes)} schemes), seed {spec.seed}, "
+        f"executor {args.executor}, {elapsed:.1f} s this invocation.\n\n{summary}\n\n"
+        + "\n".join(f"![{p.stem}]({p.name})" for p in plots)
+        + "\n"
+    )
+    (out / "summary.md").write_text(text)
+    print(summary)
+    print(f"wrote {out / 'results.csv'}, {out / 'summary.md'} and {len(plots)} plots")
+    return 0
+
+
 def cmd_animate(args: argparse.Namespace) -> int:
     from .animation import animate
 
@@ -271,6 +314,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--as-printed", help="default: the bundled scenarios/paper_as_printed.toml")
     p.add_argument("--quick", action="store_true", help="skip the step-halving, sampled-data and n-modes studies")
     p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser("sweep", help="Monte-Carlo / parameter sweep over a scenario")
+    p.add_argument("sweep", help="sweep TOML file")
+    p.add_argument("--out", required=True)
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument(
+        "--scheduler", help="address of an existing Dask scheduler (tcp://host:port); default: a LocalCluster"
+    )
+    p.add_argument("--resume", action="store_true", help="keep chunks already on disk and run only the rest")
+    p.add_argument(
+        "--threads", type=int, default=0, help="C++ threads per chunk for the local executor (default: all cores)"
+    )
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("animate", help="animate a saved run (GIF)")
     p.add_argument("result", help="a .npz written by run or paper")

@@ -226,6 +226,12 @@ def apply_parameters(scenario: Scenario, values: Mapping[str, float]) -> Scenari
                 int(round(value)) if isinstance(current, int) and not isinstance(current, bool) else float(value)
             )
     out = scenario
+    if "plant" in by_section:
+        # Robustness: the plant changes, the controller's belief does not. Pin the nominal model
+        # (and the LQR design) to the scenario's own plant values for every swept plant field.
+        pinned = {k: getattr(scenario.plant, k) for k in by_section["plant"]} | dict(scenario.nominal.params)
+        by_section.setdefault("nominal", {}).setdefault("params", pinned)
+        by_section.setdefault("lqr", {}).setdefault("flexible_blocks", "nominal")
     for section, changes in by_section.items():
         try:
             out = out.replace(section, **changes)
@@ -420,6 +426,8 @@ def execute(
     chunks_dir.mkdir(parents=True, exist_ok=True)
     names, values = draw(sweep)
     bounds = chunk_bounds(sweep, values.shape[0])
+    for torn in chunks_dir.glob("chunk_*.csv.tmp*"):  # left by a process killed mid-write
+        torn.unlink()
     if not resume:
         for old in chunks_dir.glob("chunk_*.csv"):
             old.unlink()
@@ -430,9 +438,11 @@ def execute(
         json.dumps({"flexspace": __version__, "seed": sweep.seed, "rows": len(bounds)}, indent=2)
     )
     todo = [(i, a, b) for i, (a, b) in enumerate(bounds) if not (chunks_dir / f"chunk_{i:05d}.csv").exists()]
+    done = len(bounds) - len(todo)
     if stop_after is not None:
         todo = todo[:stop_after]
-    done = len(bounds) - len(todo) if stop_after is None else 0
+    if progress:
+        progress(done, len(bounds))
 
     def finish(i: int, table: Mapping[str, np.ndarray]) -> None:
         nonlocal done
@@ -474,8 +484,8 @@ def execute(
 
 def summarize(table: Mapping[str, np.ndarray], sweep: Sweep) -> str:
     lines = [
-        "| scheme | runs | completed | success (late max abs e < %g rad) | median late max abs e (th0, th1, th2) |"
-        % sweep.success_error,
+        f"| scheme | runs | completed | success (late max abs e < {sweep.success_error:g} rad) "
+        "| median late max abs e (th0, th1, th2) |",
         "|---|---|---|---|---|",
     ]
     for scheme in sweep.schemes:
