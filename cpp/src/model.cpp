@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 #include <vector>
 
@@ -113,7 +114,12 @@ Model::Model(const PlantParams& params) : params_(params) {
 
   Eigen::LLT<BasisMatrix> llt(beam_gram_);
   if (llt.info() != Eigen::Success) {
-    throw std::invalid_argument("the shape functions are linearly dependent on (1, x): beam mass Gram is singular");
+    std::ostringstream os;
+    os.precision(17);
+    os << "PlantParams.l2 = " << l2 << ", rho = " << rho << ", n_modes = " << n
+       << ": the beam's mass Gram of (1, x, phi_1..phi_n) is numerically singular (link too small or shape"
+          " functions dependent)";
+    throw std::invalid_argument(os.str());
   }
   effective_gram_ = ExtendedBasisMatrix::Zero(nb + 1, nb + 1);
   effective_gram_.topLeftCorner(nb, nb) = beam_gram_;

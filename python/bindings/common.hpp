@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 #include "flexspace/types.hpp"
 
@@ -42,6 +43,22 @@ inline Eigen::Map<Eigen::VectorXd> writable_vector(py::array& a, const char* nam
                           std::to_string(size) + ",)");
   }
   return Eigen::Map<Eigen::VectorXd>(static_cast<double*>(a.mutable_data()), size);
+}
+
+// Results computed from finite but huge inputs can overflow: refuse them rather than return NaN.
+template <typename T>
+inline T finite_result(T value, const char* what) {
+  bool ok;
+  if constexpr (std::is_arithmetic_v<T>) {
+    ok = std::isfinite(value);
+  } else {
+    ok = value.allFinite();
+  }
+  if (!ok) {
+    throw py::value_error(std::string(what) +
+                          ": the result overflowed (not finite); the input state is far outside the model's range");
+  }
+  return value;
 }
 
 inline void raise_on(Status status, const char* what) {

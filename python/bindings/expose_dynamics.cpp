@@ -107,14 +107,15 @@ void expose_dynamics(py::module_& m) {
       .def(
           "mass_matrix",
           [](PlantHandle& p, const Array& q) {
-            return Eigen::MatrixXd(mass_matrix(p.model, p.data, checked_vector(q, "q", p.nd())));
+            return finite_result(Eigen::MatrixXd(mass_matrix(p.model, p.data, checked_vector(q, "q", p.nd()))), "mass_matrix");
           },
           py::arg("q"), "D(q), (n_dof, n_dof).")
       .def(
           "bias_forces",
           [](PlantHandle& p, const Array& q, const Array& qd) {
-            return Eigen::VectorXd(
-                bias_forces(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())));
+            return finite_result(Eigen::VectorXd(bias_forces(p.model, p.data, checked_vector(q, "q", p.nd()),
+                                                             checked_vector(qd, "qd", p.nd()))),
+                                 "bias_forces");
           },
           py::arg("q"), py::arg("qd"), "h(q, qd) = C qd + [0; K eta + C_d eta'].")
       .def(
@@ -130,29 +131,36 @@ void expose_dynamics(py::module_& m) {
           "reduced_dynamics",
           [](PlantHandle& p, const Array& q, const Array& qd) {
             reduced_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
-            return py::make_tuple(Eigen::Matrix3d(p.data.reduced_mass), Eigen::Vector3d(p.data.reduced_bias));
+            return py::make_tuple(finite_result(Eigen::Matrix3d(p.data.reduced_mass), "reduced_dynamics"),
+                                  finite_result(Eigen::Vector3d(p.data.reduced_bias), "reduced_dynamics"));
           },
           py::arg("q"), py::arg("qd"), "(D_req, C_req) with D_req th'' + C_req = tau.")
       .def(
           "kinetic_energy",
           [](PlantHandle& p, const Array& q, const Array& qd) {
-            return kinetic_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+            return finite_result(
+                kinetic_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())),
+                "kinetic_energy");
           },
           py::arg("q"), py::arg("qd"))
       .def(
           "potential_energy",
-          [](PlantHandle& p, const Array& q) { return potential_energy(p.model, checked_vector(q, "q", p.nd())); },
+          [](PlantHandle& p, const Array& q) {
+            return finite_result(potential_energy(p.model, checked_vector(q, "q", p.nd())), "potential_energy");
+          },
           py::arg("q"))
       .def(
           "energy",
           [](PlantHandle& p, const Array& q, const Array& qd) {
-            return total_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+            return finite_result(
+                total_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())), "energy");
           },
           py::arg("q"), py::arg("qd"), "Total energy T + U [J].")
       .def(
           "angular_momentum",
           [](PlantHandle& p, const Array& q, const Array& qd) {
-            return angular_momentum(p.model, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+            return finite_result(angular_momentum(p.model, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())),
+                                 "angular_momentum");
           },
           py::arg("q"), py::arg("qd"), "Angular momentum about the system centre of mass [N m s].")
       .def(

@@ -37,6 +37,12 @@ def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None
         raise ConfigError(f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
 
 
+def _table(where: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"[{where}] must be a table, got {value!r}")
+    return dict(value)
+
+
 def _number(
     where: str, key: str, value: Any, *, positive: bool = False, nonneg: bool = False, allow_inf: bool = False
 ) -> float:
@@ -198,7 +204,7 @@ class Scenario:
 
 def _parse_nominal(t: Mapping[str, Any], plant: PlantParams) -> NominalConfig:
     _check_keys(t, {"mass_scale", "bias_scale", "params"}, "nominal")
-    params = dict(t.get("params", {}))
+    params = _table("nominal.params", t.get("params", {}))
     _check_keys(params, {f.name for f in dataclasses.fields(PlantParams)}, "nominal.params")
     try:
         plant.replace(**params)
@@ -291,7 +297,7 @@ def _parse_rbf(t: Mapping[str, Any]) -> RbfSettings:
         _choice(w, "inputs", name, RBF_INPUT_GROUPS)
     if len(set(inputs)) != len(inputs):
         raise ConfigError(f"[rbf].inputs = {inputs!r} has duplicates")
-    scale = dict(t.get("scale", {}))
+    scale = _table("rbf.scale", t.get("scale", {}))
     _check_keys(scale, set(RBF_INPUT_GROUPS), "rbf.scale")
     for k, v in scale.items():
         _number("rbf.scale", k, v, positive=True)
@@ -391,7 +397,7 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     sections = {"plant", "nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation"}
     _check_keys(data, sections | {"name", "description"}, "top level")
     try:
-        plant = PlantParams.from_mapping(data.get("plant", {}))
+        plant = PlantParams.from_mapping(_table("plant", data.get("plant", {})))
     except ValueError as exc:
         raise ConfigError(f"[plant]: {exc}") from exc
     name = data.get("name", "scenario")
