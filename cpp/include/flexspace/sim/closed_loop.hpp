@@ -64,7 +64,9 @@ struct SimulationConfig {
   double max_abs_torque = std::numeric_limits<double>::infinity();  //!< any commanded |tau_i|
 };
 
-//! One recorded sample per row; arrays are row-major with the widths noted.
+//! One recorded sample per row; arrays are row-major with the widths noted. The vectors are sized
+//! in reset() for the whole run (capacity total_steps / record_every + 3 rows); only the first
+//! `rows` rows are valid (the rest stay zero).
 struct SimulationRecord {
   int rows = 0;            //!< samples recorded so far
   std::vector<double> t;   //!< [s] (rows)
