@@ -220,6 +220,7 @@ Status ClosedLoop::continuous_step() noexcept {
   q_ = q_stage_;
   qd_ = qd_stage_;
   s.W = s_stage_.W;
+  if (controller_.config().use_rbf) controller_.rbf().clamp_to_bound(s.W);
   s.eh = s_stage_.eh;
   s.ehd = s_stage_.ehd;
   if (sim_.acceleration_source == AccelerationSource::kPreviousComputed) qdd_prev_ = first_stage_acceleration;

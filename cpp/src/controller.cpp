@@ -191,8 +191,11 @@ Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef&
                         const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept {
   const Status st = evaluate(t, q, qd, qdd_rigid_estimate, state_, out, scratch_derivative_);
   if (st != Status::kOk) return st;
-  if (config_.use_rbf) state_.W += dt * scratch_derivative_.W;  // explicit Euler
-  if (config_.hybrid.enabled) {                                 // semi-implicit Euler
+  if (config_.use_rbf) {  // explicit Euler (then back onto the ball with the projection bound)
+    state_.W += dt * scratch_derivative_.W;
+    rbf_.clamp_to_bound(state_.W);
+  }
+  if (config_.hybrid.enabled) {  // semi-implicit Euler
     state_.ehd += dt * scratch_derivative_.ehd;
     state_.eh += dt * state_.ehd;
   }

@@ -9,11 +9,10 @@ Data::Data(const Model& model) : n_dof(model.n_dof()) {
   acceleration = VectorX::Zero(n_dof);
   reduced_mass = MatrixX::Zero(kNumRigid, kNumRigid);
   reduced_bias = VectorX::Zero(kNumRigid);
-  mass_cholesky.compute(MatrixX::Identity(n_dof, n_dof));
-  tmp_rhs = VectorX::Zero(n_dof);
-  flexible_block = ModalMatrix::Identity(n, n);
-  flexible_ldlt.compute(flexible_block);
+  mass_factor = MatrixX::Identity(n_dof, n_dof);
+  flexible_factor = ModalMatrix::Identity(n, n);
   flexible_solve = RigidToModal::Zero(n, kNumRigid);
+  flexible_rhs = ModalVector::Zero(n);
 }
 
 }  // namespace flexspace

@@ -1,6 +1,7 @@
 #include "flexspace/dynamics/dynamics.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "flexspace/dynamics/mode_shapes.hpp"
 
@@ -101,6 +102,48 @@ void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstV
   }
 }
 
+// Cholesky A = L L^T of the leading n x n block in place (L in the lower triangle). For these
+// small, fixed-maximum-size matrices the plain loop is several times faster than Eigen's blocked
+// LLT on dynamic-size storage, and it allocates nothing. Returns false unless A is positive
+// definite.
+template <typename Matrix>
+bool cholesky_in_place(Matrix& A, int n) noexcept {
+  for (int j = 0; j < n; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= A(j, k) * A(j, k);
+    if (!(d > 0.0)) return false;  // also catches NaN
+    d = std::sqrt(d);
+    A(j, j) = d;
+    const double inv = 1.0 / d;
+    for (int i = j + 1; i < n; ++i) {
+      double s = A(i, j);
+      for (int k = 0; k < j; ++k) s -= A(i, k) * A(j, k);
+      A(i, j) = s * inv;
+    }
+  }
+  return true;
+}
+
+// b <- L^-1 b (forward substitution).
+template <typename Matrix, typename Vector>
+void forward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
+  for (int i = 0; i < n; ++i) {
+    double s = b(i);
+    for (int k = 0; k < i; ++k) s -= L(i, k) * b(k);
+    b(i) = s / L(i, i);
+  }
+}
+
+// b <- L^-T b (back substitution).
+template <typename Matrix, typename Vector>
+void backward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
+  for (int i = n - 1; i >= 0; --i) {
+    double s = b(i);
+    for (int k = i + 1; k < n; ++k) s -= L(k, i) * b(k);
+    b(i) = s / L(i, i);
+  }
+}
+
 bool all_finite(const ConstVectorRef& v) { return v.allFinite(); }
 
 }  // namespace
@@ -127,12 +170,12 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
   if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
   if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) return Status::kNonFiniteInput;
   mass_matrix_and_bias(model, data, q, qd);
-  data.mass_cholesky.compute(data.mass_matrix);
-  if (data.mass_cholesky.info() != Eigen::Success) return Status::kSingularMassMatrix;
-  data.tmp_rhs = -data.bias_forces;
-  data.tmp_rhs.head<kNumRigid>() += tau;
-  data.acceleration = data.tmp_rhs;
-  data.mass_cholesky.solveInPlace(data.acceleration);
+  data.mass_factor = data.mass_matrix;
+  if (!cholesky_in_place(data.mass_factor, nd)) return Status::kSingularMassMatrix;
+  data.acceleration = -data.bias_forces;
+  data.acceleration.head<kNumRigid>() += tau;
+  forward_substitute(data.mass_factor, nd, data.acceleration);
+  backward_substitute(data.mass_factor, nd, data.acceleration);
   return data.acceleration.allFinite() ? Status::kOk : Status::kNonFiniteState;
 }
 
@@ -141,14 +184,22 @@ void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
   const int n = model.n_modes();
   mass_matrix_and_bias(model, data, q, qd);
   const auto& D = data.mass_matrix;
-  data.flexible_block = D.bottomRightCorner(n, n);
-  data.flexible_ldlt.compute(data.flexible_block);
+  // Schur complement of D_ff through its Cholesky factor: with Y = L_f^-1 D_fr and
+  // y = L_f^-1 h_f, D_req = D_rr - Y^T Y and C_req = h_r - Y^T y.
+  data.flexible_factor = D.bottomRightCorner(n, n);
+  if (!cholesky_in_place(data.flexible_factor, n)) {
+    data.reduced_mass.setConstant(std::numeric_limits<double>::quiet_NaN());
+    data.reduced_bias.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
   data.flexible_solve = D.bottomLeftCorner(n, kNumRigid);
-  data.flexible_ldlt.solveInPlace(data.flexible_solve);  // X = Dff^-1 Dfr
+  for (int c = 0; c < kNumRigid; ++c) forward_substitute(data.flexible_factor, n, data.flexible_solve.col(c));
+  data.flexible_rhs = data.bias_forces.tail(n);
+  forward_substitute(data.flexible_factor, n, data.flexible_rhs);
   data.reduced_mass = D.topLeftCorner<kNumRigid, kNumRigid>();
-  data.reduced_mass.noalias() -= D.topRightCorner(kNumRigid, n) * data.flexible_solve;
+  data.reduced_mass.noalias() -= data.flexible_solve.transpose() * data.flexible_solve;
   data.reduced_bias = data.bias_forces.head<kNumRigid>();
-  data.reduced_bias.noalias() -= data.flexible_solve.transpose() * data.bias_forces.tail(n);
+  data.reduced_bias.noalias() -= data.flexible_solve.transpose() * data.flexible_rhs;
 }
 
 double kinetic_energy(const Model& model, Data& data, const ConstVectorRef& q,

@@ -181,4 +181,10 @@ void RbfNetwork::weight_derivative(const TrackingState& x, const RbfWeights& W, 
   }
 }
 
+void RbfNetwork::clamp_to_bound(RbfWeights& W) const noexcept {
+  if (bound_ != WeightBound::kProjection) return;
+  const double norm = W.norm();
+  if (norm > max_weight_norm_) W *= max_weight_norm_ / norm;
+}
+
 }  // namespace flexspace

@@ -56,6 +56,20 @@ TEST(AllocationCounter, SeesOperatorNewAndEigenMalloc) {
   }
 }
 
+#if defined(EIGEN_RUNTIME_NO_MALLOC) && !defined(NDEBUG)
+TEST(AllocationCounter, EigenNoMallocGuardAborts) {
+  // The check-malloc build's guard is live: a dynamic Eigen allocation under it asserts.
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_DEATH(
+      {
+        [[maybe_unused]] EigenNoMalloc guard;
+        Eigen::VectorXd x = Eigen::VectorXd::Constant(100, 2.0);
+        g_sink = g_sink + x.sum();
+      },
+      "heap allocation is forbidden");
+}
+#endif
+
 class PlantAllocations : public ::testing::TestWithParam<int> {};
 
 TEST_P(PlantAllocations, Rk4StepsAllocateNothing) {

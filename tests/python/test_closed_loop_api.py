@@ -294,3 +294,20 @@ def test_controller_rejects_bad_arrays():
         loop.run(np.zeros(3), QD0)
     with pytest.raises(ValueError, match=r"qd0\[4\] = nan"):
         loop.reset(Q0, np.array([0, 0, 0, 0, np.nan]))
+
+
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_projection_bound_holds_along_the_run(mode):
+    cfg = rbf_hybrid_config(gamma=200.0)
+    free = run(cfg, duration=2.0, mode=mode)
+    assert free["weight_norm"].max() > 1.0
+    cfg.rbf.bound = "projection"
+    cfg.rbf.max_weight_norm = 0.5
+    rec = run(cfg, duration=2.0, mode=mode)
+    assert rec["status"] == ""
+    assert rec["weight_norm"].max() <= 0.5 * (1 + 1e-12)
+    assert rec["weight_norm"].max() > 0.49  # the bound is reached
+    cfg.rbf.bound = "sigma"
+    cfg.rbf.sigma = 1.0
+    sig = run(cfg, duration=2.0, mode=mode)
+    assert sig["status"] == "" and sig["weight_norm"].max() < free["weight_norm"].max()

@@ -18,12 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from flexspace import _core
 
-pytestmark = pytest.mark.skipif(
-    not hasattr(_core, "ControllerConfig"), reason="the extension has no controller layer"
-)
+pytestmark = pytest.mark.skipif(not hasattr(_core, "ControllerConfig"), reason="the extension has no controller layer")
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -126,13 +123,26 @@ def test_cpp_loads_python_file_and_computes_the_same_torque(tmp_path, scheme):
 @pytest.mark.parametrize(
     "kind,spec",
     [
-        ("sinusoid", {"offset": (0.1, 0.2, 0.3), "amplitude": (0.0, 0.5, 1 / 3), "angular_frequency": (1.0, 2.0, 3.0),
-                      "phase": (0.0, 0.1, -0.2)}),
+        (
+            "sinusoid",
+            {
+                "offset": (0.1, 0.2, 0.3),
+                "amplitude": (0.0, 0.5, 1 / 3),
+                "angular_frequency": (1.0, 2.0, 3.0),
+                "phase": (0.0, 0.1, -0.2),
+            },
+        ),
         ("constant", {"position": (0.0, 1.0 / 7.0, -0.5)}),
         ("quintic", {"start": (0.1, 1.5, -0.5), "goal": (0.0, 2.0, -1.0), "t_start": 0.25, "duration": 3.3}),
-        ("table", {"time": (0.0, 0.5, 2.0), "table_position": ((0, 1.5, -0.5), (0, 1.6, -0.4), (0, 1.7, -0.3)),
-                   "table_velocity": ((0, 0, 0), (0, 0.1, 0.1), (0, 0, 0)),
-                   "table_acceleration": ((0, 0, 0), (0, 0, 0), (0, 0, 0))}),
+        (
+            "table",
+            {
+                "time": (0.0, 0.5, 2.0),
+                "table_position": ((0, 1.5, -0.5), (0, 1.6, -0.4), (0, 1.7, -0.3)),
+                "table_velocity": ((0, 0, 0), (0, 0.1, 0.1), (0, 0, 0)),
+                "table_acceleration": ((0, 0, 0), (0, 0, 0), (0, 0, 0)),
+            },
+        ),
     ],
 )
 def test_every_trajectory_kind_reaches_cpp(tmp_path, kind, spec):

@@ -80,7 +80,8 @@ class Controller {
                   ControllerOutput& out, ControllerState& ds) noexcept;
 
   //! Flight-software entry: evaluate with the internal state, then advance that state by dt:
-  //!   W    += dt W'                         (explicit Euler, W' from this evaluation)
+  //!   W    += dt W'                         (explicit Euler, W' from this evaluation; with the
+  //!                                          projection bound W is then clamped to the ball)
   //!   e_h' += dt e_h'';  e_h += dt e_h'     (semi-implicit Euler: e_h uses the updated e_h')
   //! The returned out.tau is the torque for the interval [t, t + dt) (held by the caller).
   //! Returns the status; on failure the internal state is unchanged and out.tau is zero.

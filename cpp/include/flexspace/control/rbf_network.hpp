@@ -68,6 +68,11 @@ class RbfNetwork {
   //!        <W, dW> > 0 (kProjection: the norm cannot grow past the bound in continuous time).
   //! `dW` is resized to n_nodes x 3 (no allocation: fixed maximum size).
   void weight_derivative(const TrackingState& x, const RbfWeights& W, RbfWeights& dW) const noexcept;
+  //! With kProjection: rescales W onto the ball |W|_F <= max_weight_norm if a discrete step left
+  //! it outside (the continuous-time law alone lets a finite step overshoot the bound). Called
+  //! by Controller::step and ClosedLoop after every step; a no-op for the other bounds.
+  void clamp_to_bound(RbfWeights& W) const noexcept;
+  WeightBound bound() const noexcept { return bound_; }
 
  private:
   int n_nodes_ = 0, n_features_ = 0;

@@ -4,8 +4,6 @@
 // the dynamics never allocates. One Data per thread.
 #pragma once
 
-#include <Eigen/Cholesky>
-
 #include "flexspace/dynamics/model.hpp"
 
 namespace flexspace {
@@ -20,13 +18,12 @@ struct Data {
   VectorX acceleration;     //!< q'' from forward_dynamics
   MatrixX reduced_mass;     //!< D_req (3x3 in the top-left block)
   VectorX reduced_bias;     //!< C_req (first 3 entries)
-  Eigen::LLT<MatrixX> mass_cholesky;  //!< Cholesky factor of D from forward_dynamics
+  MatrixX mass_factor;      //!< lower triangle: L with L L^T = D, from forward_dynamics
 
   // Scratch.
-  VectorX tmp_rhs;
-  ModalMatrix flexible_block;
-  Eigen::LDLT<ModalMatrix> flexible_ldlt;
-  RigidToModal flexible_solve;
+  ModalMatrix flexible_factor;  //!< lower triangle: L_f with L_f L_f^T = D_ff
+  RigidToModal flexible_solve;  //!< L_f^-1 D_fr
+  ModalVector flexible_rhs;     //!< L_f^-1 h_f
 };
 
 }  // namespace flexspace

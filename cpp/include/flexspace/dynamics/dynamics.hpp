@@ -21,7 +21,7 @@ void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& 
                           const ConstVectorRef& qd) noexcept;
 
 //! qdd solving D qdd = [tau; 0] - h by a Cholesky factorisation (LLT, kept in
-//! data.mass_cholesky). tau = (tau0, tau1, tau2) [N m]. Writes
+//! data.mass_factor). tau = (tau0, tau1, tau2) [N m]. Writes
 //! data.acceleration. Returns kNonFiniteInput for NaN/inf input, kSingularMassMatrix if D is not
 //! positive definite.
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,

@@ -11,7 +11,8 @@
 // e_h' += dt e_h''; e_h += dt e_h'). The th'' fed to the RBF (model-spec erratum 7) is held over
 // the step: with AccelerationSource::kPreviousComputed it is the plant's rigid acceleration
 // computed at the FIRST stage of the PREVIOUS step (zero at step 0); with kFiniteDifference it
-// is (th'_k - th'_{k-1}) / dt (zero at step 0). Saturation clips each stage's torque.
+// is (th'_k - th'_{k-1}) / dt (zero at step 0). Saturation clips each stage's torque. With the
+// projection weight bound, W is clamped onto |W|_F <= max_weight_norm after each step.
 //
 // Sampled mode in detail. Every steps_per_control = control_period / dt plant steps (at t = 0
 // included) Controller::step(t, q, q', th''_est, control_period) runs on the measured state; its

@@ -1,0 +1,207 @@
+// flexspace beside Pinocchio (ABA, CRBA) and MuJoCo (mj_forward, mj_step with RK4) on the rigid
+// equivalent of the paper's arm: a planar free base (x, y, rotation) carrying two revolute
+// links with our masses and inertias (the flexible link as a rigid rod, rho l2, rho l2^3 / 12).
+// The rigid chain has 5 velocities; our flexible arm with n = 2 modes has 5 too (the base
+// translation is eliminated by momentum conservation instead of integrated).
+#include <benchmark/benchmark.h>
+#include <mujoco/mujoco.h>
+
+#include <cstdio>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/multibody.hpp>
+#include <string>
+
+#include "flexspace/dynamics/dynamics.hpp"
+#include "flexspace/integrators/integrators.hpp"
+#include "flexspace/sim/closed_loop.hpp"
+
+namespace {
+
+const flexspace::PlantParams kP = flexspace::PlantParams::paper();
+
+pinocchio::Inertia planar_inertia(double m, double cx, double Jz) {
+  // Out-of-plane inertias are irrelevant for planar motion but must be positive.
+  return pinocchio::Inertia(m, Eigen::Vector3d(cx, 0, 0), Eigen::Vector3d(Jz, Jz, Jz).asDiagonal());
+}
+
+pinocchio::Model rigid_equivalent_pinocchio() {
+  pinocchio::Model m;
+  const auto base = m.addJoint(0, pinocchio::JointModelPlanar(), pinocchio::SE3::Identity(), "base");
+  m.appendBodyToJoint(base, planar_inertia(kP.m0, 0.0, kP.J0));
+  pinocchio::SE3 to_j1 = pinocchio::SE3::Identity();
+  to_j1.translation() << kP.l0, 0, 0;
+  const auto j1 = m.addJoint(base, pinocchio::JointModelRZ(), to_j1, "joint1");
+  m.appendBodyToJoint(j1, planar_inertia(kP.m1, kP.a1, kP.J1));
+  pinocchio::SE3 to_j2 = pinocchio::SE3::Identity();
+  to_j2.translation() << kP.l1, 0, 0;
+  const auto j2 = m.addJoint(j1, pinocchio::JointModelRZ(), to_j2, "joint2");
+  const double mb = kP.rho * kP.l2;
+  m.appendBodyToJoint(j2, planar_inertia(mb, 0.5 * kP.l2, mb * kP.l2 * kP.l2 / 12.0));
+  return m;
+}
+
+std::string rigid_equivalent_mjcf() {
+  const double mb = kP.rho * kP.l2;
+  char xml[4096];
+  std::snprintf(xml, sizeof xml, R"(<mujoco>
+  <option timestep="0.001" integrator="RK4" gravity="0 0 0"/>
+  <worldbody>
+    <body name="base">
+      <joint type="slide" axis="1 0 0"/><joint type="slide" axis="0 1 0"/><joint type="hinge" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="%g" diaginertia="%g %g %g"/>
+      <body name="link1" pos="%g 0 0">
+        <joint type="hinge" axis="0 0 1"/>
+        <inertial pos="%g 0 0" mass="%g" diaginertia="%g %g %g"/>
+        <body name="link2" pos="%g 0 0">
+          <joint type="hinge" axis="0 0 1"/>
+          <inertial pos="%g 0 0" mass="%g" diaginertia="%g %g %g"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>)",
+                kP.m0, kP.J0, kP.J0, kP.J0, kP.l0, kP.a1, kP.m1, kP.J1, kP.J1, kP.J1, kP.l1, 0.5 * kP.l2, mb,
+                mb * kP.l2 * kP.l2 / 12, mb * kP.l2 * kP.l2 / 12, mb * kP.l2 * kP.l2 / 12);
+  return xml;
+}
+
+void BM_flexspace_forward_dynamics_n2(benchmark::State& st) {
+  flexspace::Model model(kP);
+  flexspace::Data data(model);
+  Eigen::VectorXd q(5), qd(5), tau(3);
+  q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
+  qd << 0.05, 0.3, -0.2, 0.1, 0.01;
+  tau << 0.1, 0.2, 0.01;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(flexspace::forward_dynamics(model, data, q, qd, tau));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_flexspace_forward_dynamics_n2);
+
+void BM_flexspace_mass_matrix_n2(benchmark::State& st) {
+  flexspace::Model model(kP);
+  flexspace::Data data(model);
+  Eigen::VectorXd q(5);
+  q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(flexspace::mass_matrix(model, data, q).data());
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_flexspace_mass_matrix_n2);
+
+void BM_flexspace_closed_loop_step_hybrid_rbf_n2(benchmark::State& st) {
+  flexspace::ControllerConfig cfg;
+  cfg.use_rbf = true;
+  cfg.rbf.n_nodes = 7;
+  cfg.rbf.input_indices = {0, 1, 2, 3, 4, 5, 9, 10, 11, 12};
+  cfg.rbf.input_offset.assign(10, 0.0);
+  cfg.rbf.input_scale = {1, 1, 1, 1, 1, 1, 0.03, 0.03, 3, 3};
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 10; ++i) cfg.rbf.centres.push_back(-1.0 + j / 3.0);
+  cfg.rbf.widths.assign(7, 4.0);
+  cfg.rbf.gamma = 300;
+  cfg.rbf.P.assign(36, 0.0);
+  for (int i = 0; i < 6; ++i) cfg.rbf.P[static_cast<std::size_t>(7 * i)] = 20.0;
+  cfg.hybrid.enabled = true;
+  cfg.hybrid.K_F.assign(30, 0.01);
+  flexspace::SimulationConfig sim;
+  sim.duration = 1e9;
+  sim.record_every = 1000000;
+  flexspace::ClosedLoop loop(kP, cfg, sim);
+  Eigen::VectorXd q0(5), qd0 = Eigen::VectorXd::Zero(5);
+  q0 << 0.1, 1.5, -0.5, 0, 0;
+  loop.reset(q0, qd0);
+  for (auto _ : st) benchmark::DoNotOptimize(loop.step());
+}
+BENCHMARK(BM_flexspace_closed_loop_step_hybrid_rbf_n2);
+
+void BM_pinocchio_aba_rigid_equivalent(benchmark::State& st) {
+  const pinocchio::Model m = rigid_equivalent_pinocchio();
+  pinocchio::Data d(m);
+  Eigen::VectorXd q = pinocchio::neutral(m), v(m.nv), tau(m.nv);
+  v << 0.01, -0.02, 0.05, 0.3, -0.2;
+  tau << 0, 0, 0.1, 0.2, 0.01;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(pinocchio::aba(m, d, q, v, tau).data());
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_pinocchio_aba_rigid_equivalent);
+
+void BM_pinocchio_crba_rigid_equivalent(benchmark::State& st) {
+  const pinocchio::Model m = rigid_equivalent_pinocchio();
+  pinocchio::Data d(m);
+  Eigen::VectorXd q = pinocchio::neutral(m);
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(pinocchio::crba(m, d, q).data());
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_pinocchio_crba_rigid_equivalent);
+
+struct MjModelHolder {
+  mjModel* m = nullptr;
+  mjData* d = nullptr;
+  MjModelHolder() {
+    char err[1000] = "";
+    mjSpec* spec = mj_parseXMLString(rigid_equivalent_mjcf().c_str(), nullptr, err, sizeof err);
+    if (!spec) {
+      std::fprintf(stderr, "mujoco: %s\n", err);
+      return;
+    }
+    m = mj_compile(spec, nullptr);
+    mj_deleteSpec(spec);
+    if (m) d = mj_makeData(m);
+  }
+  ~MjModelHolder() {
+    if (d) mj_deleteData(d);
+    if (m) mj_deleteModel(m);
+  }
+};
+
+void BM_mujoco_forward_rigid_equivalent(benchmark::State& st) {
+  MjModelHolder h;
+  if (!h.d) {
+    st.SkipWithError("could not build the MuJoCo model");
+    return;
+  }
+  for (auto _ : st) {
+    mj_forward(h.m, h.d);
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_mujoco_forward_rigid_equivalent);
+
+void BM_mujoco_step_rk4_rigid_equivalent(benchmark::State& st) {
+  MjModelHolder h;
+  if (!h.d) {
+    st.SkipWithError("could not build the MuJoCo model");
+    return;
+  }
+  for (auto _ : st) {
+    mj_step(h.m, h.d);
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_mujoco_step_rk4_rigid_equivalent);
+
+void BM_flexspace_rk4_plant_step_n2(benchmark::State& st) {
+  flexspace::Model model(kP);
+  flexspace::Data data(model);
+  flexspace::IntegratorWorkspace ws(model);
+  Eigen::VectorXd q(5), qd(5), tau(3);
+  q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
+  qd << 0.05, 0.3, -0.2, 0.1, 0.01;
+  tau << 0.0, 0.0, 0.0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(flexspace::integrator_step(model, data, ws, flexspace::Integrator::kRK4, q, qd, tau, 1e-6));
+  }
+}
+BENCHMARK(BM_flexspace_rk4_plant_step_n2);
+
+}  // namespace
+
+BENCHMARK_MAIN();
