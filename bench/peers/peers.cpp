@@ -108,8 +108,8 @@ void BM_flexspace_closed_loop_step_hybrid_rbf_n2(benchmark::State& st) {
   cfg.hybrid.enabled = true;
   cfg.hybrid.K_F.assign(30, 0.01);
   flexspace::SimulationConfig sim;
-  sim.duration = 1e9;
-  sim.record_every = 1000000;
+  sim.duration = 1e5;  // 1e8 steps: more than any benchmark run takes
+  sim.record_every = 10000000;
   flexspace::ClosedLoop loop(kP, cfg, sim);
   Eigen::VectorXd q0(5), qd0 = Eigen::VectorXd::Zero(5);
   q0 << 0.1, 1.5, -0.5, 0, 0;

@@ -177,7 +177,10 @@ void RbfNetwork::weight_derivative(const TrackingState& x, const RbfWeights& W, 
   } else if (bound_ == WeightBound::kProjection) {
     const double w2 = W.squaredNorm();
     const double inner = (W.array() * dW.array()).sum();
-    if (w2 >= max_weight_norm_ * max_weight_norm_ && inner > 0.0) dW -= (inner / w2) * W;
+    // "On the sphere" within a relative 1e-9: after clamp_to_bound |W| equals the bound only to
+    // round-off, and an exact comparison would switch the law on the last bit.
+    const double on_sphere = (1.0 - 1e-9) * max_weight_norm_ * max_weight_norm_;
+    if (w2 >= on_sphere && inner > 0.0) dW -= (inner / w2) * W;
   }
 }
 

@@ -123,6 +123,16 @@ class ReferenceController:
     def initial_state(self):
         return np.zeros((self.spec.rbf.n_nodes, 3)), np.zeros(3), np.zeros(3)
 
+    def clamp_to_bound(self, W: np.ndarray) -> np.ndarray:
+        """After each step the projection bound rescales W back onto |W|_F <= max: the
+        continuous-time projection alone lets a finite step overshoot the sphere."""
+        r = self.spec.rbf
+        if self.spec.use_rbf and r.bound == "projection":
+            norm = np.linalg.norm(W)
+            if norm > r.max_weight_norm:
+                return W * (r.max_weight_norm / norm)
+        return W
+
     def evaluate(self, t, q, qd, qdd_est, W, eh, ehd) -> dict:
         s = self.spec
         n = s.n_modes
@@ -152,10 +162,10 @@ class ReferenceController:
             if r.bound == "sigma":
                 dW -= r.gamma * r.sigma * W
             elif r.bound == "projection":
-                nW = np.linalg.norm(W)
+                w2 = float(np.sum(W * W))
                 inner = float(np.sum(W * dW))
-                if nW >= r.max_weight_norm and inner > 0:
-                    dW -= inner / (nW * nW) * W
+                if w2 >= (1.0 - 1e-9) * r.max_weight_norm**2 and inner > 0:  # on the sphere, to round-off
+                    dW -= inner / w2 * W
         tau = D0 @ (ref[2] - s.kv * erd - s.kp * er) + C0 - D0 @ f_hat
         return {
             "tau": tau,
@@ -228,6 +238,7 @@ def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", s
                     qdd_first = qdd[:3].copy()
                 ks.append((ys[1], qdd, o["dW"], o["deh"], o["dehd"]))
             q, qd, W, eh, ehd = (a + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4) for a, k1, k2, k3, k4 in zip(y, *ks))
+            W = ctrl.clamp_to_bound(W)
             qdd_prev = qdd_first
         else:
             if k % per_control == 0:
@@ -235,7 +246,7 @@ def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", s
                 est = qdd_prev if sim.acceleration_source == "previous" else (qd[:3] - thd_prev) / Tc
                 thd_prev = qd[:3].copy()
                 out = ctrl.evaluate(t, q, qd, est, W, eh, ehd)
-                W = W + Tc * out["dW"]
+                W = ctrl.clamp_to_bound(W + Tc * out["dW"])
                 ehd = ehd + Tc * out["dehd"]
                 eh = eh + Tc * ehd
                 tau_held = out["tau"]

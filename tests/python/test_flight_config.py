@@ -115,8 +115,9 @@ def test_cpp_loads_python_file_and_computes_the_same_torque(tmp_path, scheme):
     assert "n_modes=2" in result.stdout
     assert ("rbf=on(7 nodes x 13 inputs" in result.stdout) == bool(cfg.use_rbf)
     assert ("hybrid=on" in result.stdout) == bool(cfg.hybrid.enabled)
-    # The same numbers on both sides: C++ from the file, Python from the object, bit for bit.
-    np.testing.assert_array_equal(_parse_tau(result.stdout), _tau_at_initial_state(cfg))
+    # The same numbers on both sides: C++ from the file, Python from the object. (The file's
+    # numbers are exact; the tolerance only absorbs a different compilation of the extension.)
+    np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
 
 
 @needs_tool
@@ -156,7 +157,7 @@ def test_every_trajectory_kind_reaches_cpp(tmp_path, kind, spec):
     result = _check(path)
     assert result.returncode == 0, result.stderr
     assert f"trajectory={kind}" in result.stdout
-    np.testing.assert_array_equal(_parse_tau(result.stdout), _tau_at_initial_state(cfg))
+    np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
 
 
 @needs_tool

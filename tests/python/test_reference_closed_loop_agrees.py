@@ -29,3 +29,17 @@ def test_numpy_reference_matches_cpp(scheme, mode):
         a, b = cpp[key][:n], ref[key]
         scale = max(1.0, float(np.max(np.abs(b))))
         assert np.max(np.abs(a - b)) <= 1e-9 * scale, key
+
+
+@pytest.mark.parametrize("bound", ["projection", "sigma"])
+def test_numpy_reference_matches_cpp_with_weight_bounds(bound):
+    s = load_scenario(bundled_scenario("paper")).with_scheme("hybrid")
+    rbf = dataclasses.replace(s.rbf, bound=bound, max_weight_norm=5.0, sigma=0.05)
+    s = dataclasses.replace(s, rbf=rbf, simulation=dataclasses.replace(s.simulation, duration=0.2))
+    cpp = run(s)
+    ref = reference_control.simulate(s, build.controller_spec(s), backend="numpy")
+    n = ref["t"].shape[0]
+    if bound == "projection":
+        assert np.max(cpp["weight_norm"]) <= 5.0 + 1e-12 and np.max(cpp["weight_norm"]) > 4.0  # the bound is active
+    for key in ("q", "tau", "weight_norm"):
+        assert np.max(np.abs(cpp[key][:n] - ref[key])) <= 1e-9 * max(1.0, float(np.max(np.abs(ref[key])))), key
