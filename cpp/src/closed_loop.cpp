@@ -89,6 +89,8 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
   total_steps_ = step_count(sim_);
   steps_per_control_ =
       sim_.mode == ControlMode::kSampled ? static_cast<int>(std::round(sim_.control_period / sim_.dt)) : 1;
+  share_dynamics_ =
+      sim_.mode == ControlMode::kContinuous && same_plant(plant_.params(), controller_.nominal().model().params());
   const int nd = plant_.n_dof();
   q_ = VectorX::Zero(nd);
   qd_ = VectorX::Zero(nd);
@@ -176,11 +178,20 @@ Status ClosedLoop::sample_controller() noexcept {
   return st;
 }
 
+Status ClosedLoop::plant_acceleration(const VectorX& q, const VectorX& qd, const Vector3& tau) noexcept {
+  // The controller was last evaluated at exactly (q, qd): reuse its D and h when they are ours.
+  if (share_dynamics_) {
+    const Data& nominal = controller_.nominal().data();
+    return forward_dynamics_from(plant_, data_, nominal.mass_matrix, nominal.bias_forces, tau);
+  }
+  return forward_dynamics(plant_, data_, q, qd, tau);
+}
+
 Status ClosedLoop::continuous_step() noexcept {
   const double h = sim_.dt;
   ControllerState& s = controller_.state();
   // Stage 1 was evaluated at the end of the previous step (or in reset): out_, ds_[0], tau_held_.
-  Status st = forward_dynamics(plant_, data_, q_, qd_, tau_held_);
+  Status st = plant_acceleration(q_, qd_, tau_held_);
   if (st != Status::kOk) return st;
   const Vector3 first_stage_acceleration = data_.acceleration.head<kNumRigid>();
   if (sim_.integrator == Integrator::kSemiImplicitEuler) {
@@ -201,7 +212,7 @@ Status ClosedLoop::continuous_step() noexcept {
       if (st != Status::kOk) return st;
       st = check_torque(stage_out_.tau);
       if (st != Status::kOk) return st;
-      st = forward_dynamics(plant_, data_, q_stage_, qd_stage_, saturate(stage_out_.tau));
+      st = plant_acceleration(q_stage_, qd_stage_, saturate(stage_out_.tau));
       if (st != Status::kOk) return st;
       kq_[i] = qd_stage_;
       kqd_[i] = data_.acceleration;

@@ -164,6 +164,17 @@ void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& 
   assemble(model, data, q, qd, true, true);
 }
 
+namespace {
+Status solve_for_acceleration(Data& data, int nd, const ConstVectorRef& tau) noexcept {
+  if (!cholesky_in_place(data.mass_factor, nd)) return Status::kSingularMassMatrix;
+  data.acceleration = -data.bias_forces;
+  data.acceleration.head<kNumRigid>() += tau;
+  forward_substitute(data.mass_factor, nd, data.acceleration);
+  backward_substitute(data.mass_factor, nd, data.acceleration);
+  return data.acceleration.allFinite() ? Status::kOk : Status::kNonFiniteState;
+}
+}  // namespace
+
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                         const ConstVectorRef& qd, const ConstVectorRef& tau) noexcept {
   const int nd = model.n_dof();
@@ -171,12 +182,20 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
   if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) return Status::kNonFiniteInput;
   mass_matrix_and_bias(model, data, q, qd);
   data.mass_factor = data.mass_matrix;
-  if (!cholesky_in_place(data.mass_factor, nd)) return Status::kSingularMassMatrix;
-  data.acceleration = -data.bias_forces;
-  data.acceleration.head<kNumRigid>() += tau;
-  forward_substitute(data.mass_factor, nd, data.acceleration);
-  backward_substitute(data.mass_factor, nd, data.acceleration);
-  return data.acceleration.allFinite() ? Status::kOk : Status::kNonFiniteState;
+  return solve_for_acceleration(data, nd, tau);
+}
+
+Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
+                             const ConstVectorRef& tau) noexcept {
+  const int nd = model.n_dof();
+  if (mass_matrix.rows() != nd || mass_matrix.cols() != nd || bias_forces.size() != nd || tau.size() != kNumRigid) {
+    return Status::kBadSize;
+  }
+  if (!all_finite(tau)) return Status::kNonFiniteInput;
+  data.mass_matrix = mass_matrix;
+  data.bias_forces = bias_forces;
+  data.mass_factor = mass_matrix;
+  return solve_for_acceleration(data, nd, tau);
 }
 
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,

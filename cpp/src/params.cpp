@@ -38,6 +38,17 @@ std::string describe(const char* field, double value, const char* requirement) {
 }
 }  // namespace
 
+bool same_plant(const PlantParams& a, const PlantParams& b) noexcept {
+  if (a.m0 != b.m0 || a.l0 != b.l0 || a.J0 != b.J0 || a.m1 != b.m1 || a.l1 != b.l1 || a.a1 != b.a1 || a.J1 != b.J1 ||
+      a.l2 != b.l2 || a.rho != b.rho || a.EI != b.EI || a.n_modes != b.n_modes || a.shapes != b.shapes) {
+    return false;
+  }
+  for (int i = 0; i < a.n_modes && i < kMaxModes; ++i) {
+    if (a.damping_ratio[static_cast<std::size_t>(i)] != b.damping_ratio[static_cast<std::size_t>(i)]) return false;
+  }
+  return true;
+}
+
 std::string validation_error(const PlantParams& p) {
   const struct {
     const char* name;

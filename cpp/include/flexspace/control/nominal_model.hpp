@@ -23,6 +23,8 @@ class NominalModel {
   void evaluate(const ConstVectorRef& q, const ConstVectorRef& qd) noexcept;
   const Matrix3& D0() const noexcept { return D0_; }
   const Vector3& C0() const noexcept { return C0_; }
+  //! The full D(q) and h(q, q') of the nominal parameters at the last evaluate().
+  const Data& data() const noexcept { return data_; }
 
  private:
   NominalModelConfig config_;

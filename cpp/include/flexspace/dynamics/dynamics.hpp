@@ -27,6 +27,12 @@ void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& 
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                         const ConstVectorRef& qd, const ConstVectorRef& tau) noexcept;
 
+//! qdd from a mass matrix and bias already evaluated at (q, qd), e.g. by another Data of a Model
+//! with identical parameters (the closed loop shares the controller's nominal evaluation this way
+//! when the nominal model is the plant). Same results and statuses as forward_dynamics.
+Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
+                             const ConstVectorRef& tau) noexcept;
+
 //! Reduced rigid dynamics D_req th'' + C_req = tau (spec section 2). Writes data.reduced_mass
 //! (3x3) and data.reduced_bias (3). Calls mass_matrix_and_bias.
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,

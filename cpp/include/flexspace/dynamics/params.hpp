@@ -34,6 +34,9 @@ struct PlantParams {
   static PlantParams paper() noexcept { return PlantParams{}; }
 };
 
+//! True when a and b describe the same plant (every field used for n_modes modes equal).
+bool same_plant(const PlantParams& a, const PlantParams& b) noexcept;
+
 //! Empty when `p` is valid; otherwise a message naming the offending field and its value.
 std::string validation_error(const PlantParams& p);
 

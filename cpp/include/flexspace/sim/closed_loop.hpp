@@ -117,6 +117,9 @@ class ClosedLoop {
   Controller controller_;
   SimulationConfig sim_;
   int total_steps_ = 0, steps_ = 0, steps_per_control_ = 1;
+  // Continuous mode with the nominal model equal to the plant: the controller's evaluation of
+  // D and h at a stage is the plant's too, so the plant reuses it instead of assembling again.
+  bool share_dynamics_ = false;
   double t_ = 0.0;
   VectorX q_, qd_;
   Vector3 tau_held_ = Vector3::Zero(), qdd_prev_ = Vector3::Zero(), thd_prev_ = Vector3::Zero();
@@ -131,6 +134,7 @@ class ClosedLoop {
 
   Status sample_controller() noexcept;  // evaluate (continuous) / step (sampled) at t_, sets tau_held_
   Status continuous_step() noexcept;
+  Status plant_acceleration(const VectorX& q, const VectorX& qd, const Vector3& tau) noexcept;
   Status sampled_step() noexcept;
   Status after_step() noexcept;  // guards, next sample, recording
   void record_row() noexcept;
