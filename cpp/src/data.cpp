@@ -9,8 +9,7 @@ Data::Data(const Model& model) : n_dof(model.n_dof()) {
   acceleration = VectorX::Zero(n_dof);
   reduced_mass = MatrixX::Zero(kNumRigid, kNumRigid);
   reduced_bias = VectorX::Zero(kNumRigid);
-  mass_factor = MatrixX::Identity(n_dof, n_dof);
-  flexible_factor = ModalMatrix::Identity(n, n);
+  reduced_factor.setIdentity();
   flexible_solve = RigidToModal::Zero(n, kNumRigid);
   flexible_rhs = ModalVector::Zero(n);
 }

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "flexspace/dynamics/mode_shapes.hpp"
+#include "small_cholesky.hpp"
 
 namespace flexspace {
 
@@ -102,48 +103,6 @@ void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstV
   }
 }
 
-// Cholesky A = L L^T of the leading n x n block in place (L in the lower triangle). For these
-// small, fixed-maximum-size matrices the plain loop is several times faster than Eigen's blocked
-// LLT on dynamic-size storage, and it allocates nothing. Returns false unless A is positive
-// definite.
-template <typename Matrix>
-bool cholesky_in_place(Matrix& A, int n) noexcept {
-  for (int j = 0; j < n; ++j) {
-    double d = A(j, j);
-    for (int k = 0; k < j; ++k) d -= A(j, k) * A(j, k);
-    if (!(d > 0.0)) return false;  // also catches NaN
-    d = std::sqrt(d);
-    A(j, j) = d;
-    const double inv = 1.0 / d;
-    for (int i = j + 1; i < n; ++i) {
-      double s = A(i, j);
-      for (int k = 0; k < j; ++k) s -= A(i, k) * A(j, k);
-      A(i, j) = s * inv;
-    }
-  }
-  return true;
-}
-
-// b <- L^-1 b (forward substitution).
-template <typename Matrix, typename Vector>
-void forward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
-  for (int i = 0; i < n; ++i) {
-    double s = b(i);
-    for (int k = 0; k < i; ++k) s -= L(i, k) * b(k);
-    b(i) = s / L(i, i);
-  }
-}
-
-// b <- L^-T b (back substitution).
-template <typename Matrix, typename Vector>
-void backward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
-  for (int i = n - 1; i >= 0; --i) {
-    double s = b(i);
-    for (int k = i + 1; k < n; ++k) s -= L(k, i) * b(k);
-    b(i) = s / L(i, i);
-  }
-}
-
 bool all_finite(const ConstVectorRef& v) { return v.allFinite(); }
 
 }  // namespace
@@ -165,14 +124,45 @@ void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& 
 }
 
 namespace {
-Status solve_for_acceleration(Data& data, int nd, const ConstVectorRef& tau) noexcept {
-  if (!cholesky_in_place(data.mass_factor, nd)) return Status::kSingularMassMatrix;
-  data.acceleration = -data.bias_forces;
-  data.acceleration.head<kNumRigid>() += tau;
-  forward_substitute(data.mass_factor, nd, data.acceleration);
-  backward_substitute(data.mass_factor, nd, data.acceleration);
-  return data.acceleration.allFinite() ? Status::kOk : Status::kNonFiniteState;
+
+// Block elimination with the flexible coordinates first. D_ff is constant (model-spec section 1:
+// it is the modal block of the effective Gram), so its Cholesky factor L_f is the Model's; per call
+// only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed and factored.
+// Fills data.flexible_solve (Y), data.reduced_mass (D_req) and data.reduced_factor.
+bool schur_complement(const Model& model, Data& data) noexcept {
+  const int n = model.n_modes();
+  const auto& Lf = model.flexible_mass_factor();
+  const auto& D = data.mass_matrix;
+  data.flexible_solve = D.bottomLeftCorner(n, kNumRigid);
+  for (int c = 0; c < kNumRigid; ++c) detail::forward_substitute(Lf, n, data.flexible_solve.col(c));
+  data.reduced_mass = D.topLeftCorner<kNumRigid, kNumRigid>();
+  data.reduced_mass.noalias() -= data.flexible_solve.transpose() * data.flexible_solve;
+  data.reduced_factor = data.reduced_mass;
+  return detail::cholesky_in_place(data.reduced_factor, kNumRigid);
 }
+
+// q'' for D q'' = [tau; 0] - h with D, h in data and schur_complement done.
+Status solve_for_acceleration(const Model& model, Data& data, const ConstVectorRef& tau) noexcept {
+  const int n = model.n_modes();
+  const auto& Lf = model.flexible_mass_factor();
+  auto& a = data.acceleration;
+  // y = L_f^-1 b_f with b_f = -h_f, then the rigid block: D_req a_r = b_r - Y^T y.
+  data.flexible_rhs = -data.bias_forces.tail(n);
+  detail::forward_substitute(Lf, n, data.flexible_rhs);
+  Vector3 ar = tau - data.bias_forces.head<kNumRigid>();
+  ar.noalias() -= data.flexible_solve.transpose() * data.flexible_rhs;
+  detail::forward_substitute(data.reduced_factor, kNumRigid, ar);
+  detail::backward_substitute(data.reduced_factor, kNumRigid, ar);
+  a.head<kNumRigid>() = ar;
+  // Flexible block: D_ff a_f = b_f - D_fr a_r.
+  auto af = a.tail(n);
+  af = -data.bias_forces.tail(n);
+  af.noalias() -= data.mass_matrix.bottomLeftCorner(n, kNumRigid) * ar;
+  detail::forward_substitute(Lf, n, af);
+  detail::backward_substitute(Lf, n, af);
+  return a.allFinite() ? Status::kOk : Status::kNonFiniteState;
+}
+
 }  // namespace
 
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
@@ -181,8 +171,8 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
   if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
   if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) return Status::kNonFiniteInput;
   mass_matrix_and_bias(model, data, q, qd);
-  data.mass_factor = data.mass_matrix;
-  return solve_for_acceleration(data, nd, tau);
+  if (!schur_complement(model, data)) return Status::kSingularMassMatrix;
+  return solve_for_acceleration(model, data, tau);
 }
 
 Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
@@ -194,29 +184,21 @@ Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass
   if (!all_finite(tau)) return Status::kNonFiniteInput;
   data.mass_matrix = mass_matrix;
   data.bias_forces = bias_forces;
-  data.mass_factor = mass_matrix;
-  return solve_for_acceleration(data, nd, tau);
+  if (!schur_complement(model, data)) return Status::kSingularMassMatrix;
+  return solve_for_acceleration(model, data, tau);
 }
 
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                       const ConstVectorRef& qd) noexcept {
   const int n = model.n_modes();
   mass_matrix_and_bias(model, data, q, qd);
-  const auto& D = data.mass_matrix;
-  // Schur complement of D_ff through its Cholesky factor: with Y = L_f^-1 D_fr and
-  // y = L_f^-1 h_f, D_req = D_rr - Y^T Y and C_req = h_r - Y^T y.
-  data.flexible_factor = D.bottomRightCorner(n, n);
-  if (!cholesky_in_place(data.flexible_factor, n)) {
-    data.reduced_mass.setConstant(std::numeric_limits<double>::quiet_NaN());
+  // D_req = D_rr - Y^T Y (Y = L_f^-1 D_fr) and C_req = h_r - Y^T y (y = L_f^-1 h_f).
+  if (!schur_complement(model, data)) {
     data.reduced_bias.setConstant(std::numeric_limits<double>::quiet_NaN());
     return;
   }
-  data.flexible_solve = D.bottomLeftCorner(n, kNumRigid);
-  for (int c = 0; c < kNumRigid; ++c) forward_substitute(data.flexible_factor, n, data.flexible_solve.col(c));
   data.flexible_rhs = data.bias_forces.tail(n);
-  forward_substitute(data.flexible_factor, n, data.flexible_rhs);
-  data.reduced_mass = D.topLeftCorner<kNumRigid, kNumRigid>();
-  data.reduced_mass.noalias() -= data.flexible_solve.transpose() * data.flexible_solve;
+  detail::forward_substitute(model.flexible_mass_factor(), n, data.flexible_rhs);
   data.reduced_bias = data.bias_forces.head<kNumRigid>();
   data.reduced_bias.noalias() -= data.flexible_solve.transpose() * data.flexible_rhs;
 }

@@ -6,6 +6,8 @@
 #include <exception>
 #include <string>
 
+#include <Eigen/Cholesky>
+
 #include <flexspace/control/config_io.hpp>
 #include <flexspace/control/controller.hpp>
 #include <flexspace/dynamics/dynamics.hpp>

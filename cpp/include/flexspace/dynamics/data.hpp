@@ -16,13 +16,12 @@ struct Data {
   MatrixX mass_matrix;      //!< D(q)
   VectorX bias_forces;      //!< h(q, q') = C(q, q') q' + [0; K eta + C_d eta']
   VectorX acceleration;     //!< q'' from forward_dynamics
-  MatrixX reduced_mass;     //!< D_req (3x3 in the top-left block)
+  MatrixX reduced_mass;     //!< D_req = D_rr - D_rf D_ff^-1 D_fr (3x3); forward_dynamics fills it too
   VectorX reduced_bias;     //!< C_req (first 3 entries)
-  MatrixX mass_factor;      //!< lower triangle: L with L L^T = D, from forward_dynamics
 
   // Scratch.
-  ModalMatrix flexible_factor;  //!< lower triangle: L_f with L_f L_f^T = D_ff
-  RigidToModal flexible_solve;  //!< L_f^-1 D_fr
+  Matrix3 reduced_factor;       //!< Cholesky factor of D_req (below the diagonal; 1 / L_jj on it)
+  RigidToModal flexible_solve;  //!< Y = L_f^-1 D_fr (L_f: Model::flexible_mass_factor)
   ModalVector flexible_rhs;     //!< L_f^-1 h_f
 };
 

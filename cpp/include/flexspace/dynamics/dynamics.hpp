@@ -20,8 +20,8 @@ const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef&
 void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
                           const ConstVectorRef& qd) noexcept;
 
-//! qdd solving D qdd = [tau; 0] - h by a Cholesky factorisation (LLT, kept in
-//! data.mass_factor). tau = (tau0, tau1, tau2) [N m]. Writes
+//! qdd solving D qdd = [tau; 0] - h by block Cholesky: the constant modal block's factor is the
+//! Model's, the 3x3 Schur complement D_req (left in data.reduced_mass) is factored per call. tau = (tau0, tau1, tau2) [N m]. Writes
 //! data.acceleration. Returns kNonFiniteInput for NaN/inf input, kSingularMassMatrix if D is not
 //! positive definite.
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,

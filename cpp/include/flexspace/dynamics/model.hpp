@@ -44,6 +44,9 @@ class Model {
   //! g the first moments. Folding the fixed centre of mass into this constant is what makes
   //! D and h closed-form sums over the basis (docs/model.md).
   const ExtendedBasisMatrix& effective_gram() const noexcept { return effective_gram_; }
+  //! Cholesky factor of the flexible block D_ff of the mass matrix, which does not depend on q
+  //! (it is effective_gram()'s modal block): L below the diagonal, 1 / L_jj on it.
+  const ModalMatrix& flexible_mass_factor() const noexcept { return flexible_mass_factor_; }
   //! rho * int beta_k dx.
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
@@ -55,6 +58,7 @@ class Model {
   ModalVector shape_integral_, shape_first_moment_;
   BasisMatrix beam_gram_;
   ExtendedBasisMatrix effective_gram_;
+  ModalMatrix flexible_mass_factor_;
   BasisVector beam_moment_;
 };
 
