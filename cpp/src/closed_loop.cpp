@@ -63,6 +63,16 @@ const SimulationConfig& validated(const SimulationConfig& s) {
   }
   check_positive(s.max_abs_state, "max_abs_state", true);
   check_positive(s.max_abs_torque, "max_abs_torque", true);
+  check_positive(s.max_energy, "max_energy", true);
+  const struct {
+    const char* name;
+    double value;
+  } sensor[] = {{"noise_angle_std", s.noise_angle_std},       {"noise_rate_std", s.noise_rate_std},
+                {"noise_modal_std", s.noise_modal_std},       {"noise_modal_rate_std", s.noise_modal_rate_std},
+                {"quantization_angle", s.quantization_angle}, {"quantization_rate", s.quantization_rate}};
+  for (const auto& f : sensor) {
+    if (!(f.value >= 0.0) || !std::isfinite(f.value)) fail(std::string(f.name) + " = " + num(f.value) + " must be >= 0 and finite");
+  }
   const double n = s.duration / s.dt;
   if (n > 1e9) fail("duration / dt = " + num(n) + " steps is too many (at most 1e9)");
   return s;
@@ -74,6 +84,23 @@ int step_count(const SimulationConfig& s) {
   const double steps = std::abs(n - k) <= 1e-9 * std::max(1.0, n) ? k : std::ceil(n);
   return std::max(1, static_cast<int>(steps));
 }
+
+// splitmix64: a tiny, portable generator, so a seed gives the same noise on every platform.
+inline std::uint64_t next_random(std::uint64_t& state) noexcept {
+  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// Standard normal by Box-Muller from two uniforms in (0, 1].
+inline double standard_normal(std::uint64_t& state) noexcept {
+  const double u1 = (static_cast<double>(next_random(state) >> 11) + 1.0) * 0x1.0p-53;
+  const double u2 = static_cast<double>(next_random(state) >> 11) * 0x1.0p-53;
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
+inline double quantize(double x, double step) noexcept { return step > 0.0 ? step * std::round(x / step) : x; }
 
 // a = b + c * d over the controller state.
 inline void axpy(ControllerState& a, const ControllerState& b, double c, const ControllerState& d) noexcept {
@@ -89,10 +116,14 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
   total_steps_ = step_count(sim_);
   steps_per_control_ =
       sim_.mode == ControlMode::kSampled ? static_cast<int>(std::round(sim_.control_period / sim_.dt)) : 1;
-  share_dynamics_ =
-      sim_.mode == ControlMode::kContinuous && same_plant(plant_.params(), controller_.nominal().model().params());
+  sensor_model_ = sim_.noise_angle_std > 0.0 || sim_.noise_rate_std > 0.0 || sim_.noise_modal_std > 0.0 ||
+                  sim_.noise_modal_rate_std > 0.0 || sim_.quantization_angle > 0.0 || sim_.quantization_rate > 0.0;
+  // With a sensor model the controller evaluates at the measured state, not the plant's.
+  share_dynamics_ = !sensor_model_ && sim_.mode == ControlMode::kContinuous &&
+                    same_plant(plant_.params(), controller_.nominal().model().params());
   const int nd = plant_.n_dof();
   q_ = VectorX::Zero(nd);
+  noise_q_ = noise_qd_ = measured_q_ = measured_qd_ = VectorX::Zero(nd);
   qd_ = VectorX::Zero(nd);
   q_stage_ = VectorX::Zero(nd);
   qd_stage_ = VectorX::Zero(nd);
@@ -128,6 +159,8 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
   qdd_prev_.setZero();
   thd_prev_ = qd0.head<kNumRigid>();
   tau_held_.setZero();
+  rng_state_ = sim_.noise_seed;
+  draw_sensor_noise();
   s_stage_ = controller_.initial_state();
   for (int i = 0; i < 4; ++i) ds_[i] = controller_.initial_state();
 
@@ -159,18 +192,18 @@ Status ClosedLoop::sample_controller() noexcept {
   Status st;
   if (sim_.mode == ControlMode::kContinuous) {
     if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
-      qdd_prev_ = steps_ == 0 ? Vector3::Zero() : Vector3((qd_.head<kNumRigid>() - thd_prev_) / sim_.dt);
-      thd_prev_ = qd_.head<kNumRigid>();
+      qdd_prev_ = steps_ == 0 ? Vector3::Zero() : Vector3((measured_qd(qd_).head<kNumRigid>() - thd_prev_) / sim_.dt);
+      thd_prev_ = measured_qd(qd_).head<kNumRigid>();
     }
-    st = controller_.evaluate(t_, q_, qd_, qdd_prev_, controller_.state(), out_, ds_[0]);
+    st = controller_.evaluate(t_, measured_q(q_), measured_qd(qd_), qdd_prev_, controller_.state(), out_, ds_[0]);
   } else {
     if (steps_ % steps_per_control_ != 0) return Status::kOk;  // torque held
     Vector3 estimate = qdd_prev_;
     if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
-      estimate = steps_ == 0 ? Vector3::Zero() : Vector3((qd_.head<kNumRigid>() - thd_prev_) / sim_.control_period);
-      thd_prev_ = qd_.head<kNumRigid>();
+      estimate = steps_ == 0 ? Vector3::Zero() : Vector3((measured_qd(qd_).head<kNumRigid>() - thd_prev_) / sim_.control_period);
+      thd_prev_ = measured_qd(qd_).head<kNumRigid>();
     }
-    st = controller_.step(t_, q_, qd_, estimate, sim_.control_period, out_);
+    st = controller_.step(t_, measured_q(q_), measured_qd(qd_), estimate, sim_.control_period, out_);
   }
   if (st != Status::kOk) return st;
   st = check_torque(out_.tau);
@@ -185,6 +218,33 @@ Status ClosedLoop::plant_acceleration(const VectorX& q, const VectorX& qd, const
     return forward_dynamics_from(plant_, data_, nominal.mass_matrix, nominal.bias_forces, tau);
   }
   return forward_dynamics(plant_, data_, q, qd, tau);
+}
+
+void ClosedLoop::draw_sensor_noise() noexcept {
+  if (!sensor_model_) return;
+  const int n = plant_.n_modes();
+  for (int i = 0; i < kNumRigid; ++i) {
+    noise_q_(i) = sim_.noise_angle_std * standard_normal(rng_state_);
+    noise_qd_(i) = sim_.noise_rate_std * standard_normal(rng_state_);
+  }
+  for (int i = 0; i < n; ++i) {
+    noise_q_(kNumRigid + i) = sim_.noise_modal_std * standard_normal(rng_state_);
+    noise_qd_(kNumRigid + i) = sim_.noise_modal_rate_std * standard_normal(rng_state_);
+  }
+}
+
+const VectorX& ClosedLoop::measured_q(const VectorX& q) noexcept {
+  if (!sensor_model_) return q;
+  measured_q_ = q + noise_q_;
+  for (int i = 0; i < kNumRigid; ++i) measured_q_(i) = quantize(measured_q_(i), sim_.quantization_angle);
+  return measured_q_;
+}
+
+const VectorX& ClosedLoop::measured_qd(const VectorX& qd) noexcept {
+  if (!sensor_model_) return qd;
+  measured_qd_ = qd + noise_qd_;
+  for (int i = 0; i < kNumRigid; ++i) measured_qd_(i) = quantize(measured_qd_(i), sim_.quantization_rate);
+  return measured_qd_;
 }
 
 Status ClosedLoop::continuous_step() noexcept {
@@ -208,7 +268,8 @@ Status ClosedLoop::continuous_step() noexcept {
       q_stage_ = q_ + c[i - 1] * kq_[i - 1];
       qd_stage_ = qd_ + c[i - 1] * kqd_[i - 1];
       axpy(s_stage_, s, c[i - 1], ds_[i - 1]);
-      st = controller_.evaluate(t_ + c[i - 1], q_stage_, qd_stage_, qdd_prev_, s_stage_, stage_out_, ds_[i]);
+      st = controller_.evaluate(t_ + c[i - 1], measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_, s_stage_,
+                                stage_out_, ds_[i]);
       if (st != Status::kOk) return st;
       st = check_torque(stage_out_.tau);
       if (st != Status::kOk) return st;
@@ -253,6 +314,10 @@ Status ClosedLoop::after_step() noexcept {
   Status st = Status::kOk;
   const double limit = sim_.max_abs_state;
   if (q_.cwiseAbs().maxCoeff() > limit || qd_.cwiseAbs().maxCoeff() > limit) st = Status::kDiverged;
+  if (st == Status::kOk && std::isfinite(sim_.max_energy) && total_energy(plant_, data_, q_, qd_) > sim_.max_energy) {
+    st = Status::kDiverged;
+  }
+  draw_sensor_noise();
   const Status sample = sample_controller();  // outputs for this row = next step's first stage
   if (st == Status::kOk) st = sample;
   if (st != Status::kOk || steps_ % sim_.record_every == 0 || steps_ == total_steps_) record_row();

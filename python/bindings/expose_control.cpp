@@ -516,7 +516,15 @@ void expose_control(py::module_& m) {
           },
           "[N m] per-axis limit (inf = none).")
       .def_readwrite("max_abs_state", &SimulationConfig::max_abs_state)
-      .def_readwrite("max_abs_torque", &SimulationConfig::max_abs_torque);
+      .def_readwrite("max_abs_torque", &SimulationConfig::max_abs_torque)
+      .def_readwrite("max_energy", &SimulationConfig::max_energy)
+      .def_readwrite("noise_angle_std", &SimulationConfig::noise_angle_std)
+      .def_readwrite("noise_rate_std", &SimulationConfig::noise_rate_std)
+      .def_readwrite("noise_modal_std", &SimulationConfig::noise_modal_std)
+      .def_readwrite("noise_modal_rate_std", &SimulationConfig::noise_modal_rate_std)
+      .def_readwrite("quantization_angle", &SimulationConfig::quantization_angle)
+      .def_readwrite("quantization_rate", &SimulationConfig::quantization_rate)
+      .def_readwrite("noise_seed", &SimulationConfig::noise_seed);
 
   py::class_<ClosedLoop>(m, "ClosedLoop", "Plant + controller stepped together (continuous or sampled-data).")
       .def(py::init<const PlantParams&, const ControllerConfig&, const SimulationConfig&>(), py::arg("plant_params"),

@@ -214,6 +214,17 @@ def core_simulation_config(scenario: Scenario):
     c.torque_saturation = np.array(s.torque_saturation)
     c.max_abs_state = s.max_abs_state
     c.max_abs_torque = s.max_abs_torque if math.isfinite(s.max_abs_torque) else float("inf")
+    c.max_energy = s.max_energy
+    for k in (
+        "noise_angle_std",
+        "noise_rate_std",
+        "noise_modal_std",
+        "noise_modal_rate_std",
+        "quantization_angle",
+        "quantization_rate",
+    ):
+        setattr(c, k, getattr(s, k))
+    c.noise_seed = s.noise_seed
     return c
 
 

@@ -161,6 +161,15 @@ class SimulationSettings:
     torque_saturation: tuple[float, ...] = (math.inf, math.inf, math.inf)
     max_abs_state: float = 1e6
     max_abs_torque: float = math.inf
+    max_energy: float = math.inf  # [J] divergence guard on the plant's T + U
+    # Sensor model (off by default): noise std per measured group and encoder resolution.
+    noise_angle_std: float = 0.0  # [rad]
+    noise_rate_std: float = 0.0  # [rad/s]
+    noise_modal_std: float = 0.0  # [m]
+    noise_modal_rate_std: float = 0.0  # [m/s]
+    quantization_angle: float = 0.0  # [rad]
+    quantization_rate: float = 0.0  # [rad/s]
+    noise_seed: int = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -389,7 +398,26 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
         torque_saturation=_vector(w, "torque_saturation", sat, positive=True, allow_inf=True),
         max_abs_state=_number(w, "max_abs_state", t.get("max_abs_state", d.max_abs_state), positive=True),
         max_abs_torque=_number(w, "max_abs_torque", t.get("max_abs_torque", math.inf), positive=True, allow_inf=True),
+        max_energy=_number(w, "max_energy", t.get("max_energy", math.inf), positive=True, allow_inf=True),
+        **{
+            k: _number(w, k, t.get(k, 0.0), nonneg=True)
+            for k in (
+                "noise_angle_std",
+                "noise_rate_std",
+                "noise_modal_std",
+                "noise_modal_rate_std",
+                "quantization_angle",
+                "quantization_rate",
+            )
+        },
+        noise_seed=_seed(w, t.get("noise_seed", 1)),
     )
+
+
+def _seed(where: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**63:
+        raise ConfigError(f"[{where}].noise_seed = {value!r} must be an integer from 0 to 2**63 - 1")
+    return value
 
 
 def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:

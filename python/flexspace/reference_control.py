@@ -190,6 +190,9 @@ def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", s
     from .build import initial_state
 
     sim = scenario.simulation
+    sensor = ("noise_angle_std", "noise_rate_std", "noise_modal_std", "noise_modal_rate_std", "quantization_angle", "quantization_rate")
+    if any(getattr(sim, k) > 0 for k in sensor) or math.isfinite(sim.max_energy):
+        raise ValueError("the NumPy reference has no sensor model and no energy guard: switch them off to compare")
     plant = _make(backend, scenario.plant)
     ctrl = ReferenceController(spec, backend)
     q, qd = initial_state(scenario)

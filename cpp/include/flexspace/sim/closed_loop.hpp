@@ -34,6 +34,7 @@
 // status without doing anything until reset().
 #pragma once
 
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -63,6 +64,17 @@ struct SimulationConfig {
   // Divergence guards: the run stops with Status::kDiverged when exceeded.
   double max_abs_state = 1e6;                                        //!< any |q_i|, |q'_i|
   double max_abs_torque = std::numeric_limits<double>::infinity();  //!< any commanded |tau_i|
+  double max_energy = std::numeric_limits<double>::infinity();      //!< [J] T + U of the plant
+  // Sensor model, off by default: the controller sees round((x + w) / step) * step for each
+  // measured coordinate x, w ~ N(0, std^2) drawn once per plant step (held over the RK4 stages)
+  // from a seeded generator, so a noisy run is still reproducible bit for bit.
+  double noise_angle_std = 0.0;       //!< [rad] on th
+  double noise_rate_std = 0.0;        //!< [rad/s] on th'
+  double noise_modal_std = 0.0;       //!< [m] on eta
+  double noise_modal_rate_std = 0.0;  //!< [m/s] on eta'
+  double quantization_angle = 0.0;    //!< [rad] encoder resolution on th (0 = none)
+  double quantization_rate = 0.0;     //!< [rad/s] resolution on th' (0 = none)
+  std::uint64_t noise_seed = 1;
 };
 
 //! One recorded sample per row; arrays are row-major with the widths noted. The vectors are sized
@@ -120,6 +132,9 @@ class ClosedLoop {
   // Continuous mode with the nominal model equal to the plant: the controller's evaluation of
   // D and h at a stage is the plant's too, so the plant reuses it instead of assembling again.
   bool share_dynamics_ = false;
+  bool sensor_model_ = false;
+  std::uint64_t rng_state_ = 0;
+  VectorX noise_q_, noise_qd_, measured_q_, measured_qd_;
   double t_ = 0.0;
   VectorX q_, qd_;
   Vector3 tau_held_ = Vector3::Zero(), qdd_prev_ = Vector3::Zero(), thd_prev_ = Vector3::Zero();
@@ -135,6 +150,10 @@ class ClosedLoop {
   Status sample_controller() noexcept;  // evaluate (continuous) / step (sampled) at t_, sets tau_held_
   Status continuous_step() noexcept;
   Status plant_acceleration(const VectorX& q, const VectorX& qd, const Vector3& tau) noexcept;
+  // The sensor model: what the controller is given in place of the true (q, qd).
+  const VectorX& measured_q(const VectorX& q) noexcept;
+  const VectorX& measured_qd(const VectorX& qd) noexcept;
+  void draw_sensor_noise() noexcept;
   Status sampled_step() noexcept;
   Status after_step() noexcept;  // guards, next sample, recording
   void record_row() noexcept;
