@@ -17,8 +17,7 @@ import statistics
 import time
 
 import numpy as np
-
-from flexspace import Plant, _core, build, reference_control
+from flexspace import Plant, _core, reference_control, specs
 from flexspace.cli import bundled_scenario
 from flexspace.config import load_scenario
 from flexspace.simulation import run
@@ -43,9 +42,9 @@ def main() -> None:
     results: dict[str, float] = {}
 
     scenario = load_scenario(bundled_scenario("paper"))
-    spec = build.controller_spec(scenario)
-    ctrl = _core.Controller(build.core_controller_config(spec), 2)
-    q0, qd0 = build.initial_state(scenario)
+    spec = specs.controller_spec(scenario)
+    ctrl = _core.Controller(specs.core_controller_config(spec), 2)
+    q0, qd0 = specs.initial_state(scenario)
     tau_out = np.zeros(3)
     acc = np.zeros(3)
     results["controller.step_into (hybrid + RBF), us/call"] = 1e6 * per_call(
@@ -56,13 +55,13 @@ def main() -> None:
     results["plant.step (RK4, in place), us/call"] = 1e6 * per_call(lambda: plant.step(q, qd, tau, 1e-6), 20000)
     results["plant.forward_dynamics, us/call"] = 1e6 * per_call(lambda: plant.forward_dynamics(q0, qd0, tau), 20000)
 
-    loop = _core.ClosedLoop(scenario.plant.to_cpp(), build.core_controller_config(spec), build.core_simulation_config(scenario))
+    loop = _core.ClosedLoop(scenario.plant.to_cpp(), specs.core_controller_config(spec), specs.core_simulation_config(scenario))
     results["ClosedLoop.run, paper scenario 8 s at 1 kHz (hybrid + RBF), ms"] = 1e3 * per_call(lambda: loop.run(q0, qd0), 5)
     results["simulation.run incl. LQR/Lyapunov design, ms"] = 1e3 * per_call(lambda: run(scenario, "hybrid"), 3)
 
     horizon = 1.0 if args.quick else scenario.simulation.duration
     short = dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=horizon))
-    short_loop = _core.ClosedLoop(short.plant.to_cpp(), build.core_controller_config(spec), build.core_simulation_config(short))
+    short_loop = _core.ClosedLoop(short.plant.to_cpp(), specs.core_controller_config(spec), specs.core_simulation_config(short))
     cpp_s = per_call(lambda: short_loop.run(q0, qd0), 5)
     t0 = time.perf_counter()
     reference_control.simulate(short, spec, backend="numpy")

@@ -301,7 +301,7 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
               *e_weights = nullptr, *e_kf = nullptr, *e_indices = nullptr, *e_damping = nullptr;
 
   using Handler = std::function<void(const Entry&)>;
-  const auto positive_param = [&](double PlantParams::*field) {
+  const auto plant_param = [&](double PlantParams::*field) {
     return [&rd, &p, field](const Entry& e) { p.*field = rd.scalar(e); };
   };
   const std::map<std::string, Handler> handlers = {
@@ -313,16 +313,16 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
            rd.fail(e, "unsupported format '" + v + "' (this reader understands '" + kControllerConfigFormat + "')");
          }
        }},
-      {"nominal.m0", positive_param(&PlantParams::m0)},
-      {"nominal.l0", positive_param(&PlantParams::l0)},
-      {"nominal.J0", positive_param(&PlantParams::J0)},
-      {"nominal.m1", positive_param(&PlantParams::m1)},
-      {"nominal.l1", positive_param(&PlantParams::l1)},
-      {"nominal.a1", positive_param(&PlantParams::a1)},
-      {"nominal.J1", positive_param(&PlantParams::J1)},
-      {"nominal.l2", positive_param(&PlantParams::l2)},
-      {"nominal.rho", positive_param(&PlantParams::rho)},
-      {"nominal.EI", positive_param(&PlantParams::EI)},
+      {"nominal.m0", plant_param(&PlantParams::m0)},
+      {"nominal.l0", plant_param(&PlantParams::l0)},
+      {"nominal.J0", plant_param(&PlantParams::J0)},
+      {"nominal.m1", plant_param(&PlantParams::m1)},
+      {"nominal.l1", plant_param(&PlantParams::l1)},
+      {"nominal.a1", plant_param(&PlantParams::a1)},
+      {"nominal.J1", plant_param(&PlantParams::J1)},
+      {"nominal.l2", plant_param(&PlantParams::l2)},
+      {"nominal.rho", plant_param(&PlantParams::rho)},
+      {"nominal.EI", plant_param(&PlantParams::EI)},
       {"nominal.n_modes",
        [&](const Entry& e) {
          p.n_modes = rd.integer(e);

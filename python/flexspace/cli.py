@@ -220,8 +220,8 @@ def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
     """The scenario's dt, shrunk (by halving) until omega_max dt <= courant for the stiffest
     free flexible mode at the initial configuration: RK4 needs it for accuracy long before its
     stability limit (omega dt < 2.8)."""
-    from .build import initial_state
     from .plant import Plant
+    from .specs import initial_state
 
     omega = float(np.max(Plant(scenario.plant).natural_frequencies(initial_state(scenario)[0], "free")))
     dt = scenario.simulation.dt
@@ -232,7 +232,7 @@ def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
 
 def _with_modes(scenario: Scenario, n: int) -> Scenario:
     """The same scenario with n assumed modes (initial modal state zero, dt fitted to the
-    stiffer modes, the LQR redesigned by build.hybrid_design for the larger z)."""
+    stiffer modes, the LQR redesigned by specs.hybrid_design for the larger z)."""
     plant = scenario.plant.replace(n_modes=n, damping_ratio=())
     initial = dataclasses.replace(scenario.initial, eta=(0.0,) * n, eta_rate=(0.0,) * n)
     if isinstance(scenario.lqr.q, tuple):

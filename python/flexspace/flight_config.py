@@ -10,12 +10,12 @@ exactly the numbers Python designed.
 
 Typical use::
 
-    from flexspace import build, config
+    from flexspace import specs, config
     from flexspace.flight_config import write_controller_config
 
     scenario = config.load_scenario("scenario.toml")
-    spec = build.controller_spec(scenario)
-    write_controller_config(build.core_controller_config(spec), "controller.cfg",
+    spec = specs.controller_spec(scenario)
+    write_controller_config(specs.core_controller_config(spec), "controller.cfg",
                             trajectory=spec.trajectory)
 """
 
@@ -163,7 +163,7 @@ def _trajectory_from_core(traj: Any) -> str:
     raise ValueError(
         f"cannot read the parameters of this {kind!r} trajectory from the core object; pass its "
         "specification too: write_controller_config(config, path, trajectory=spec) with a "
-        "flexspace.config.TrajectoryConfig (e.g. build.controller_spec(scenario).trajectory)"
+        "flexspace.config.TrajectoryConfig (e.g. specs.controller_spec(scenario).trajectory)"
     )
 
 

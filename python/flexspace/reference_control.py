@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from .build import ControllerSpec
 from .config import Scenario, TrajectoryConfig
 from .params import PlantParams
+from .specs import ControllerSpec
 
 # ---------------------------------------------------------------------------------------------
 # Trajectories
@@ -187,7 +187,7 @@ class ReferenceController:
 
 def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", steps: int | None = None) -> dict:
     """Run the closed loop in NumPy (continuous or sampled mode), same record as the C++ run."""
-    from .build import initial_state
+    from .specs import initial_state
 
     sim = scenario.simulation
     sensor = ("noise_angle_std", "noise_rate_std", "noise_modal_std", "noise_modal_rate_std", "quantization_angle", "quantization_rate")

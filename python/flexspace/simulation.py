@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .build import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .config import Scenario
+from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
 SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 

@@ -28,8 +28,8 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
 from . import _core
-from .build import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .config import SCHEMES, ConfigError, Scenario, load_scenario, scenario_from_mapping
+from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "grid")
 METRICS = ("tracking_error_after", "deflection_late", "peak_torque", "energy_used", "diverged")

@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-
 from flexspace.cli import main
 from flexspace.simulation import load_result
 

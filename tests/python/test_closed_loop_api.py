@@ -8,7 +8,6 @@ import threading
 import numpy as np
 import pytest
 import scipy.linalg
-
 from flexspace import _core
 
 Q0 = np.array([0.1, 1.5, -0.5, 0.0, 0.0])

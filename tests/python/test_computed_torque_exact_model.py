@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from flexspace import _core
 
 Q0 = np.array([0.1, 1.5, -0.5, 0.0, 0.0])

@@ -3,7 +3,6 @@ defining equations, and their failure modes."""
 
 import numpy as np
 import pytest
-
 from flexspace import Plant
 from flexspace.design import error_state_matrices, hybrid_lqr, lyapunov_matrix, tracking_error_matrix
 

@@ -46,11 +46,11 @@ def _check(path: Path) -> subprocess.CompletedProcess[str]:
 
 
 def _paper_config(scheme: str = "hybrid"):
-    from flexspace import build, config
+    from flexspace import config, specs
 
     scenario = config.Scenario().with_scheme(scheme)
-    spec = build.controller_spec(scenario)
-    return build.core_controller_config(spec), spec
+    spec = specs.controller_spec(scenario)
+    return specs.core_controller_config(spec), spec
 
 
 def _tau_at_initial_state(cfg) -> np.ndarray:
@@ -147,12 +147,12 @@ def test_cpp_loads_python_file_and_computes_the_same_torque(tmp_path, scheme):
     ],
 )
 def test_every_trajectory_kind_reaches_cpp(tmp_path, kind, spec):
-    from flexspace import build, config
+    from flexspace import config, specs
     from flexspace.flight_config import write_controller_config
 
     tc = config.TrajectoryConfig(kind=kind, **spec)
     cfg, _ = _paper_config("computed_torque")
-    cfg.trajectory = build.core_trajectory(tc)
+    cfg.trajectory = specs.core_trajectory(tc)
     path = write_controller_config(cfg, tmp_path / f"{kind}.cfg", trajectory=tc)
     result = _check(path)
     assert result.returncode == 0, result.stderr
@@ -176,12 +176,16 @@ def test_cpp_reports_line_and_key_of_a_bad_file(tmp_path):
 
 @needs_tool
 def test_shipped_example_matches_the_python_design(tmp_path):
-    """examples/hybrid_rbf_n2.cfg is the paper scenario's design: regenerating it gives the same tau."""
+    """examples/hybrid_rbf_n2.cfg is the paper scenario's design (scenarios/paper.toml):
+    regenerating it gives the same controller."""
+    from flexspace import config, specs
     from flexspace.flight_config import write_controller_config
 
     shipped = _check(ROOT / "examples" / "hybrid_rbf_n2.cfg")
     assert shipped.returncode == 0, shipped.stderr
-    cfg, _ = _paper_config()
-    fresh = _check(write_controller_config(cfg, tmp_path / "fresh.cfg"))
+    spec = specs.controller_spec(config.load_scenario(ROOT / "python" / "flexspace" / "scenarios" / "paper.toml"))
+    fresh = _check(write_controller_config(specs.core_controller_config(spec), tmp_path / "fresh.cfg"))
     assert fresh.returncode == 0, fresh.stderr
+    summary = re.compile(r"^ok (.*) tau0=")
+    assert summary.match(shipped.stdout).group(1) == summary.match(fresh.stdout).group(1)
     np.testing.assert_allclose(_parse_tau(shipped.stdout), _parse_tau(fresh.stdout), rtol=1e-9, atol=1e-12)

@@ -5,12 +5,11 @@ interpreter or returns NaN silently."""
 import math
 
 import numpy as np
+from flexspace import Plant, PlantParams
+from flexspace.config import ConfigError, scenario_from_mapping
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-
-from flexspace import Plant, PlantParams
-from flexspace.config import ConfigError, scenario_from_mapping
 
 PLANT = Plant()
 FIELDS = ["m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI", "n_modes", "shapes", "damping_ratio"]

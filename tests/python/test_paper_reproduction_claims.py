@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from flexspace.cli import bundled_scenario
 from flexspace.config import load_scenario
 from flexspace.simulation import run

@@ -2,9 +2,8 @@
 
 import numpy as np
 import pytest
-from PIL import Image
-
 from flexspace import plotting
+from PIL import Image
 
 
 @pytest.fixture

@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
-
 from flexspace import _core
 
 N_MODES = 2
@@ -138,7 +137,7 @@ def test_lyapunov_function_non_increasing_and_error_converges():
     assert dV.max() <= 1e-10 * V[0]
     # energy balance V(T) - V(0) = -int 1/2 x^T Q x dt (trapezoid rule error O(dt^2));
     # measured |balance| = 3.5e-7 V(0)
-    trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy < 2 has only trapz
+    trapezoid = getattr(np, "trapezoid", None) or np.trapz  # noqa: NPY201 (numpy < 2 has only trapz)
     balance = V[-1] - V[0] + trapezoid(dissipation, dx=dt)
     assert abs(balance) < 1e-5 * V[0]
     # the tracking error goes to zero (Barbalat): measured |x(12 s)| / |x(0)| = 5.5e-3, and

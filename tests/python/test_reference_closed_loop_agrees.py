@@ -8,8 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from flexspace import build, reference_control
+from flexspace import reference_control, specs
 from flexspace.cli import bundled_scenario
 from flexspace.config import load_scenario
 from flexspace.simulation import run
@@ -21,7 +20,7 @@ def test_numpy_reference_matches_cpp(scheme, mode):
     s = load_scenario(bundled_scenario("paper")).with_scheme(scheme)
     s = dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, duration=0.2, mode=mode))
     cpp = run(s)
-    ref = reference_control.simulate(s, build.controller_spec(s), backend="numpy")
+    ref = reference_control.simulate(s, specs.controller_spec(s), backend="numpy")
     assert ref["status"] == "" and cpp.ok
     n = ref["t"].shape[0]
     assert cpp["t"].shape[0] >= n
@@ -37,7 +36,7 @@ def test_numpy_reference_matches_cpp_with_weight_bounds(bound):
     rbf = dataclasses.replace(s.rbf, bound=bound, max_weight_norm=5.0, sigma=0.05)
     s = dataclasses.replace(s, rbf=rbf, simulation=dataclasses.replace(s.simulation, duration=0.2))
     cpp = run(s)
-    ref = reference_control.simulate(s, build.controller_spec(s), backend="numpy")
+    ref = reference_control.simulate(s, specs.controller_spec(s), backend="numpy")
     n = ref["t"].shape[0]
     if bound == "projection":
         assert np.max(cpp["weight_norm"]) <= 5.0 + 1e-12 and np.max(cpp["weight_norm"]) > 4.0  # the bound is active

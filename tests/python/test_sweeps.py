@@ -9,7 +9,6 @@ import time
 
 import numpy as np
 import pytest
-
 from flexspace import sweep as sw
 from flexspace.config import ConfigError
 
