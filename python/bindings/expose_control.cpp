@@ -277,6 +277,44 @@ void expose_control(py::module_& m) {
           },
           py::arg("t"), "(position, velocity, acceleration), each (len(t), 3), at the times t.")
       .def_property_readonly("kind", [](const DesiredTrajectory& d) { return std::string(d.kind_name()); })
+      .def_property_readonly("sinusoid_spec",
+                             [](const DesiredTrajectory& d) {
+                               const SinusoidSpec& s = d.sinusoid_spec();
+                               py::dict out;
+                               out["offset"] = Eigen::Vector3d(s.offset);
+                               out["amplitude"] = Eigen::Vector3d(s.amplitude);
+                               out["angular_frequency"] = Eigen::Vector3d(s.angular_frequency);
+                               out["phase"] = Eigen::Vector3d(s.phase);
+                               return out;
+                             })
+      .def_property_readonly("constant_position",
+                             [](const DesiredTrajectory& d) { return Eigen::Vector3d(d.constant_position()); })
+      .def_property_readonly("quintic_spec",
+                             [](const DesiredTrajectory& d) {
+                               const QuinticSpec& s = d.quintic_spec();
+                               py::dict out;
+                               out["start"] = Eigen::Vector3d(s.start);
+                               out["goal"] = Eigen::Vector3d(s.goal);
+                               out["t_start"] = s.t_start;
+                               out["duration"] = s.duration;
+                               return out;
+                             })
+      .def_property_readonly("table_spec", [](const DesiredTrajectory& d) {
+        const TableSpec& s = d.table_spec();
+        const auto rows = static_cast<Eigen::Index>(s.time.size());
+        RowMatrix P(rows, 3), V(rows, 3), A(rows, 3);
+        for (Eigen::Index k = 0; k < rows; ++k) {
+          P.row(k) = s.position[static_cast<std::size_t>(k)].transpose();
+          V.row(k) = s.velocity[static_cast<std::size_t>(k)].transpose();
+          A.row(k) = s.acceleration[static_cast<std::size_t>(k)].transpose();
+        }
+        py::dict out;
+        out["time"] = Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(s.time.data(), rows));
+        out["position"] = P;
+        out["velocity"] = V;
+        out["acceleration"] = A;
+        return out;
+      })
       .def("__repr__", [](const DesiredTrajectory& d) { return std::string("DesiredTrajectory(kind='") + d.kind_name() + "')"; });
 
   // ---- nominal model

@@ -87,15 +87,15 @@ def test_text_has_every_key_and_round_trips_floats():
     np.testing.assert_array_equal(values, np.asarray(cfg.hybrid.K_F).ravel())
 
 
-def test_unreadable_trajectory_needs_a_spec(tmp_path):
+def test_any_trajectory_kind_is_written_from_the_core_object(tmp_path):
+    # The binding exposes every kind's specification, so the writer needs no extra argument.
     from flexspace.flight_config import write_controller_config
 
     cfg, _ = _paper_config()
     cfg.trajectory = _core.DesiredTrajectory.quintic(np.zeros(3), np.ones(3), 0.5, 2.0)
-    if hasattr(cfg.trajectory, "quintic_spec"):
-        pytest.skip("the binding exposes the trajectory's spec: nothing to refuse")
-    with pytest.raises(ValueError, match="pass its specification"):
-        write_controller_config(cfg, tmp_path / "x.cfg")
+    write_controller_config(cfg, tmp_path / "x.cfg")
+    text = (tmp_path / "x.cfg").read_text()
+    assert "quintic" in text
 
 
 # --------------------------------------------------------------------------------------------
