@@ -8,28 +8,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "format.hpp"
+
 namespace flexspace {
 
 namespace {
 
-// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
-std::string num(double v) {
-  std::string s;
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::ostringstream os;
-    os.precision(digits);
-    os << v;
-    s = os.str();
-    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
-  }
-  return s;
-}
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("SimulationConfig." + msg); }
 
 void check_positive(double v, const char* field, bool allow_inf) {
   if (!(v > 0.0) || (!allow_inf && !std::isfinite(v))) {
-    fail(std::string(field) + " = " + num(v) + (allow_inf ? " must be positive" : " must be positive and finite"));
+    fail(std::string(field) + " = " + detail::format_number(v) + (allow_inf ? " must be positive" : " must be positive and finite"));
   }
 }
 
@@ -51,13 +41,13 @@ const SimulationConfig& validated(const SimulationConfig& s) {
     const double r = s.control_period / s.dt;
     const double k = std::round(r);
     if (k < 1.0 || std::abs(r - k) > 1e-9 * std::max(1.0, r) || k > INT_MAX) {
-      fail("control_period = " + num(s.control_period) + " must be an integer multiple (>= 1) of dt = " + num(s.dt));
+      fail("control_period = " + detail::format_number(s.control_period) + " must be an integer multiple (>= 1) of dt = " + detail::format_number(s.dt));
     }
   }
   if (s.record_every < 1) fail("record_every = " + std::to_string(s.record_every) + " must be >= 1");
   for (int i = 0; i < 3; ++i) {
     if (!(s.torque_saturation(i) > 0.0)) {
-      fail("torque_saturation[" + std::to_string(i) + "] = " + num(s.torque_saturation(i)) +
+      fail("torque_saturation[" + std::to_string(i) + "] = " + detail::format_number(s.torque_saturation(i)) +
            " must be positive (inf = no limit)");
     }
   }
@@ -71,10 +61,10 @@ const SimulationConfig& validated(const SimulationConfig& s) {
                 {"noise_modal_std", s.noise_modal_std},       {"noise_modal_rate_std", s.noise_modal_rate_std},
                 {"quantization_angle", s.quantization_angle}, {"quantization_rate", s.quantization_rate}};
   for (const auto& f : sensor) {
-    if (!(f.value >= 0.0) || !std::isfinite(f.value)) fail(std::string(f.name) + " = " + num(f.value) + " must be >= 0 and finite");
+    if (!(f.value >= 0.0) || !std::isfinite(f.value)) fail(std::string(f.name) + " = " + detail::format_number(f.value) + " must be >= 0 and finite");
   }
   const double n = s.duration / s.dt;
-  if (n > 1e9) fail("duration / dt = " + num(n) + " steps is too many (at most 1e9)");
+  if (n > 1e9) fail("duration / dt = " + detail::format_number(n) + " steps is too many (at most 1e9)");
   return s;
 }
 
@@ -144,7 +134,7 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
     }
     for (int i = 0; i < nd; ++i) {
       if (!std::isfinite(v(i))) {
-        throw std::invalid_argument(std::string(name) + "[" + std::to_string(i) + "] = " + num(v(i)) + " is not finite");
+        throw std::invalid_argument(std::string(name) + "[" + std::to_string(i) + "] = " + detail::format_number(v(i)) + " is not finite");
       }
     }
   };

@@ -6,27 +6,17 @@
 #include <stdexcept>
 #include <string>
 
+#include "format.hpp"
+
 namespace flexspace {
 
 namespace {
 
-// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
-std::string num(double v) {
-  std::string s;
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::ostringstream os;
-    os.precision(digits);
-    os << v;
-    s = os.str();
-    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
-  }
-  return s;
-}
 
 void check_positive(const Vector3& v, const char* field) {
   for (int i = 0; i < 3; ++i) {
     if (!(v(i) > 0.0) || !std::isfinite(v(i))) {
-      throw std::invalid_argument(std::string(field) + "[" + std::to_string(i) + "] = " + num(v(i)) +
+      throw std::invalid_argument(std::string(field) + "[" + std::to_string(i) + "] = " + detail::format_number(v(i)) +
                                   " must be positive and finite");
     }
   }
@@ -55,7 +45,7 @@ const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
     for (std::size_t i = 0; i < c.hybrid.K_F.size(); ++i) {
       if (!std::isfinite(c.hybrid.K_F[i])) {
         throw std::invalid_argument("HybridConfig.K_F[" + std::to_string(i / m) + "][" + std::to_string(i % m) +
-                                    "] = " + num(c.hybrid.K_F[i]) + " is not finite");
+                                    "] = " + detail::format_number(c.hybrid.K_F[i]) + " is not finite");
       }
     }
   }

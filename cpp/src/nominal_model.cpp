@@ -6,29 +6,19 @@
 #include <stdexcept>
 #include <string>
 
+#include "format.hpp"
+
 namespace flexspace {
 
 namespace {
 
-// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
-std::string num(double v) {
-  std::string s;
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::ostringstream os;
-    os.precision(digits);
-    os << v;
-    s = os.str();
-    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
-  }
-  return s;
-}
 
 const NominalModelConfig& validated(const NominalModelConfig& c) {
   const std::string err = validation_error(c.params);
   if (!err.empty()) throw std::invalid_argument("NominalModelConfig.params: " + err);
   const auto check = [](double v, const char* field) {
     if (!(v > 0.0) || !std::isfinite(v)) {
-      throw std::invalid_argument(std::string("NominalModelConfig.") + field + " = " + num(v) +
+      throw std::invalid_argument(std::string("NominalModelConfig.") + field + " = " + detail::format_number(v) +
                                   " must be positive and finite");
     }
   };

@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "format.hpp"
+
 namespace flexspace {
 
 const char* to_string(Status status) noexcept {
@@ -18,10 +20,7 @@ const char* to_string(Status status) noexcept {
   return "unknown status";
 }
 
-namespace {
-// Shortest of 15..17 significant digits that reads back as `v` (so 0.1 prints as 0.1, not
-// 0.10000000000000001, and every value is still identified exactly).
-std::string format_double(double v) {
+std::string detail::format_number(double v) {
   std::string s;
   for (int digits = 15; digits <= 17; ++digits) {
     std::ostringstream os;
@@ -33,8 +32,9 @@ std::string format_double(double v) {
   return s;
 }
 
+namespace {
 std::string describe(const char* field, double value, const char* requirement) {
-  return std::string("PlantParams.") + field + " = " + format_double(value) + " is invalid: " + requirement;
+  return std::string("PlantParams.") + field + " = " + detail::format_number(value) + " is invalid: " + requirement;
 }
 }  // namespace
 
@@ -61,8 +61,8 @@ std::string validation_error(const PlantParams& p) {
     }
   }
   if (!std::isfinite(p.a1) || p.a1 < 0.0 || p.a1 > p.l1) {
-    return "PlantParams.a1 = " + format_double(p.a1) +
-           " is invalid: the centroid must lie on the link, 0 <= a1 <= l1 = " + format_double(p.l1);
+    return "PlantParams.a1 = " + detail::format_number(p.a1) +
+           " is invalid: the centroid must lie on the link, 0 <= a1 <= l1 = " + detail::format_number(p.l1);
   }
   if (p.n_modes < 1 || p.n_modes > kMaxModes) {
     std::ostringstream os;
@@ -78,7 +78,7 @@ std::string validation_error(const PlantParams& p) {
   for (int i = 0; i < p.n_modes; ++i) {
     const double z = p.damping_ratio[static_cast<std::size_t>(i)];
     if (!std::isfinite(z) || z < 0.0) {
-      return "PlantParams.damping_ratio[" + std::to_string(i) + "] = " + format_double(z) +
+      return "PlantParams.damping_ratio[" + std::to_string(i) + "] = " + detail::format_number(z) +
              " is invalid: must be finite and >= 0";
     }
   }

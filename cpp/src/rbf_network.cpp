@@ -7,24 +7,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "format.hpp"
+
 namespace flexspace {
 
 namespace {
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("RbfConfig." + msg); }
 
-// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
-std::string num(double v) {
-  std::string s;
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::ostringstream os;
-    os.precision(digits);
-    os << v;
-    s = os.str();
-    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
-  }
-  return s;
-}
 
 void check_count(std::size_t got, std::size_t expected, const char* field, const char* expected_text) {
   if (got != expected) {
@@ -35,7 +25,7 @@ void check_count(std::size_t got, std::size_t expected, const char* field, const
 
 void check_finite(const std::vector<double>& v, const char* field) {
   for (std::size_t i = 0; i < v.size(); ++i) {
-    if (!std::isfinite(v[i])) fail(std::string(field) + "[" + std::to_string(i) + "] = " + num(v[i]) + " is not finite");
+    if (!std::isfinite(v[i])) fail(std::string(field) + "[" + std::to_string(i) + "] = " + detail::format_number(v[i]) + " is not finite");
   }
 }
 
@@ -80,7 +70,7 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
     for (int i = 0; i < ni; ++i) {
       const double s = c.input_scale[i];
       if (!(s > 0.0) || !std::isfinite(s)) {
-        fail("input_scale[" + std::to_string(i) + "] = " + num(s) + " must be positive and finite");
+        fail("input_scale[" + std::to_string(i) + "] = " + detail::format_number(s) + " must be positive and finite");
       }
       inv_scale_(i) = 1.0 / s;
     }
@@ -96,11 +86,11 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
   inv_width_sq_.resize(n_nodes_);
   for (int j = 0; j < n_nodes_; ++j) {
     const double w = c.widths[j];
-    if (!(w > 0.0) || !std::isfinite(w)) fail("widths[" + std::to_string(j) + "] = " + num(w) + " must be positive and finite");
+    if (!(w > 0.0) || !std::isfinite(w)) fail("widths[" + std::to_string(j) + "] = " + detail::format_number(w) + " must be positive and finite");
     inv_width_sq_(j) = 1.0 / (w * w);
   }
 
-  if (!(c.gamma >= 0.0) || !std::isfinite(c.gamma)) fail("gamma = " + num(c.gamma) + " must be non-negative and finite");
+  if (!(c.gamma >= 0.0) || !std::isfinite(c.gamma)) fail("gamma = " + detail::format_number(c.gamma) + " must be non-negative and finite");
   gamma_ = c.gamma;
 
   check_count(c.P.size(), 36, "P", "6*6");
@@ -110,8 +100,8 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
   for (int i = 0; i < 6; ++i) {
     for (int j = i + 1; j < 6; ++j) {
       if (std::abs(P(i, j) - P(j, i)) > tol) {
-        fail("P is not symmetric: P[" + std::to_string(i) + "][" + std::to_string(j) + "] = " + num(P(i, j)) +
-             " but P[" + std::to_string(j) + "][" + std::to_string(i) + "] = " + num(P(j, i)));
+        fail("P is not symmetric: P[" + std::to_string(i) + "][" + std::to_string(j) + "] = " + detail::format_number(P(i, j)) +
+             " but P[" + std::to_string(j) + "][" + std::to_string(i) + "] = " + detail::format_number(P(j, i)));
       }
     }
   }
@@ -125,12 +115,12 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
     case WeightBound::kNone: break;
     case WeightBound::kProjection:
       if (!(c.max_weight_norm > 0.0) || !std::isfinite(c.max_weight_norm)) {
-        fail("max_weight_norm = " + num(c.max_weight_norm) + " must be positive and finite with bound = projection");
+        fail("max_weight_norm = " + detail::format_number(c.max_weight_norm) + " must be positive and finite with bound = projection");
       }
       break;
     case WeightBound::kSigma:
       if (!(c.sigma > 0.0) || !std::isfinite(c.sigma)) {
-        fail("sigma = " + num(c.sigma) + " must be positive and finite with bound = sigma");
+        fail("sigma = " + detail::format_number(c.sigma) + " must be positive and finite with bound = sigma");
       }
       break;
     default: fail("bound = " + std::to_string(static_cast<int>(c.bound)) + " is unknown");

@@ -7,26 +7,16 @@
 #include <stdexcept>
 #include <string>
 
+#include "format.hpp"
+
 namespace flexspace {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Shortest of 15, 16 or 17 significant digits that reads back as the same double.
-std::string num(double v) {
-  std::string s;
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::ostringstream os;
-    os.precision(digits);
-    os << v;
-    s = os.str();
-    if (!std::isfinite(v) || std::strtod(s.c_str(), nullptr) == v) break;
-  }
-  return s;
-}
 
-std::string vec_str(const Vector3& v) { return "(" + num(v(0)) + ", " + num(v(1)) + ", " + num(v(2)) + ")"; }
+std::string vec_str(const Vector3& v) { return "(" + detail::format_number(v(0)) + ", " + detail::format_number(v(1)) + ", " + detail::format_number(v(2)) + ")"; }
 
 void require_finite(const Vector3& v, const char* field) {
   if (!v.allFinite()) throw std::invalid_argument(std::string(field) + " = " + vec_str(v) + " must be finite");
@@ -68,10 +58,10 @@ DesiredTrajectory DesiredTrajectory::quintic(const QuinticSpec& spec) {
   require_finite(spec.start, "QuinticSpec.start");
   require_finite(spec.goal, "QuinticSpec.goal");
   if (!std::isfinite(spec.t_start)) {
-    throw std::invalid_argument("QuinticSpec.t_start = " + num(spec.t_start) + " must be finite");
+    throw std::invalid_argument("QuinticSpec.t_start = " + detail::format_number(spec.t_start) + " must be finite");
   }
   if (!(spec.duration > 0.0) || !std::isfinite(spec.duration)) {
-    throw std::invalid_argument("QuinticSpec.duration = " + num(spec.duration) +
+    throw std::invalid_argument("QuinticSpec.duration = " + detail::format_number(spec.duration) +
                                 " must be positive and finite");
   }
   DesiredTrajectory d(Tag{});
@@ -96,13 +86,13 @@ DesiredTrajectory DesiredTrajectory::table(const TableSpec& spec) {
   check_size(spec.acceleration.size(), "acceleration");
   for (std::size_t k = 0; k < n; ++k) {
     if (!std::isfinite(spec.time[k])) {
-      throw std::invalid_argument("TableSpec.time[" + std::to_string(k) + "] = " + num(spec.time[k]) +
+      throw std::invalid_argument("TableSpec.time[" + std::to_string(k) + "] = " + detail::format_number(spec.time[k]) +
                                   " is not finite");
     }
     if (k > 0 && !(spec.time[k] > spec.time[k - 1])) {
       throw std::invalid_argument("TableSpec.time must be strictly increasing: time[" + std::to_string(k) +
-                                  "] = " + num(spec.time[k]) + " <= time[" + std::to_string(k - 1) +
-                                  "] = " + num(spec.time[k - 1]));
+                                  "] = " + detail::format_number(spec.time[k]) + " <= time[" + std::to_string(k - 1) +
+                                  "] = " + detail::format_number(spec.time[k - 1]));
     }
     const std::string idx = "[" + std::to_string(k) + "]";
     require_finite(spec.position[k], ("TableSpec.position" + idx).c_str());
