@@ -401,6 +401,8 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
          e_kf = &e;
          c.hybrid.K_F = rd.numbers(e);
        }},
+      {"hybrid.schedule_theta1", [&](const Entry& e) { c.hybrid.schedule_theta1 = rd.numbers(e); }},
+      {"hybrid.schedule_theta2", [&](const Entry& e) { c.hybrid.schedule_theta2 = rd.numbers(e); }},
   };
 
   std::map<std::string, int> seen;  // key -> first line
@@ -433,7 +435,12 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
   if (e_centres) rd.count(*e_centres, nodes * n_in);
   if (e_widths) rd.count(*e_widths, nodes);
   if (e_weights && !r.initial_weights.empty()) rd.count(*e_weights, nodes * kNumRigid);
-  if (e_kf && !c.hybrid.K_F.empty()) rd.count(*e_kf, kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
+  if (e_kf && !c.hybrid.K_F.empty()) {
+    const std::size_t nodes = c.hybrid.schedule_theta1.empty() || c.hybrid.schedule_theta2.empty()
+                                  ? 1
+                                  : c.hybrid.schedule_theta1.size() * c.hybrid.schedule_theta2.size();
+    rd.count(*e_kf, nodes * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
+  }
   if (e_indices) {
     const int n_features = 3 * kNumRigid + 2 * p.n_modes;
     for (std::size_t i = 0; i < n_in; ++i) {
@@ -550,7 +557,13 @@ void write_controller_config(const ControllerConfig& c, std::ostream& os) {
   put(os, "hybrid.enabled", c.hybrid.enabled ? "true" : "false");
   put(os, "hybrid.a", c.hybrid.a);
   put(os, "hybrid.b", c.hybrid.b);
-  put_rows(os, "hybrid.K_F", c.hybrid.K_F, c.hybrid.K_F.size() / kNumRigid);
+  if (!c.hybrid.schedule_theta1.empty()) {
+    os << "# gain schedule over (th1, th2): one K_F per grid node, th1 index major\n";
+    put_rows(os, "hybrid.schedule_theta1", c.hybrid.schedule_theta1, 0);
+    put_rows(os, "hybrid.schedule_theta2", c.hybrid.schedule_theta2, 0);
+  }
+  const std::size_t m = c.hybrid.K_F.empty() ? 1 : 2 * static_cast<std::size_t>(c.nominal.params.n_modes) + 2 * kNumRigid;
+  put_rows(os, "hybrid.K_F", c.hybrid.K_F, m);
 }
 
 void save_controller_config(const ControllerConfig& config, const std::string& path) {

@@ -1,5 +1,6 @@
 #include "flexspace/control/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -37,9 +38,28 @@ const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
     check_positive(c.hybrid.a, "HybridConfig.a");
     check_positive(c.hybrid.b, "HybridConfig.b");
     const std::size_t m = 2 * static_cast<std::size_t>(n_modes) + 2 * kNumRigid;
-    if (c.hybrid.K_F.size() != kNumRigid * m) {
-      throw std::invalid_argument("HybridConfig.K_F has " + std::to_string(c.hybrid.K_F.size()) +
-                                  " entries, expected 3*(2n+6) = " + std::to_string(kNumRigid * m) +
+    const auto& ax1 = c.hybrid.schedule_theta1;
+    const auto& ax2 = c.hybrid.schedule_theta2;
+    if (ax1.empty() != ax2.empty()) {
+      throw std::invalid_argument("HybridConfig.schedule_theta1 and schedule_theta2 must both be given or both be empty");
+    }
+    const struct {
+      const char* name;
+      const std::vector<double>& axis;
+    } axes[] = {{"schedule_theta1", ax1}, {"schedule_theta2", ax2}};
+    for (const auto& a : axes) {
+      for (std::size_t i = 0; i < a.axis.size(); ++i) {
+        if (!std::isfinite(a.axis[i]) || (i > 0 && !(a.axis[i] > a.axis[i - 1]))) {
+          throw std::invalid_argument(std::string("HybridConfig.") + a.name + "[" + std::to_string(i) +
+                                      "] = " + detail::format_number(a.axis[i]) + " must be finite and increasing");
+        }
+      }
+    }
+    const std::size_t nodes = ax1.empty() ? 1 : ax1.size() * ax2.size();
+    if (c.hybrid.K_F.size() != nodes * kNumRigid * m) {
+      const std::string expected = nodes == 1 ? "3*(2n+6)" : std::to_string(nodes) + " grid nodes x 3*(2n+6)";
+      throw std::invalid_argument("HybridConfig.K_F has " + std::to_string(c.hybrid.K_F.size()) + " entries, expected " +
+                                  expected + " = " + std::to_string(nodes * kNumRigid * m) +
                                   " (n = " + std::to_string(n_modes) + ")");
     }
     for (std::size_t i = 0; i < c.hybrid.K_F.size(); ++i) {
@@ -79,8 +99,17 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
   const int m = 2 * n_modes_ + 2 * kNumRigid;
   K_F_ = LqrGain::Zero(kNumRigid, m);
   if (config_.hybrid.enabled) {
-    for (int i = 0; i < kNumRigid; ++i)
-      for (int j = 0; j < m; ++j) K_F_(i, j) = config_.hybrid.K_F[static_cast<std::size_t>(i) * m + j];
+    const std::size_t nodes =
+        config_.hybrid.schedule_theta1.empty()
+            ? 1
+            : config_.hybrid.schedule_theta1.size() * config_.hybrid.schedule_theta2.size();
+    for (std::size_t k = 0; k < nodes; ++k) {
+      LqrGain K = LqrGain::Zero(kNumRigid, m);
+      for (int i = 0; i < kNumRigid; ++i)
+        for (int j = 0; j < m; ++j) K(i, j) = config_.hybrid.K_F[(k * kNumRigid + i) * m + j];
+      if (nodes == 1) K_F_ = K;
+      else schedule_gains_.push_back(K);
+    }
   }
   z_ = LqrState::Zero(m);
   features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
@@ -130,6 +159,7 @@ Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVector
     z_.segment<kNumRigid>(n) = out.e;
     z_.segment(n + kNumRigid, n) = qd.tail(n);
     z_.tail<kNumRigid>() = out.ed;
+    if (!schedule_gains_.empty()) scheduled_gain(q(1), q(2));
     out.F.noalias() = -K_F_ * z_;
     ds.eh = s.ehd;
     ds.ehd = -config_.hybrid.a.cwiseProduct(s.ehd) - config_.hybrid.b.cwiseProduct(s.eh) + out.F;
@@ -175,6 +205,38 @@ Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVector
   out.tau += nominal_.C0();
   if (!out.tau.allFinite() || !ds.W.allFinite() || !ds.ehd.allFinite()) return fail(Status::kNonFiniteState);
   return Status::kOk;
+}
+
+namespace {
+// Cell and weight of x on an increasing axis, clamped: x ~ (1 - w) axis[i] + w axis[i + 1].
+void locate(const std::vector<double>& axis, double x, std::size_t& i, double& w) noexcept {
+  if (axis.size() == 1 || x <= axis.front()) {
+    i = 0;
+    w = 0.0;
+    return;
+  }
+  if (x >= axis.back()) {
+    i = axis.size() - 2;
+    w = 1.0;
+    return;
+  }
+  i = 0;
+  while (x >= axis[i + 1]) ++i;
+  w = (x - axis[i]) / (axis[i + 1] - axis[i]);
+}
+}  // namespace
+
+void Controller::scheduled_gain(double th1, double th2) noexcept {
+  const auto& ax1 = config_.hybrid.schedule_theta1;
+  const auto& ax2 = config_.hybrid.schedule_theta2;
+  std::size_t i = 0, j = 0;
+  double u = 0.0, v = 0.0;
+  locate(ax1, th1, i, u);
+  locate(ax2, th2, j, v);
+  const std::size_t n2 = ax2.size();
+  const std::size_t i1 = std::min(i + 1, ax1.size() - 1), j1 = std::min(j + 1, n2 - 1);
+  K_F_ = (1.0 - u) * (1.0 - v) * schedule_gains_[i * n2 + j] + (1.0 - u) * v * schedule_gains_[i * n2 + j1] +
+         u * (1.0 - v) * schedule_gains_[i1 * n2 + j] + u * v * schedule_gains_[i1 * n2 + j1];
 }
 
 Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,

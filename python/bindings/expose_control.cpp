@@ -430,7 +430,25 @@ void expose_control(py::module_& m) {
             const auto K = checked_matrix(a, "HybridConfig.K_F", kNumRigid, -1);
             c.K_F.assign(K.data(), K.data() + K.size());
           },
-          "(3, 2n + 6) LQR gain, z = (eta, e, eta', e').");
+          "(3, 2n + 6) LQR gain, z = (eta, e, eta', e').")
+      .def_readonly("schedule_theta1", &HybridConfig::schedule_theta1)
+      .def_readonly("schedule_theta2", &HybridConfig::schedule_theta2)
+      .def(
+          "set_gain_schedule",
+          [](HybridConfig& c, const Array& theta1, const Array& theta2, const Array& gains) {
+            if (theta1.ndim() != 1 || theta2.ndim() != 1 || gains.ndim() != 4 || gains.shape(0) != theta1.shape(0) ||
+                gains.shape(1) != theta2.shape(0) || gains.shape(2) != kNumRigid) {
+              throw py::value_error("set_gain_schedule: gains must have shape (len(theta1), len(theta2), 3, 2n+6)");
+            }
+            for (py::ssize_t k = 0; k < gains.size(); ++k) {
+              if (!std::isfinite(gains.data()[k])) throw py::value_error("set_gain_schedule: gains contain NaN or inf");
+            }
+            c.schedule_theta1.assign(theta1.data(), theta1.data() + theta1.size());
+            c.schedule_theta2.assign(theta2.data(), theta2.data() + theta2.size());
+            c.K_F.assign(gains.data(), gains.data() + gains.size());  // C order: node-major, then 3 x (2n+6)
+          },
+          py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
+          "K_F per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
 
   py::class_<ControllerConfig>(m, "ControllerConfig", "Computed torque + optional RBF compensation + optional hybrid.")
       .def(py::init<>())

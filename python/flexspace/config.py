@@ -147,6 +147,10 @@ class LqrSettings:
     r: float | tuple[float, ...] = 1.0
     design_point: str | tuple[float, ...] = "initial"  # "initial" (q(0) at rest) or explicit q
     flexible_blocks: str = "plant"  # nominal flexible blocks: "plant" or "nominal" parameters
+    # Gain schedule over the joint angles (both empty: one design at design_point). Each grid
+    # node (th1_i, th2_j) gets its own LQR at (th0(0), th1_i, th2_j, eta = 0) at rest.
+    schedule_theta1: tuple[float, ...] = ()
+    schedule_theta2: tuple[float, ...] = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -369,7 +373,18 @@ def _parse_lqr(t: Mapping[str, Any], n_modes: int) -> LqrSettings:
         r=weight("r", 1.0, 3),
         design_point=dp,
         flexible_blocks=_choice(w, "flexible_blocks", t.get("flexible_blocks", "plant"), ("plant", "nominal")),
+        **_schedule(t),
     )
+
+
+def _schedule(t: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
+    axes = {k: _vector("lqr", k, t[k], None) for k in ("schedule_theta1", "schedule_theta2") if k in t}
+    if len(axes) == 1:
+        raise ConfigError("[lqr].schedule_theta1 and schedule_theta2 must be given together")
+    for k, v in axes.items():
+        if not v or any(b <= a for a, b in zip(v, v[1:])):
+            raise ConfigError(f"[lqr].{k} = {list(v)} must be a non-empty, strictly increasing list of angles")
+    return axes
 
 
 def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:

@@ -224,7 +224,14 @@ def controller_config_text(config: Any, trajectory: Any = None) -> str:
     out += _line("hybrid.enabled", "true" if h.enabled else "false")
     out += _line("hybrid.a", _vec3("hybrid.a", h.a))
     out += _line("hybrid.b", _vec3("hybrid.b", h.b))
-    out += _rows("hybrid.K_F", K, K.shape[1] if K.ndim == 2 else 0)
+    if len(h.schedule_theta1):
+        out += "# gain schedule over (th1, th2): one K_F per grid node, th1 index major\n"
+        out += _rows("hybrid.schedule_theta1", np.asarray(h.schedule_theta1, dtype=float), 0)
+        out += _rows("hybrid.schedule_theta2", np.asarray(h.schedule_theta2, dtype=float), 0)
+        m = 2 * int(config.nominal.params.n_modes) + 6
+        out += _rows("hybrid.K_F", K.reshape(-1, m), m)
+    else:
+        out += _rows("hybrid.K_F", K, K.shape[1] if K.ndim == 2 else 0)
     return out
 
 

@@ -123,6 +123,25 @@ class ReferenceController:
     def initial_state(self):
         return np.zeros((self.spec.rbf.n_nodes, 3)), np.zeros(3), np.zeros(3)
 
+    def gain(self, th1: float, th2: float) -> np.ndarray:
+        """K_F, or its bilinear interpolation over the schedule's grid (clamped at the edges)."""
+        s = self.spec
+        if not s.schedule_gains.size:
+            return s.K_F
+
+        def cell(axis: np.ndarray, x: float) -> tuple[int, int, float]:
+            if axis.size == 1 or x <= axis[0]:
+                return 0, 0, 0.0
+            if x >= axis[-1]:
+                return axis.size - 2, axis.size - 1, 1.0
+            i = int(np.searchsorted(axis, x, side="right") - 1)
+            return i, i + 1, (x - axis[i]) / (axis[i + 1] - axis[i])
+
+        i, i1, u = cell(s.schedule_theta1, th1)
+        j, j1, v = cell(s.schedule_theta2, th2)
+        G = s.schedule_gains
+        return (1 - u) * (1 - v) * G[i, j] + (1 - u) * v * G[i, j1] + u * (1 - v) * G[i1, j] + u * v * G[i1, j1]
+
     def clamp_to_bound(self, W: np.ndarray) -> np.ndarray:
         """After each step the projection bound rescales W back onto |W|_F <= max: the
         continuous-time projection alone lets a finite step overshoot the sphere."""
@@ -140,7 +159,7 @@ class ReferenceController:
         pd, vd, ad = desired(s.trajectory, t)
         e, ed = th - pd, thd - vd
         if s.hybrid_enabled:
-            F = -s.K_F @ np.concatenate([eta, e, etad, ed])
+            F = -self.gain(th[1], th[2]) @ np.concatenate([eta, e, etad, ed])
             ehdd = -s.a * ehd - s.b * eh + F
             ref = (pd + eh, vd + ehd, ad + ehdd)
         else:
@@ -190,7 +209,14 @@ def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", s
     from .specs import initial_state
 
     sim = scenario.simulation
-    sensor = ("noise_angle_std", "noise_rate_std", "noise_modal_std", "noise_modal_rate_std", "quantization_angle", "quantization_rate")
+    sensor = (
+        "noise_angle_std",
+        "noise_rate_std",
+        "noise_modal_std",
+        "noise_modal_rate_std",
+        "quantization_angle",
+        "quantization_rate",
+    )
     if any(getattr(sim, k) > 0 for k in sensor) or math.isfinite(sim.max_energy):
         raise ValueError("the NumPy reference has no sensor model and no energy guard: switch them off to compare")
     plant = _make(backend, scenario.plant)

@@ -65,6 +65,10 @@ class ControllerSpec:
     b: np.ndarray
     K_F: np.ndarray  # (3, 2n+6); zeros when hybrid is off
     hybrid_design: HybridDesign | None
+    # gain schedule: axes and (len(theta1), len(theta2), 3, 2n+6) gains; empty when off
+    schedule_theta1: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    schedule_theta2: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    schedule_gains: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0, 3, 0)))
 
 
 def rbf_spec(scenario: Scenario) -> RbfSpec:
@@ -111,6 +115,24 @@ def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return q0.astype(float), qd0.astype(float)
 
 
+def gain_schedule(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One LQR per (th1, th2) node of [lqr].schedule_theta1/2, at th0(0) and eta = 0, at rest."""
+    lqr = scenario.lqr
+    t1, t2 = np.asarray(lqr.schedule_theta1, float), np.asarray(lqr.schedule_theta2, float)
+    q0 = initial_state(scenario)[0]
+    gains = []
+    for a in t1:
+        row = []
+        for b in t2:
+            q = np.zeros_like(q0)
+            q[0], q[1], q[2] = q0[0], a, b
+            row.append(
+                hybrid_design(dataclasses.replace(scenario, lqr=dataclasses.replace(lqr, design_point=tuple(q)))).K_F
+            )
+        gains.append(row)
+    return t1, t2, np.asarray(gains)
+
+
 def hybrid_design(scenario: Scenario) -> HybridDesign:
     """The LQR of the hybrid trajectory at the scenario's design point (model-spec erratum 5)."""
     lqr = scenario.lqr
@@ -146,6 +168,11 @@ def controller_spec(scenario: Scenario) -> ControllerSpec:
         b=np.asarray(scenario.lqr.b),
         K_F=design.K_F if design is not None else np.zeros((3, 2 * (3 + n))),
         hybrid_design=design,
+        **(
+            dict(zip(("schedule_theta1", "schedule_theta2", "schedule_gains"), gain_schedule(scenario)))
+            if hybrid and scenario.lqr.schedule_theta1
+            else {}
+        ),
     )
 
 
@@ -197,6 +224,8 @@ def core_controller_config(spec: ControllerSpec):
     h.a = spec.a
     h.b = spec.b
     h.K_F = spec.K_F
+    if spec.schedule_gains.size:
+        h.set_gain_schedule(spec.schedule_theta1, spec.schedule_theta2, np.ascontiguousarray(spec.schedule_gains))
     c.hybrid = h
     return c
 

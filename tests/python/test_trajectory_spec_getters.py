@@ -2,10 +2,9 @@
 (flight config files) without the Python scenario at hand."""
 
 import numpy as np
-
 from flexspace import _core, flight_config
-from flexspace.specs import core_trajectory
 from flexspace.config import scenario_from_mapping
+from flexspace.specs import core_trajectory
 
 
 def test_spec_getters_round_trip_every_kind():

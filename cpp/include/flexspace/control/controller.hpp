@@ -24,6 +24,11 @@ struct HybridConfig {
   Vector3 b = Vector3::Constant(50.0);  //!< [1/s^2] command-generator stiffness (diagonal)
   //! 3 x (2n + 6) LQR gain, row-major, F = -K_F z with z = (eta, e, eta', e').
   std::vector<double> K_F;
+  //! Optional gain schedule over the measured joint angles. When both axes are non-empty, K_F
+  //! holds one 3 x (2n+6) gain per grid node, node (i, j) = (schedule_theta1[i],
+  //! schedule_theta2[j]) at offset (i * size(theta2) + j) * 3 (2n+6), and F uses the bilinear
+  //! interpolation of the gains around (th1, th2), clamped to the grid. Axes strictly increasing.
+  std::vector<double> schedule_theta1, schedule_theta2;  //!< [rad]
 };
 
 struct ControllerConfig {
@@ -97,11 +102,14 @@ class Controller {
   void reset() noexcept { state_ = initial_state(); }
 
  private:
+  void scheduled_gain(double th1, double th2) noexcept;  // K_F_ at the measured joint angles
+
   ControllerConfig config_;
   int n_modes_;
   NominalModel nominal_;
   RbfNetwork rbf_;
   LqrGain K_F_;
+  std::vector<LqrGain> schedule_gains_;  //!< one per grid node, sized at construction (empty: fixed K_F)
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
   LqrState z_;
