@@ -252,3 +252,36 @@ TEST(ConfigIo, ShippedExampleLoads) {
 }
 
 }  // namespace
+
+TEST(ConfigIo, GainScheduleRoundTripsAndDrivesTheControllerBitIdentically) {
+  const int n = 2;
+  fs::ControllerConfig original = awkward_config(n);
+  original.hybrid.schedule_theta1 = {1.0, 1.5, 2.0};
+  original.hybrid.schedule_theta2 = {-1.0, -0.5};
+  const std::vector<double> one = original.hybrid.K_F;
+  original.hybrid.K_F.clear();
+  for (int node = 0; node < 6; ++node) {
+    for (double k : one) original.hybrid.K_F.push_back(k * (1.0 + 0.1 * node));  // distinct gains per node
+  }
+  const fs::ControllerConfig loaded = round_trip(original, "schedule");
+  EXPECT_EQ(loaded.hybrid.schedule_theta1, original.hybrid.schedule_theta1);
+  EXPECT_EQ(loaded.hybrid.schedule_theta2, original.hybrid.schedule_theta2);
+  EXPECT_EQ(loaded.hybrid.K_F, original.hybrid.K_F);
+  fs::Controller a(original, n), b(loaded, n);
+  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
+  fs::ControllerOutput oa, ob;
+  for (int k = 0; k < 500; ++k) {
+    const double t = 1e-3 * k;
+    q(1) = 1.5 + 0.6 * std::sin(3.0 * t);  // sweeps across the th1 cells
+    ASSERT_EQ(a.step(t, q, qd, fs::Vector3::Zero(), 1e-3, oa), fs::Status::kOk);
+    ASSERT_EQ(b.step(t, q, qd, fs::Vector3::Zero(), 1e-3, ob), fs::Status::kOk);
+    ASSERT_EQ(std::memcmp(oa.tau.data(), ob.tau.data(), 3 * sizeof(double)), 0) << "step " << k;
+  }
+}
+
+TEST(ConfigIo, GainScheduleOfTheWrongSizeIsRefused) {
+  fs::ControllerConfig c = awkward_config(2);
+  c.hybrid.schedule_theta1 = {1.0, 2.0};
+  c.hybrid.schedule_theta2 = {0.0};
+  EXPECT_THROW(fs::Controller(c, 2), std::invalid_argument);  // one gain for two nodes
+}
