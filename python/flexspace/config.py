@@ -23,6 +23,15 @@ from .params import PlantParams
 
 SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
+# [simulation] keys of the sensor model (all >= 0, 0 = off)
+SENSOR_FIELDS = (
+    "noise_angle_std",
+    "noise_rate_std",
+    "noise_modal_std",
+    "noise_modal_rate_std",
+    "quantization_angle",
+    "quantization_rate",
+)
 
 
 class ConfigError(ValueError):
@@ -416,14 +425,7 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
         max_energy=_number(w, "max_energy", t.get("max_energy", math.inf), positive=True, allow_inf=True),
         **{
             k: _number(w, k, t.get(k, 0.0), nonneg=True)
-            for k in (
-                "noise_angle_std",
-                "noise_rate_std",
-                "noise_modal_std",
-                "noise_modal_rate_std",
-                "quantization_angle",
-                "quantization_rate",
-            )
+            for k in SENSOR_FIELDS
         },
         noise_seed=_seed(w, t.get("noise_seed", 1)),
     )

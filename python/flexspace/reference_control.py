@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .config import Scenario, TrajectoryConfig
+from .config import SENSOR_FIELDS, Scenario, TrajectoryConfig
 from .params import PlantParams
 from .specs import ControllerSpec
 
@@ -209,15 +209,7 @@ def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", s
     from .specs import initial_state
 
     sim = scenario.simulation
-    sensor = (
-        "noise_angle_std",
-        "noise_rate_std",
-        "noise_modal_std",
-        "noise_modal_rate_std",
-        "quantization_angle",
-        "quantization_rate",
-    )
-    if any(getattr(sim, k) > 0 for k in sensor) or math.isfinite(sim.max_energy):
+    if any(getattr(sim, k) > 0 for k in SENSOR_FIELDS) or math.isfinite(sim.max_energy):
         raise ValueError("the NumPy reference has no sensor model and no energy guard: switch them off to compare")
     plant = _make(backend, scenario.plant)
     ctrl = ReferenceController(spec, backend)

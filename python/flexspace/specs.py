@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from . import _core
-from .config import RBF_INPUT_GROUPS, Scenario, TrajectoryConfig
+from .config import RBF_INPUT_GROUPS, SENSOR_FIELDS, Scenario, TrajectoryConfig
 from .design import HybridDesign, hybrid_lqr, lyapunov_matrix
 from .params import PlantParams
 from .plant import Plant
@@ -244,14 +244,7 @@ def core_simulation_config(scenario: Scenario):
     c.max_abs_state = s.max_abs_state
     c.max_abs_torque = s.max_abs_torque if math.isfinite(s.max_abs_torque) else float("inf")
     c.max_energy = s.max_energy
-    for k in (
-        "noise_angle_std",
-        "noise_rate_std",
-        "noise_modal_std",
-        "noise_modal_rate_std",
-        "quantization_angle",
-        "quantization_rate",
-    ):
+    for k in SENSOR_FIELDS:
         setattr(c, k, getattr(s, k))
     c.noise_seed = s.noise_seed
     return c
