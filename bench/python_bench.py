@@ -55,13 +55,19 @@ def main() -> None:
     results["plant.step (RK4, in place), us/call"] = 1e6 * per_call(lambda: plant.step(q, qd, tau, 1e-6), 20000)
     results["plant.forward_dynamics, us/call"] = 1e6 * per_call(lambda: plant.forward_dynamics(q0, qd0, tau), 20000)
 
-    loop = _core.ClosedLoop(scenario.plant.to_cpp(), specs.core_controller_config(spec), specs.core_simulation_config(scenario))
-    results["ClosedLoop.run, paper scenario 8 s at 1 kHz (hybrid + RBF), ms"] = 1e3 * per_call(lambda: loop.run(q0, qd0), 5)
+    loop = _core.ClosedLoop(
+        scenario.plant.to_cpp(), specs.core_controller_config(spec), specs.core_simulation_config(scenario)
+    )
+    results["ClosedLoop.run, paper scenario 8 s at 1 kHz (hybrid + RBF), ms"] = 1e3 * per_call(
+        lambda: loop.run(q0, qd0), 5
+    )
     results["simulation.run incl. LQR/Lyapunov design, ms"] = 1e3 * per_call(lambda: run(scenario, "hybrid"), 3)
 
     horizon = 1.0 if args.quick else scenario.simulation.duration
     short = dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, duration=horizon))
-    short_loop = _core.ClosedLoop(short.plant.to_cpp(), specs.core_controller_config(spec), specs.core_simulation_config(short))
+    short_loop = _core.ClosedLoop(
+        short.plant.to_cpp(), specs.core_controller_config(spec), specs.core_simulation_config(short)
+    )
     cpp_s = per_call(lambda: short_loop.run(q0, qd0), 5)
     t0 = time.perf_counter()
     reference_control.simulate(short, spec, backend="numpy")

@@ -12,4 +12,6 @@ for name, t in med.items():
     ratio = f"{t / ref:15.2f}" if ref else ""
     print(f"{name:50s} {t:10.1f} {unit[name]:2s}{ratio}")
 ctx = data["context"]
-print(f"\n{ctx.get('host_name', '')}: {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz, load {ctx.get('load_avg')}")
+print(
+    f"\n{ctx.get('host_name', '')}: {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz, load {ctx.get('load_avg')}"
+)

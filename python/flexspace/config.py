@@ -423,10 +423,7 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
         max_abs_state=_number(w, "max_abs_state", t.get("max_abs_state", d.max_abs_state), positive=True),
         max_abs_torque=_number(w, "max_abs_torque", t.get("max_abs_torque", math.inf), positive=True, allow_inf=True),
         max_energy=_number(w, "max_energy", t.get("max_energy", math.inf), positive=True, allow_inf=True),
-        **{
-            k: _number(w, k, t.get(k, 0.0), nonneg=True)
-            for k in SENSOR_FIELDS
-        },
+        **{k: _number(w, k, t.get(k, 0.0), nonneg=True) for k in SENSOR_FIELDS},
         noise_seed=_seed(w, t.get("noise_seed", 1)),
     )
 

@@ -92,7 +92,9 @@ def run_figures(signals: Mapping[str, np.ndarray], out_dir: Path, label: str) ->
         error_figure({label: signals}, out_dir / f"{label}_errors.png", f"{label}: tracking error"),
     ]
     for i in range(min(n_modes, 4)):
-        paths.append(modal_figure(signals, i, out_dir / f"{label}_eta{i + 1}.png", f"{label}: modal coordinate {i + 1}"))
+        paths.append(
+            modal_figure(signals, i, out_dir / f"{label}_eta{i + 1}.png", f"{label}: modal coordinate {i + 1}")
+        )
     return paths
 
 
@@ -101,7 +103,9 @@ def paper_figures(rbf: Mapping[str, np.ndarray], hybrid: Mapping[str, np.ndarray
     4 and 6 eta under RBF compensation only, 5 and 7 eta under the hybrid trajectory."""
     out_dir = Path(out_dir)
     return {
-        "fig2": tracking_figure(hybrid, (0,), out_dir / "fig2_base_attitude.png", "Fig. 2: base attitude (hybrid + RBF)"),
+        "fig2": tracking_figure(
+            hybrid, (0,), out_dir / "fig2_base_attitude.png", "Fig. 2: base attitude (hybrid + RBF)"
+        ),
         "fig3": tracking_figure(hybrid, (1, 2), out_dir / "fig3_joints.png", "Fig. 3: joint angles (hybrid + RBF)"),
         "fig4": modal_figure(rbf, 0, out_dir / "fig4_eta1_rbf.png", "Fig. 4: eta_1, RBF compensation control"),
         "fig5": modal_figure(hybrid, 0, out_dir / "fig5_eta1_hybrid.png", "Fig. 5: eta_1, hybrid trajectory control"),

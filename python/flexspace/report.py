@@ -33,7 +33,12 @@ def choices_table(s: Scenario) -> str:
     r, lq, sim = s.rbf, s.lqr, s.simulation
     rows = [
         ("integrator, step", f"{sim.integrator}, dt = {sim.dt:g} s, {sim.mode} mode"),
-        ("RBF input th''", "plant's rigid acceleration at the first stage of the previous step" if sim.acceleration_source == "previous" else "finite difference of measured th' over the control period"),
+        (
+            "RBF input th''",
+            "plant's rigid acceleration at the first stage of the previous step"
+            if sim.acceleration_source == "previous"
+            else "finite difference of measured th' over the control period",
+        ),
         ("RBF inputs", ", ".join(r.inputs)),
         ("RBF input scaling", ", ".join(f"{g}/{r.scale.get(g, 1.0):g}" for g in r.inputs)),
         ("RBF nodes, centres, width", f"{r.nodes}, {r.centres} over {list(r.centre_range)}, sigma = {r.width:g}"),
@@ -41,10 +46,17 @@ def choices_table(s: Scenario) -> str:
         ("weight bound", r.bound),
         ("command generator a, b", f"{list(lq.a)}, {list(lq.b)}"),
         ("LQR weights q, r", f"{lq.q}, {lq.r}"),
-        ("LQR design point", f"{lq.design_point} (at rest, C_ff = 0), flexible blocks from the {lq.flexible_blocks} parameters"),
+        (
+            "LQR design point",
+            f"{lq.design_point} (at rest, C_ff = 0), flexible blocks from the {lq.flexible_blocks} parameters",
+        ),
         ("modes, shapes", f"n = {s.plant.n_modes}, {s.plant.shapes} (unnormalised, int phi^2 = l2)"),
         ("gains kp, kv", f"{list(s.controller.kp)}, {list(s.controller.kv)}"),
-        ("nominal model", f"D0 = {s.nominal.mass_scale:g} D_req, C0 = {s.nominal.bias_scale:g} C_req" + (f", parameters {dict(s.nominal.params)}" if s.nominal.params else "")),
+        (
+            "nominal model",
+            f"D0 = {s.nominal.mass_scale:g} D_req, C0 = {s.nominal.bias_scale:g} C_req"
+            + (f", parameters {dict(s.nominal.params)}" if s.nominal.params else ""),
+        ),
     ]
     out = ["| choice | value |", "|---|---|"]
     out += [f"| {a} | {b} |" for a, b in rows]
@@ -69,7 +81,9 @@ def paper_comparison(metrics: Mapping[str, Mapping[str, Any]]) -> str:
     if "hybrid" in metrics:
         ours = metrics["hybrid"]["tracking_error_after"]
         for j, name in enumerate(("th0", "th1", "th2")):
-            out.append(f"| tracking error {name} after 4 s (hybrid + RBF) [rad] | {PAPER_TRACKING_ERROR[j]:g} | {_fmt(ours[j])} |")
+            out.append(
+                f"| tracking error {name} after 4 s (hybrid + RBF) [rad] | {PAPER_TRACKING_ERROR[j]:g} | {_fmt(ours[j])} |"
+            )
     for scheme in ("rbf", "hybrid"):
         if scheme in metrics:
             d, v = metrics[scheme]["deflection_late"], metrics[scheme]["vibration_late"]

@@ -85,7 +85,9 @@ def moving_average(x: np.ndarray, samples: int) -> np.ndarray:
     return num / den[:, None]
 
 
-def compute_metrics(signals: dict[str, np.ndarray], t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1) -> dict[str, Any]:
+def compute_metrics(
+    signals: dict[str, np.ndarray], t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1
+) -> dict[str, Any]:
     """The figures the report compares with the paper.
 
     tracking_error_after: max |th_i - th_d,i| for t >= t_settle (the paper's "after about 4 s").

@@ -151,8 +151,11 @@ def test_sampled_mode_holds_torque_between_samples():
 
 
 def test_runs_are_bit_identical():
-    for cfg_factory, sim in ((_core.ControllerConfig, {}), (rbf_hybrid_config, {}),
-                             (rbf_hybrid_config, {"mode": "sampled", "dt": 5e-4, "control_period": 1e-3})):
+    for cfg_factory, sim in (
+        (_core.ControllerConfig, {}),
+        (rbf_hybrid_config, {}),
+        (rbf_hybrid_config, {"mode": "sampled", "dt": 5e-4, "control_period": 1e-3}),
+    ):
         loop = _core.ClosedLoop(_core.PlantParamsCpp(), cfg_factory(), sim_config(duration=3.0, **sim))
         a = loop.run(Q0, QD0)
         b = loop.run(Q0, QD0)  # same object, reset by run

@@ -31,7 +31,9 @@ def test_schedule_gains_are_the_node_designs_and_interpolate_bilinearly(paper):
     s = _scheduled(paper, [1.0, 1.5, 2.0], [-1.0, -0.5])
     spec = specs.controller_spec(s)
     assert spec.schedule_gains.shape == (3, 2, 3, 10)
-    node = specs.hybrid_design(dataclasses.replace(s, lqr=dataclasses.replace(s.lqr, design_point=(0.1, 2.0, -1.0, 0.0, 0.0))))
+    node = specs.hybrid_design(
+        dataclasses.replace(s, lqr=dataclasses.replace(s.lqr, design_point=(0.1, 2.0, -1.0, 0.0, 0.0)))
+    )
     np.testing.assert_allclose(spec.schedule_gains[2, 0], node.K_F, rtol=1e-12)
     ctrl = _core.Controller(specs.core_controller_config(spec), 2)
     ref = reference_control.ReferenceController(spec, backend="cpp")

@@ -14,12 +14,19 @@ from hypothesis.extra import numpy as hnp
 PLANT = Plant()
 FIELDS = ["m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI", "n_modes", "shapes", "damping_ratio"]
 anything = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**20, 10**20), st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=5), st.lists(st.floats(), max_size=4), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**20), 10**20),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    st.lists(st.floats(), max_size=4),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
 )
 arrays = st.one_of(
-    hnp.arrays(dtype=st.sampled_from([np.float64, np.float32, np.int64, np.complex128, np.bool_]),
-               shape=hnp.array_shapes(min_dims=0, max_dims=3, max_side=7)),
+    hnp.arrays(
+        dtype=st.sampled_from([np.float64, np.float32, np.int64, np.complex128, np.bool_]),
+        shape=hnp.array_shapes(min_dims=0, max_dims=3, max_side=7),
+    ),
     st.lists(st.floats(), max_size=7),
     anything,
 )
@@ -54,14 +61,21 @@ def test_plant_methods_garbage(q, qd, tau):
         except (ValueError, TypeError, RuntimeError) as exc:
             assert str(exc)
         else:
-            vals = np.concatenate([np.ravel(np.asarray(o, dtype=float)) for o in (out if isinstance(out, tuple) else (out,))])
+            vals = np.concatenate(
+                [np.ravel(np.asarray(o, dtype=float)) for o in (out if isinstance(out, tuple) else (out,))]
+            )
             assert np.all(np.isfinite(vals))
 
 
 section_keys = {
-    "plant": FIELDS, "controller": ["scheme", "kp", "kv"], "rbf": ["nodes", "width", "gamma", "inputs", "scale", "centres", "Q", "bound"],
-    "lqr": ["a", "b", "q", "r", "design_point"], "simulation": ["dt", "duration", "integrator", "mode", "control_period", "record_every"],
-    "trajectory": ["kind", "offset", "time", "position"], "initial": ["theta", "eta"], "nominal": ["mass_scale", "params"],
+    "plant": FIELDS,
+    "controller": ["scheme", "kp", "kv"],
+    "rbf": ["nodes", "width", "gamma", "inputs", "scale", "centres", "Q", "bound"],
+    "lqr": ["a", "b", "q", "r", "design_point"],
+    "simulation": ["dt", "duration", "integrator", "mode", "control_period", "record_every"],
+    "trajectory": ["kind", "offset", "time", "position"],
+    "initial": ["theta", "eta"],
+    "nominal": ["mass_scale", "params"],
 }
 
 

@@ -47,7 +47,10 @@ def test_hybrid_lowers_early_vibration_relative_to_rbf(results):
 @pytest.mark.parametrize("scheme", ["rbf", "hybrid"])
 def test_halving_the_step_changes_no_reported_figure_by_more_than_1_percent(paper, results, scheme):
     half = dataclasses.replace(
-        paper, simulation=dataclasses.replace(paper.simulation, dt=paper.simulation.dt / 2, control_period=paper.simulation.dt / 2)
+        paper,
+        simulation=dataclasses.replace(
+            paper.simulation, dt=paper.simulation.dt / 2, control_period=paper.simulation.dt / 2
+        ),
     )
     a, b = results[scheme].metrics(), run(half, scheme).metrics()
     for key in ("tracking_error_after", "deflection_late", "vibration_late", "vibration_early", "peak_torque"):
@@ -56,7 +59,9 @@ def test_halving_the_step_changes_no_reported_figure_by_more_than_1_percent(pape
 
 
 def test_sampled_1khz_computed_torque_agrees_with_continuous(paper, results):
-    s = dataclasses.replace(paper, simulation=dataclasses.replace(paper.simulation, mode="sampled", control_period=1e-3))
+    s = dataclasses.replace(
+        paper, simulation=dataclasses.replace(paper.simulation, mode="sampled", control_period=1e-3)
+    )
     sampled = run(s, "computed_torque")
     cont = results["computed_torque"]
     diff = np.max(np.abs(sampled["q"][:, :3] - cont["q"][:, :3]), axis=0)

@@ -68,8 +68,9 @@ def test_sigma_modification():
     rng = np.random.default_rng(2)
     X, W, x = rng.normal(size=N_FEATURES), rng.normal(size=(15, 3)), rng.normal(size=6)
     alpha = net.activations(X)
-    np.testing.assert_allclose(net.weight_derivative(x, W, X),
-                               GAMMA * np.outer(alpha, (P @ x)[3:]) - GAMMA * 0.05 * W, rtol=1e-12)
+    np.testing.assert_allclose(
+        net.weight_derivative(x, W, X), GAMMA * np.outer(alpha, (P @ x)[3:]) - GAMMA * 0.05 * W, rtol=1e-12
+    )
 
 
 def test_projection_removes_outward_component():
@@ -143,7 +144,7 @@ def test_lyapunov_function_non_increasing_and_error_converges():
     # the tracking error goes to zero (Barbalat): measured |x(12 s)| / |x(0)| = 5.5e-3, and
     # V(12 s) = 0.22 V(0) (what remains is the weight error, which need not vanish)
     assert xn[-1] < 0.03 * xn[0]
-    assert xn[int(len(xn) * 0.75):].max() < 0.05 * xn[0]
+    assert xn[int(len(xn) * 0.75) :].max() < 0.05 * xn[0]
     assert V[-1] < 0.5 * V[0]
 
 

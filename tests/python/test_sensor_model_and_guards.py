@@ -62,7 +62,15 @@ def test_energy_guard_stops_the_run_and_keeps_the_rows(base):
 
 
 @pytest.mark.parametrize(
-    "key", ["noise_angle_std", "noise_rate_std", "noise_modal_std", "noise_modal_rate_std", "quantization_angle", "quantization_rate"]
+    "key",
+    [
+        "noise_angle_std",
+        "noise_rate_std",
+        "noise_modal_std",
+        "noise_modal_rate_std",
+        "quantization_angle",
+        "quantization_rate",
+    ],
 )
 def test_negative_sensor_settings_are_refused_by_name(key):
     with pytest.raises(ConfigError, match=key):

@@ -92,7 +92,9 @@ def test_killed_cli_sweep_resumes_to_the_same_table(tmp_path):
     path.write_text(SWEEP.format(runs=12, chunk=1, duration=1.0))
     cmd = [sys.executable, "-m", "flexspace.cli", "sweep", str(path), "--threads", "1"]
     subprocess.run([*cmd, "--out", str(tmp_path / "ref")], check=True, capture_output=True)
-    proc = subprocess.Popen([*cmd, "--out", str(tmp_path / "killed")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(tmp_path / "killed")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     chunks = tmp_path / "killed" / "chunks"
     deadline = time.time() + 120
     while time.time() < deadline and len(list(chunks.glob("chunk_*.csv"))) < 2:

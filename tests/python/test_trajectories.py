@@ -44,7 +44,12 @@ def test_paper_formula():
 
 
 def test_sinusoid_values_and_derivatives():
-    off, amp, w, ph = np.array([0.1, -0.2, 0.3]), np.array([1.0, 0.5, 2.0]), np.array([2.0, 0.7, 5.0]), np.array([0.3, 0, -1])
+    off, amp, w, ph = (
+        np.array([0.1, -0.2, 0.3]),
+        np.array([1.0, 0.5, 2.0]),
+        np.array([2.0, 0.7, 5.0]),
+        np.array([0.3, 0, -1]),
+    )
     traj = _core.DesiredTrajectory.sinusoid(off, amp, w, ph)
     assert traj.kind == "sinusoid"
     for t in (0.0, 0.37, 2.5):
@@ -115,12 +120,24 @@ def test_table_matches_knots_and_is_c2():
 
 def test_table_reproduces_a_quintic_exactly():
     # Knots sampled from a quintic polynomial: the per-segment quintic Hermite is exact.
-    c = np.array([[0.1, 0.2, -0.3], [1.0, -0.5, 0.2], [0.3, 0.1, 0.0], [-0.2, 0.05, 0.1], [0.02, 0.0, -0.01],
-                  [0.003, -0.002, 0.001]])
+    c = np.array(
+        [
+            [0.1, 0.2, -0.3],
+            [1.0, -0.5, 0.2],
+            [0.3, 0.1, 0.0],
+            [-0.2, 0.05, 0.1],
+            [0.02, 0.0, -0.01],
+            [0.003, -0.002, 0.001],
+        ]
+    )
     poly = lambda t, d: sum(c[k] * np.prod(range(k - d + 1, k + 1)) * t ** (k - d) for k in range(d, 6))  # noqa: E731
     time = np.array([0.0, 0.5, 1.5, 3.0])
-    traj = _core.DesiredTrajectory.table(time, np.array([poly(t, 0) for t in time]), np.array([poly(t, 1) for t in time]),
-                                         np.array([poly(t, 2) for t in time]))
+    traj = _core.DesiredTrajectory.table(
+        time,
+        np.array([poly(t, 0) for t in time]),
+        np.array([poly(t, 1) for t in time]),
+        np.array([poly(t, 2) for t in time]),
+    )
     for t in np.linspace(0.0, 3.0, 37):
         p, v, a = traj.evaluate(t)
         np.testing.assert_allclose(p, poly(t, 0), atol=1e-12)

@@ -22,7 +22,15 @@ def test_spec_getters_round_trip_every_kind():
 
 def test_flight_config_writes_a_quintic_trajectory_without_help(tmp_path):
     sc = scenario_from_mapping(
-        {"trajectory": {"kind": "quintic", "start": [0, 1, -1], "goal": [0.2, 1.5, -0.5], "t_start": 0.5, "duration": 3.0}}
+        {
+            "trajectory": {
+                "kind": "quintic",
+                "start": [0, 1, -1],
+                "goal": [0.2, 1.5, -0.5],
+                "t_start": 0.5,
+                "duration": 3.0,
+            }
+        }
     )
     traj = core_trajectory(sc.trajectory)
     text = flight_config._trajectory_from_core(traj)
