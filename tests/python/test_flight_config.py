@@ -189,3 +189,22 @@ def test_shipped_example_matches_the_python_design(tmp_path):
     summary = re.compile(r"^ok (.*) tau0=")
     assert summary.match(shipped.stdout).group(1) == summary.match(fresh.stdout).group(1)
     np.testing.assert_allclose(_parse_tau(shipped.stdout), _parse_tau(fresh.stdout), rtol=1e-9, atol=1e-12)
+
+
+@needs_tool
+def test_cpp_loads_a_python_gain_schedule_and_computes_the_same_torque(tmp_path):
+    import dataclasses
+
+    from flexspace import config, specs
+    from flexspace.flight_config import write_controller_config
+
+    s = config.Scenario().with_scheme("hybrid")
+    s = dataclasses.replace(
+        s, lqr=dataclasses.replace(s.lqr, schedule_theta1=(1.0, 1.5, 2.0), schedule_theta2=(-1.0, -0.4))
+    )
+    cfg = specs.core_controller_config(specs.controller_spec(s))
+    path = write_controller_config(cfg, tmp_path / "scheduled.cfg")
+    assert "hybrid.schedule_theta1" in path.read_text()
+    result = _check(path)
+    assert result.returncode == 0, result.stderr
+    np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
