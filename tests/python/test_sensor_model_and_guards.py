@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 from flexspace.cli import bundled_scenario
-from flexspace.config import ConfigError, load_scenario, scenario_from_mapping
+from flexspace.config import SENSOR_FIELDS, ConfigError, load_scenario, scenario_from_mapping
 from flexspace.simulation import run
 
 
@@ -61,17 +61,7 @@ def test_energy_guard_stops_the_run_and_keeps_the_rows(base):
     assert r["t"].shape[0] >= 2 and np.all(np.isfinite(r["q"]))
 
 
-@pytest.mark.parametrize(
-    "key",
-    [
-        "noise_angle_std",
-        "noise_rate_std",
-        "noise_modal_std",
-        "noise_modal_rate_std",
-        "quantization_angle",
-        "quantization_rate",
-    ],
-)
+@pytest.mark.parametrize("key", SENSOR_FIELDS)
 def test_negative_sensor_settings_are_refused_by_name(key):
     with pytest.raises(ConfigError, match=key):
         scenario_from_mapping({"simulation": {key: -1.0}})
