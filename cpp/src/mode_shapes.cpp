@@ -39,7 +39,10 @@ double shape_function(ShapeFamily family, int i, double l2, double x, int deriva
     if (derivative == 1) return p * std::pow(x / l2, p - 1) / l2;
     return p * (p - 1) * std::pow(x / l2, p - 2) / (l2 * l2);
   }
-  const double bl = cantilever_root(i);
+  return cantilever_shape(cantilever_root(i), l2, x, derivative);
+}
+
+double cantilever_shape(double bl, double l2, double x, int derivative) noexcept {
   const double b = bl / l2;
   // phi = cosh bx - cos bx - s (sinh bx - sin bx), rewritten with exponentials so that the
   // near-cancellation of cosh and s sinh for large b x is done analytically:

@@ -50,8 +50,12 @@ Model::Model(const PlantParams& params) : params_(params) {
   total_mass_ = params.m0 + params.m1 + rho * l2;
 
   wavenumbers_ = ModalVector::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  ModalVector roots = ModalVector::Zero(n);  // b_i l2, solved once for the whole quadrature
   if (params.shapes == ShapeFamily::kCantilever) {
-    for (int i = 0; i < n; ++i) wavenumbers_(i) = cantilever_root(i + 1) / l2;
+    for (int i = 0; i < n; ++i) {
+      roots(i) = cantilever_root(i + 1);
+      wavenumbers_(i) = roots(i) / l2;
+    }
   }
 
   // Composite Gauss-Legendre: 16 panels x 20 points integrates the shape products (entire
@@ -71,8 +75,13 @@ Model::Model(const PlantParams& params) : params_(params) {
       const double x = (p + 0.5 * (gx[g] + 1.0)) * h;
       const double w = 0.5 * h * gw[g];
       for (int i = 0; i < n; ++i) {
-        phi(i) = shape_function(params.shapes, i + 1, l2, x, 0);
-        phi_dd(i) = shape_function(params.shapes, i + 1, l2, x, 2);
+        if (params.shapes == ShapeFamily::kCantilever) {
+          phi(i) = cantilever_shape(roots(i), l2, x, 0);
+          phi_dd(i) = cantilever_shape(roots(i), l2, x, 2);
+        } else {
+          phi(i) = shape_function(params.shapes, i + 1, l2, x, 0);
+          phi_dd(i) = shape_function(params.shapes, i + 1, l2, x, 2);
+        }
       }
       shape_gram_.noalias() += w * phi * phi.transpose();
       stiffness_.noalias() += w * phi_dd * phi_dd.transpose();

@@ -459,16 +459,21 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     )
 
 
+def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:
+    """(text, parsed document) of a TOML file; ConfigError naming the file otherwise."""
+    try:
+        text = path.read_text()
+        return text, tomllib.loads(text)
+    except FileNotFoundError:
+        raise ConfigError(f"{what} file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"scenario file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    _, data = read_toml(path, "scenario")
     try:
         return scenario_from_mapping(data)
     except ConfigError as exc:

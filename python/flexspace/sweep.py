@@ -22,13 +22,8 @@ from typing import Any
 
 import numpy as np
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    import tomli as tomllib
-
 from . import _core
-from .config import SCHEMES, ConfigError, Scenario, load_scenario, scenario_from_mapping
+from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "grid")
@@ -167,13 +162,7 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
 
 def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
-    try:
-        text = path.read_text()
-        data = tomllib.loads(text)
-    except FileNotFoundError:
-        raise _err(f"sweep file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise _err(f"{path}: not valid TOML: {exc}") from exc
+    text, data = read_toml(path, "sweep")
     try:
         return sweep_from_mapping(data, base_dir=path.parent, text=text)
     except ConfigError as exc:

@@ -12,4 +12,8 @@ double cantilever_root(int i) noexcept;
 //! `derivative` = 0, 1 or 2. The cantilever form is evaluated in a cancellation-free way.
 double shape_function(ShapeFamily family, int i, double l2, double x, int derivative = 0) noexcept;
 
+//! The cantilever eigenfunction for a root bl = b l2 already solved (cantilever_root): what
+//! shape_function evaluates, without solving the root again at every x.
+double cantilever_shape(double bl, double l2, double x, int derivative) noexcept;
+
 }  // namespace flexspace
