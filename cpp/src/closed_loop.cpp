@@ -103,6 +103,16 @@ inline void axpy(ControllerState& a, const ControllerState& b, double c, const C
 
 ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& controller, const SimulationConfig& sim)
     : plant_(plant), data_(plant_), ws_(plant_), controller_(controller, plant_.n_modes()), sim_(validated(sim)) {
+  if (controller.structure == ControlStructure::kObserverLqr) {
+    if (sim_.mode != ControlMode::kSampled) {
+      fail("mode = continuous cannot run the sampled-data observer_lqr structure (use mode = sampled)");
+    }
+    const double T = controller.observer_lqr.period;
+    if (std::abs(sim_.control_period - T) > 1e-9 * T) {
+      fail("control_period = " + detail::format_number(sim_.control_period) +
+           " differs from the period the observer_lqr controller was designed for (" + detail::format_number(T) + ")");
+    }
+  }
   total_steps_ = step_count(sim_);
   steps_per_control_ =
       sim_.mode == ControlMode::kSampled ? static_cast<int>(std::round(sim_.control_period / sim_.dt)) : 1;

@@ -23,6 +23,57 @@ void check_positive(const Vector3& v, const char* field) {
   }
 }
 
+// A gain (schedule) of `what`.`gain`: axes both empty or both strictly increasing, one 3 x m gain
+// per node, all finite.
+void validate_schedule(const char* what, const char* gain, const char* shape, const std::vector<double>& ax1,
+                       const std::vector<double>& ax2, const std::vector<double>& K, std::size_t m, int n_modes) {
+  const std::string where(what);
+  if (ax1.empty() != ax2.empty()) {
+    throw std::invalid_argument(where + ".schedule_theta1 and schedule_theta2 must both be given or both be empty");
+  }
+  const struct {
+    const char* name;
+    const std::vector<double>& axis;
+  } axes[] = {{"schedule_theta1", ax1}, {"schedule_theta2", ax2}};
+  for (const auto& a : axes) {
+    for (std::size_t i = 0; i < a.axis.size(); ++i) {
+      if (!std::isfinite(a.axis[i]) || (i > 0 && !(a.axis[i] > a.axis[i - 1]))) {
+        throw std::invalid_argument(where + "." + a.name + "[" + std::to_string(i) + "] = " +
+                                    detail::format_number(a.axis[i]) + " must be finite and increasing");
+      }
+    }
+  }
+  const std::size_t nodes = ax1.empty() ? 1 : ax1.size() * ax2.size();
+  if (K.size() != nodes * kNumRigid * m) {
+    const std::string expected = nodes == 1 ? std::string(shape) : std::to_string(nodes) + " grid nodes x " + shape;
+    throw std::invalid_argument(where + "." + gain + " has " + std::to_string(K.size()) + " entries, expected " +
+                                expected + " = " + std::to_string(nodes * kNumRigid * m) +
+                                " (n = " + std::to_string(n_modes) + ")");
+  }
+  for (std::size_t i = 0; i < K.size(); ++i) {
+    if (!std::isfinite(K[i])) {
+      throw std::invalid_argument(where + "." + gain + "[" + std::to_string(i / m) + "][" + std::to_string(i % m) +
+                                  "] = " + detail::format_number(K[i]) + " is not finite");
+    }
+  }
+}
+
+// One gain per node from the flat row-major vector.
+template <class Gain>
+GainSchedule<Gain> make_schedule(const std::vector<double>& ax1, const std::vector<double>& ax2,
+                                 const std::vector<double>& K, int cols) {
+  const std::size_t nodes = ax1.empty() ? 1 : ax1.size() * ax2.size();
+  std::vector<Gain> gains;
+  gains.reserve(nodes);
+  for (std::size_t k = 0; k < nodes; ++k) {
+    Gain G = Gain::Zero(kNumRigid, cols);
+    for (int i = 0; i < kNumRigid; ++i)
+      for (int j = 0; j < cols; ++j) G(i, j) = K[(k * kNumRigid + i) * cols + j];
+    gains.push_back(G);
+  }
+  return GainSchedule<Gain>(ax1, ax2, std::move(gains));
+}
+
 const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
   if (n_modes < 1 || n_modes > kMaxModes) {
     throw std::invalid_argument("Controller: n_modes = " + std::to_string(n_modes) + " must be in 1.." +
@@ -37,37 +88,8 @@ const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
   if (c.hybrid.enabled) {
     check_positive(c.hybrid.a, "HybridConfig.a");
     check_positive(c.hybrid.b, "HybridConfig.b");
-    const std::size_t m = 2 * static_cast<std::size_t>(n_modes) + 2 * kNumRigid;
-    const auto& ax1 = c.hybrid.schedule_theta1;
-    const auto& ax2 = c.hybrid.schedule_theta2;
-    if (ax1.empty() != ax2.empty()) {
-      throw std::invalid_argument("HybridConfig.schedule_theta1 and schedule_theta2 must both be given or both be empty");
-    }
-    const struct {
-      const char* name;
-      const std::vector<double>& axis;
-    } axes[] = {{"schedule_theta1", ax1}, {"schedule_theta2", ax2}};
-    for (const auto& a : axes) {
-      for (std::size_t i = 0; i < a.axis.size(); ++i) {
-        if (!std::isfinite(a.axis[i]) || (i > 0 && !(a.axis[i] > a.axis[i - 1]))) {
-          throw std::invalid_argument(std::string("HybridConfig.") + a.name + "[" + std::to_string(i) +
-                                      "] = " + detail::format_number(a.axis[i]) + " must be finite and increasing");
-        }
-      }
-    }
-    const std::size_t nodes = ax1.empty() ? 1 : ax1.size() * ax2.size();
-    if (c.hybrid.K_F.size() != nodes * kNumRigid * m) {
-      const std::string expected = nodes == 1 ? "3*(2n+6)" : std::to_string(nodes) + " grid nodes x 3*(2n+6)";
-      throw std::invalid_argument("HybridConfig.K_F has " + std::to_string(c.hybrid.K_F.size()) + " entries, expected " +
-                                  expected + " = " + std::to_string(nodes * kNumRigid * m) +
-                                  " (n = " + std::to_string(n_modes) + ")");
-    }
-    for (std::size_t i = 0; i < c.hybrid.K_F.size(); ++i) {
-      if (!std::isfinite(c.hybrid.K_F[i])) {
-        throw std::invalid_argument("HybridConfig.K_F[" + std::to_string(i / m) + "][" + std::to_string(i % m) +
-                                    "] = " + detail::format_number(c.hybrid.K_F[i]) + " is not finite");
-      }
-    }
+    validate_schedule("HybridConfig", "K_F", "3*(2n+6)", c.hybrid.schedule_theta1, c.hybrid.schedule_theta2,
+                      c.hybrid.K_F, 2 * static_cast<std::size_t>(n_modes) + 2 * kNumRigid, n_modes);
   }
   return c;
 }
@@ -99,16 +121,20 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
   const int m = 2 * n_modes_ + 2 * kNumRigid;
   K_F_ = LqrGain::Zero(kNumRigid, m);
   if (config_.hybrid.enabled) {
-    const std::size_t nodes =
-        config_.hybrid.schedule_theta1.empty()
-            ? 1
-            : config_.hybrid.schedule_theta1.size() * config_.hybrid.schedule_theta2.size();
-    for (std::size_t k = 0; k < nodes; ++k) {
-      LqrGain K = LqrGain::Zero(kNumRigid, m);
-      for (int i = 0; i < kNumRigid; ++i)
-        for (int j = 0; j < m; ++j) K(i, j) = config_.hybrid.K_F[(k * kNumRigid + i) * m + j];
-      if (nodes == 1) K_F_ = K;
-      else schedule_gains_.push_back(K);
+    hybrid_schedule_ = make_schedule<LqrGain>(config_.hybrid.schedule_theta1, config_.hybrid.schedule_theta2,
+                                              config_.hybrid.K_F, m);
+    K_F_ = hybrid_schedule_.node(0);
+  }
+  const int mo = 2 * n_modes_ + 3 * kNumRigid;
+  K_obs_ = ObserverLqrGain::Zero(kNumRigid, mo);
+  x_obs_ = ObserverLqrState::Zero(mo);
+  if (config_.structure == ControlStructure::kObserverLqr) {
+    const ObserverLqrConfig& o = config_.observer_lqr;
+    observer_schedule_ = make_schedule<ObserverLqrGain>(o.schedule_theta1, o.schedule_theta2, o.K, mo);
+    K_obs_ = observer_schedule_.node(0);
+    for (int i = 0; i < kNumRigid; ++i) {
+      discretize_command_generator(config_.hybrid.a(i), config_.hybrid.b(i), o.period, generator_Ad_[i],
+                                   generator_Bd_[i]);
     }
   }
   z_ = LqrState::Zero(m);
@@ -152,25 +178,29 @@ Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVector
   config_.trajectory.evaluate(t, out.desired);
   out.e = th - out.desired.position;
   out.ed = thd - out.desired.velocity;
+  // What the law tracks: th_d, or th_d + blend(t) during a smooth start (e stays th - th_d).
+  TrajectorySample target;
+  blended_desired(t, s, target);
+  const Vector3 e_law = th - target.position, ed_law = thd - target.velocity;
 
   // Hybrid trajectory: th_h = th_d + e_h, e_h'' = -a e_h' - b e_h + F, F = -K_F z.
   if (config_.hybrid.enabled) {
     z_.head(n) = q.tail(n);
-    z_.segment<kNumRigid>(n) = out.e;
+    z_.segment<kNumRigid>(n) = e_law;
     z_.segment(n + kNumRigid, n) = qd.tail(n);
-    z_.tail<kNumRigid>() = out.ed;
-    if (!schedule_gains_.empty()) scheduled_gain(q(1), q(2));
+    z_.tail<kNumRigid>() = ed_law;
+    if (hybrid_schedule_.scheduled()) hybrid_schedule_.interpolate(q(1), q(2), K_F_);
     out.F.noalias() = -K_F_ * z_;
     ds.eh = s.ehd;
     ds.ehd = -config_.hybrid.a.cwiseProduct(s.ehd) - config_.hybrid.b.cwiseProduct(s.eh) + out.F;
-    out.reference.position = out.desired.position + s.eh;
-    out.reference.velocity = out.desired.velocity + s.ehd;
-    out.reference.acceleration = out.desired.acceleration + ds.ehd;
+    out.reference.position = target.position + s.eh;
+    out.reference.velocity = target.velocity + s.ehd;
+    out.reference.acceleration = target.acceleration + ds.ehd;
   } else {
     out.F.setZero();
     ds.eh.setZero();
     ds.ehd.setZero();
-    out.reference = out.desired;
+    out.reference = target;
   }
   out.er = th - out.reference.position;
   out.erd = thd - out.reference.velocity;
@@ -207,42 +237,22 @@ Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVector
   return Status::kOk;
 }
 
-namespace {
-// Cell and weight of x on an increasing axis, clamped: x ~ (1 - w) axis[i] + w axis[i + 1].
-void locate(const std::vector<double>& axis, double x, std::size_t& i, double& w) noexcept {
-  if (axis.size() == 1 || x <= axis.front()) {
-    i = 0;
-    w = 0.0;
-    return;
-  }
-  if (x >= axis.back()) {
-    i = axis.size() - 2;
-    w = 1.0;
-    return;
-  }
-  i = 0;
-  while (x >= axis[i + 1]) ++i;
-  w = (x - axis[i]) / (axis[i + 1] - axis[i]);
-}
-}  // namespace
-
-void Controller::scheduled_gain(double th1, double th2) noexcept {
-  const auto& ax1 = config_.hybrid.schedule_theta1;
-  const auto& ax2 = config_.hybrid.schedule_theta2;
-  std::size_t i = 0, j = 0;
-  double u = 0.0, v = 0.0;
-  locate(ax1, th1, i, u);
-  locate(ax2, th2, j, v);
-  const std::size_t n2 = ax2.size();
-  const std::size_t i1 = std::min(i + 1, ax1.size() - 1), j1 = std::min(j + 1, n2 - 1);
-  K_F_ = (1.0 - u) * (1.0 - v) * schedule_gains_[i * n2 + j] + (1.0 - u) * v * schedule_gains_[i * n2 + j1] +
-         u * (1.0 - v) * schedule_gains_[i1 * n2 + j] + u * v * schedule_gains_[i1 * n2 + j1];
-}
-
 Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
                         const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept {
+  if (config_.structure == ControlStructure::kObserverLqr) return step_observer_lqr(t, q, qd, dt, out);
+  const bool capture = state_.samples == 0 && config_.start_blend.time > 0.0;
+  if (capture && q.size() == n_dof() && qd.size() == n_dof()) {
+    config_.trajectory.evaluate(t, out.desired);
+    state_.blend_e0 = q.head<kNumRigid>() - out.desired.position;
+    state_.blend_ed0 = qd.head<kNumRigid>() - out.desired.velocity;
+    state_.samples = 1;  // the blend is active from this evaluation on
+  }
   const Status st = evaluate(t, q, qd, qdd_rigid_estimate, state_, out, scratch_derivative_);
-  if (st != Status::kOk) return st;
+  if (st != Status::kOk) {
+    if (capture) state_.samples = 0;
+    return st;
+  }
+  if (!capture) ++state_.samples;
   if (config_.use_rbf) {  // explicit Euler (then back onto the ball with the projection bound)
     state_.W += dt * scratch_derivative_.W;
     rbf_.clamp_to_bound(state_.W);

@@ -450,6 +450,54 @@ void expose_control(py::module_& m) {
           py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
           "K_F per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
 
+  py::class_<ObserverLqrConfig>(m, "ObserverLqrConfig",
+                                "Sampled-data flight structure: disturbance observer + discrete integral LQR at a "
+                                "fixed period (see observer_lqr.hpp).")
+      .def(py::init<>())
+      .def_readwrite("period", &ObserverLqrConfig::period, "[s] the control period the gains were designed for")
+      .def_readwrite("observer_gain", &ObserverLqrConfig::observer_gain, "L in (0, 1]")
+      .def_property(
+          "prediction",
+          [](const ObserverLqrConfig& c) {
+            return std::string(c.prediction == ObserverLqrConfig::Prediction::kCommanded ? "commanded" : "nominal_now");
+          },
+          [](ObserverLqrConfig& c, const std::string& v) {
+            if (v == "commanded") c.prediction = ObserverLqrConfig::Prediction::kCommanded;
+            else if (v == "nominal_now") c.prediction = ObserverLqrConfig::Prediction::kNominalNow;
+            else throw py::value_error("ObserverLqrConfig.prediction = '" + v + "' is not one of commanded, nominal_now");
+          },
+          "what the observer compares the measured mean acceleration with")
+      .def_readonly("schedule_theta1", &ObserverLqrConfig::schedule_theta1)
+      .def_readonly("schedule_theta2", &ObserverLqrConfig::schedule_theta2)
+      .def_property_readonly(
+          "K", [](const ObserverLqrConfig& c) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(c.K.data(), c.K.size())); },
+          "every gain, flat: node-major, each 3 x (2n + 9) row-major")
+      .def(
+          "set_gain",
+          [](ObserverLqrConfig& c, const Array& K) {
+            const auto G = checked_matrix(K, "ObserverLqrConfig.K", kNumRigid, -1);
+            c.schedule_theta1.clear();
+            c.schedule_theta2.clear();
+            c.K.assign(G.data(), G.data() + G.size());  // row-major
+          },
+          py::arg("K"), "One (3, 2n + 9) gain used at every configuration.")
+      .def(
+          "set_gain_schedule",
+          [](ObserverLqrConfig& c, const Array& theta1, const Array& theta2, const Array& gains) {
+            if (theta1.ndim() != 1 || theta2.ndim() != 1 || gains.ndim() != 4 || gains.shape(0) != theta1.shape(0) ||
+                gains.shape(1) != theta2.shape(0) || gains.shape(2) != kNumRigid) {
+              throw py::value_error("set_gain_schedule: gains must have shape (len(theta1), len(theta2), 3, 2n+9)");
+            }
+            for (py::ssize_t k = 0; k < gains.size(); ++k) {
+              if (!std::isfinite(gains.data()[k])) throw py::value_error("set_gain_schedule: gains contain NaN or inf");
+            }
+            c.schedule_theta1.assign(theta1.data(), theta1.data() + theta1.size());
+            c.schedule_theta2.assign(theta2.data(), theta2.data() + theta2.size());
+            c.K.assign(gains.data(), gains.data() + gains.size());
+          },
+          py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
+          "K per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
+
   py::class_<ControllerConfig>(m, "ControllerConfig", "Computed torque + optional RBF compensation + optional hybrid.")
       .def(py::init<>())
       .def_readwrite("nominal", &ControllerConfig::nominal)
@@ -462,7 +510,23 @@ void expose_control(py::module_& m) {
           [](ControllerConfig& c, const Array& v) { c.kv = vec3(v, "ControllerConfig.kv"); })
       .def_readwrite("use_rbf", &ControllerConfig::use_rbf)
       .def_readwrite("rbf", &ControllerConfig::rbf)
-      .def_readwrite("hybrid", &ControllerConfig::hybrid);
+      .def_readwrite("hybrid", &ControllerConfig::hybrid)
+      .def_property(
+          "structure",
+          [](const ControllerConfig& c) {
+            return std::string(c.structure == ControlStructure::kObserverLqr ? "observer_lqr" : "paper");
+          },
+          [](ControllerConfig& c, const std::string& v) {
+            if (v == "paper") c.structure = ControlStructure::kPaper;
+            else if (v == "observer_lqr") c.structure = ControlStructure::kObserverLqr;
+            else throw py::value_error("ControllerConfig.structure = '" + v + "' is not one of paper, observer_lqr");
+          },
+          "'paper' (computed torque [+ RBF] [+ hybrid]) or 'observer_lqr' (sampled-data flight structure)")
+      .def_readwrite("observer_lqr", &ControllerConfig::observer_lqr)
+      .def_property(
+          "start_blend_time", [](const ControllerConfig& c) { return c.start_blend.time; },
+          [](ControllerConfig& c, double v) { c.start_blend.time = v; },
+          "[s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only");
 
   // ---- controller
   py::class_<ControllerHandle>(m, "Controller", "The control law on measured (q, q'); holds W, e_h, e_h'.")
@@ -530,6 +594,19 @@ void expose_control(py::module_& m) {
           py::arg("tau_out"), py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
           "As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.")
       .def("reset", [](ControllerHandle& h) { h.ctl.reset(); }, "W = initial weights, e_h = e_h' = 0.")
+      .def_property(
+          "packed_state",
+          [](const ControllerHandle& h) {
+            Eigen::VectorXd v(h.ctl.packed_state_size());
+            h.ctl.pack_state(v.data());
+            return v;
+          },
+          [](ControllerHandle& h, const Array& v) {
+            const auto x = checked_vector(v, "packed_state", h.ctl.packed_state_size());
+            h.ctl.unpack_state(x.data());
+          },
+          "Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, "
+          "blend_e0, blend_ed0, samples): for linearizing the sampled closed loop.")
       .def_property(
           "weights", [](const ControllerHandle& h) { return RowMatrix(h.ctl.state().W); },
           [](ControllerHandle& h, const Array& W) {

@@ -21,7 +21,11 @@ except ModuleNotFoundError:  # Python < 3.11
 
 from .params import PlantParams
 
-SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
+PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
+# Sampled-data flight structures: disturbance observer + discrete integral LQR (docs/controllers.md),
+# alone or under the paper's hybrid trajectory.
+FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr")
+SCHEMES = PAPER_SCHEMES + FLIGHT_SCHEMES
 RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
 # [simulation] keys of the sensor model (all >= 0, 0 = off)
 SENSOR_FIELDS = (
@@ -125,6 +129,38 @@ class ControllerSettings:
     scheme: str = "hybrid"
     kp: tuple[float, ...] = (1.0, 1.0, 1.0)
     kv: tuple[float, ...] = (3.0, 3.0, 3.0)
+    # Smooth start [s]: in sampled mode the reference begins at the first measured state and
+    # blends into th_d over this time (quintic); 0 = off. The metrics still use the true th_d.
+    start_blend: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class FlightSettings:
+    """Design of the flight structures (schemes observer_lqr, hybrid_observer_lqr) for
+    [simulation].control_period. LQR weights per unit time on x = (xi, e, eta, e', eta') and u:
+    integral bandwidth^6, error error_factor bandwidth^4, rate rate_factor bandwidth^2, modal,
+    modal_rate, all relative to the weight 1 on the commanded acceleration u."""
+
+    bandwidth: float | str = "auto"  # [rad/s]; auto: chosen for the period and checked
+    error_factor: float = 50.0
+    rate_factor: float = 50.0
+    modal: float = 1e8  # on eta [1/m^2 relative]
+    modal_rate: float = 1e4  # on eta' [s^2/m^2 relative]
+    observer_gain: float | str = "auto"  # L in (0, 1]; auto: 1, or smaller where the check needs it
+    prediction: str = "commanded"  # what the observer compares the measured acceleration with
+    design_model: str = "exact"  # exact held-torque one-step map, or "acceleration" (th'' = u)
+    schedule_nodes: int = 7  # grid nodes per joint axis over the trajectory's range
+    check_points: int = 24  # points of the run where the stability check linearizes
+
+
+@dataclasses.dataclass(frozen=True)
+class StatusLimits:
+    """What counts as a run that did what it was for (see flexspace.status)."""
+
+    tracking_error: float = 0.05  # [rad] max |e| after t_settle on any joint
+    t_settle: float = 4.0  # [s]
+    torque: float = 1e3  # [N m] peak |tau| on any axis
+    tip_deflection: float = 0.5  # [m] peak |u(l2)| of the flexible link
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,6 +233,8 @@ class Scenario:
     rbf: RbfSettings = dataclasses.field(default_factory=RbfSettings)
     lqr: LqrSettings = dataclasses.field(default_factory=LqrSettings)
     simulation: SimulationSettings = dataclasses.field(default_factory=SimulationSettings)
+    flight: FlightSettings = dataclasses.field(default_factory=FlightSettings)
+    status: StatusLimits = dataclasses.field(default_factory=StatusLimits)
 
     def with_scheme(self, scheme: str) -> Scenario:
         _choice("controller", "scheme", scheme, SCHEMES)
@@ -297,11 +335,55 @@ def _parse_initial(t: Mapping[str, Any], n_modes: int) -> InitialConfig:
 
 
 def _parse_controller(t: Mapping[str, Any]) -> ControllerSettings:
-    _check_keys(t, {"scheme", "kp", "kv"}, "controller")
+    _check_keys(t, {"scheme", "kp", "kv", "start_blend"}, "controller")
     return ControllerSettings(
         scheme=_choice("controller", "scheme", t.get("scheme", "hybrid"), SCHEMES),
         kp=_vector("controller", "kp", t.get("kp", 1.0), positive=True),
         kv=_vector("controller", "kv", t.get("kv", 3.0), positive=True),
+        start_blend=_number("controller", "start_blend", t.get("start_blend", 0.0), nonneg=True),
+    )
+
+
+def _auto_or_number(where: str, key: str, value: Any, **checks: bool) -> float | str:
+    if value == "auto":
+        return "auto"
+    if isinstance(value, str):
+        raise ConfigError(f"[{where}].{key} = {value!r} must be a number or \"auto\"")
+    return _number(where, key, value, **checks)
+
+
+def _parse_flight(t: Mapping[str, Any]) -> FlightSettings:
+    _check_keys(t, {f.name for f in dataclasses.fields(FlightSettings)}, "flight")
+    w, d = "flight", FlightSettings()
+    gain = _auto_or_number(w, "observer_gain", t.get("observer_gain", d.observer_gain), positive=True)
+    if gain != "auto" and gain > 1.0:
+        raise ConfigError(f"[flight].observer_gain = {gain!r} must be in (0, 1]")
+
+    def count(key: str, default: int, lo: int, hi: int) -> int:
+        v = t.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ConfigError(f"[flight].{key} = {v!r} must be an integer from {lo} to {hi}")
+        return v
+
+    return FlightSettings(
+        bandwidth=_auto_or_number(w, "bandwidth", t.get("bandwidth", d.bandwidth), positive=True),
+        error_factor=_number(w, "error_factor", t.get("error_factor", d.error_factor), positive=True),
+        rate_factor=_number(w, "rate_factor", t.get("rate_factor", d.rate_factor), positive=True),
+        modal=_number(w, "modal", t.get("modal", d.modal), nonneg=True),
+        modal_rate=_number(w, "modal_rate", t.get("modal_rate", d.modal_rate), nonneg=True),
+        observer_gain=gain,
+        prediction=_choice(w, "prediction", t.get("prediction", d.prediction), ("commanded", "nominal_now")),
+        design_model=_choice(w, "design_model", t.get("design_model", d.design_model), ("exact", "acceleration")),
+        schedule_nodes=count("schedule_nodes", d.schedule_nodes, 1, 41),
+        check_points=count("check_points", d.check_points, 1, 1000),
+    )
+
+
+def _parse_status(t: Mapping[str, Any]) -> StatusLimits:
+    _check_keys(t, {f.name for f in dataclasses.fields(StatusLimits)}, "status")
+    d = StatusLimits()
+    return StatusLimits(
+        **{f.name: _number("status", f.name, t.get(f.name, getattr(d, f.name)), positive=True) for f in dataclasses.fields(StatusLimits)}
     )
 
 
@@ -396,11 +478,12 @@ def _schedule(t: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
     return axes
 
 
-def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
+def _parse_simulation(t: Mapping[str, Any], auto_dt: float | None = None) -> SimulationSettings:
     _check_keys(t, {f.name for f in dataclasses.fields(SimulationSettings)}, "simulation")
     w = "simulation"
     d = SimulationSettings()
-    dt = _number(w, "dt", t.get("dt", d.dt), positive=True)
+    raw_dt = t.get("dt", d.dt)
+    dt = auto_dt if raw_dt == "auto" and auto_dt is not None else _number(w, "dt", raw_dt, positive=True)
     period = _number(w, "control_period", t.get("control_period", dt), positive=True)
     ratio = period / dt
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
@@ -428,6 +511,23 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     )
 
 
+def _auto_step(plant: PlantParams, sim: Any, initial: Any) -> float | None:
+    """dt = "auto": the largest plant step that divides the control period (sampled mode) or the
+    default 1 ms (continuous) with omega_max dt <= 0.5 for the stiffest free flexible mode at the
+    initial configuration: RK4 needs it for accuracy well before its stability limit (2.8)."""
+    if not isinstance(sim, Mapping) or sim.get("dt") != "auto":
+        return None
+    from .plant import Plant
+
+    theta = initial.get("theta", InitialConfig().theta) if isinstance(initial, Mapping) else InitialConfig().theta
+    q = [float(x) for x in _vector("initial", "theta", theta)] + [0.0] * plant.n_modes
+    omega = float(max(Plant(plant).natural_frequencies(q, "free")))
+    base = sim.get("control_period", 1e-3) if sim.get("mode") == "sampled" else 1e-3
+    base = _number("simulation", "control_period", base, positive=True)
+    k = max(1, math.ceil(omega * base / 0.5))
+    return base / k
+
+
 def _seed(where: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**63:
         raise ConfigError(f"[{where}].noise_seed = {value!r} must be an integer from 0 to 2**63 - 1")
@@ -436,7 +536,7 @@ def _seed(where: str, value: Any) -> int:
 
 def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     """Validate a parsed TOML document (or any mapping of the same shape)."""
-    sections = {"plant", "nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation"}
+    sections = {"plant", "nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation", "flight", "status"}
     _check_keys(data, sections | {"name", "description"}, "top level")
     try:
         plant = PlantParams.from_mapping(_table("plant", data.get("plant", {})))
@@ -445,7 +545,7 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     name = data.get("name", "scenario")
     if not isinstance(name, str):
         raise ConfigError(f"name = {name!r} must be a string")
-    return Scenario(
+    scenario = Scenario(
         name=name,
         description=str(data.get("description", "")),
         plant=plant,
@@ -455,8 +555,18 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         controller=_parse_controller(data.get("controller", {})),
         rbf=_parse_rbf(data.get("rbf", {})),
         lqr=_parse_lqr(data.get("lqr", {}), plant.n_modes),
-        simulation=_parse_simulation(data.get("simulation", {})),
+        simulation=_parse_simulation(
+            data.get("simulation", {}), _auto_step(plant, data.get("simulation", {}), data.get("initial", {}))
+        ),
+        flight=_parse_flight(data.get("flight", {})),
+        status=_parse_status(data.get("status", {})),
     )
+    if scenario.controller.scheme in FLIGHT_SCHEMES and scenario.simulation.mode != "sampled":
+        raise ConfigError(
+            f"[controller].scheme = {scenario.controller.scheme!r} is a sampled-data design: "
+            f'it needs [simulation].mode = "sampled" (got {scenario.simulation.mode!r})'
+        )
+    return scenario
 
 
 def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:

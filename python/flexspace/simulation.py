@@ -16,6 +16,7 @@ import numpy as np
 from . import _core
 from .config import Scenario
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
+from .status import OK, ControlLimits, control_status
 
 SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 
@@ -26,13 +27,20 @@ class Result:
 
     scenario: Scenario
     signals: dict[str, np.ndarray]
-    status: str  # "" when the run reached its duration, else why it stopped
+    status: str  # "ok", or what went wrong with the control or the numerics (flexspace.status)
     t_stop: float
     design: dict[str, Any]  # mu, LQR eigenvalues, P ... (JSON-serialisable)
+    numerics_status: str = ""  # the closed loop's own: "" when it reached its duration
 
     @property
     def ok(self) -> bool:
-        return self.status == ""
+        """The run did what it was for: reached its duration and held the trajectory."""
+        return self.status == OK
+
+    @property
+    def completed(self) -> bool:
+        """The integration reached the duration (whatever the control did)."""
+        return self.numerics_status == ""
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
@@ -42,7 +50,9 @@ class Result:
         return self.scenario.plant.n_modes
 
     def metrics(self, t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1) -> dict[str, Any]:
-        return compute_metrics(self.signals, t_settle=t_settle, t_late=t_late, window=window)
+        return compute_metrics(
+            self.signals, t_settle=t_settle, t_late=t_late, window=window, tip_shape=tip_shape(self.scenario.plant)
+        )
 
     def save(self, path: str | Path) -> Path:
         """Write ``.npz`` (signals + metadata JSON) and a ``.csv`` beside it."""
@@ -52,6 +62,7 @@ class Result:
             "scenario": self.scenario.name,
             "scheme": self.scenario.controller.scheme,
             "status": self.status,
+            "numerics_status": self.numerics_status,
             "t_stop": self.t_stop,
             "n_modes": self.n_modes,
             "design": self.design,
@@ -85,8 +96,20 @@ def moving_average(x: np.ndarray, samples: int) -> np.ndarray:
     return num / den[:, None]
 
 
+def tip_shape(params) -> np.ndarray:
+    """phi_i(l2), i = 1..n: the tip deflection is u(l2) = sum eta_i phi_i(l2)."""
+    x = np.array([params.l2])
+    return np.array(
+        [_core.shape_function(params.to_cpp().shapes, i, params.l2, x)[0] for i in range(1, params.n_modes + 1)]
+    )
+
+
 def compute_metrics(
-    signals: dict[str, np.ndarray], t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1
+    signals: dict[str, np.ndarray],
+    t_settle: float = 4.0,
+    t_late: float = 7.0,
+    window: float = 0.1,
+    tip_shape: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The figures the report compares with the paper.
 
@@ -100,6 +123,9 @@ def compute_metrics(
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0
     vib = eta - moving_average(eta, round(window / dt))
     settle, late, early = t >= t_settle, t >= t_late, t <= 1.0
+    if t.size:
+        interior = (t >= t[0] + 0.5 * window) & (t <= t[-1] - 0.5 * window)
+        late, early = late & interior, early & interior
 
     def amax(x, mask):
         return np.abs(x[mask]).max(axis=0).tolist() if mask.any() else [float("nan")] * x.shape[1]
@@ -114,16 +140,23 @@ def compute_metrics(
         "vibration_late": amax(vib, late),
         "vibration_early": amax(vib, early),
         "peak_torque": amax(tau, t >= 0),
+        "tip_deflection_max": float(np.abs(eta @ tip_shape).max())
+        if tip_shape is not None and t.size
+        else float("nan"),
         "energy_used": float(np.sum(power) * dt),
         "t_end": float(t[-1]) if t.size else 0.0,
     }
 
 
-def run(scenario: Scenario, scheme: str | None = None) -> Result:
-    """Design and run one scenario (optionally with another scheme) in the C++ closed loop."""
+def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
+    """Design and run one scenario (optionally with another scheme) in the C++ closed loop.
+
+    `spec` reuses a design made before (flexspace.specs.controller_spec) instead of designing
+    again. Result.status is flexspace.status.control_status of the run."""
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
-    spec = controller_spec(scenario)
+    if spec is None:
+        spec = controller_spec(scenario)
     loop = _core.ClosedLoop(scenario.plant.to_cpp(), core_controller_config(spec), core_simulation_config(scenario))
     q0, qd0 = initial_state(scenario)
     out = loop.run(q0, qd0)
@@ -137,7 +170,19 @@ def run(scenario: Scenario, scheme: str | None = None) -> Result:
             "lqr_closed_loop_max_real_eig": float(np.max(h.closed_loop_eigenvalues.real)),
             "design_point": None if h.q_design is None else h.q_design.tolist(),
         }
-    return Result(scenario=scenario, signals=signals, status=out["status"], t_stop=float(out["t_stop"]), design=design)
+    if spec.flight is not None:
+        design["flight"] = spec.flight.to_dict()
+    numerics = str(out["status"])
+    metrics = compute_metrics(signals, t_settle=scenario.status.t_settle, tip_shape=tip_shape(scenario.plant))
+    status = control_status(numerics, metrics, ControlLimits.from_scenario(scenario))
+    return Result(
+        scenario=scenario,
+        signals=signals,
+        status=status,
+        t_stop=float(out["t_stop"]),
+        design=design,
+        numerics_status=numerics,
+    )
 
 
 def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

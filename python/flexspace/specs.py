@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from . import _core
-from .config import RBF_INPUT_GROUPS, SENSOR_FIELDS, Scenario, TrajectoryConfig
+from .config import FLIGHT_SCHEMES, RBF_INPUT_GROUPS, SENSOR_FIELDS, Scenario, TrajectoryConfig
 from .design import HybridDesign, hybrid_lqr, lyapunov_matrix
 from .params import PlantParams
 from .plant import Plant
@@ -69,6 +69,13 @@ class ControllerSpec:
     schedule_theta1: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     schedule_theta2: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     schedule_gains: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0, 3, 0)))
+    # Flight structures (observer_lqr): the design, or None for the paper's structure.
+    flight: object | None = None  # flexspace.flight.FlightDesign
+    start_blend: float = 0.0  # [s]
+
+    @property
+    def structure(self) -> str:
+        return "paper" if self.flight is None else "observer_lqr"
 
 
 def rbf_spec(scenario: Scenario) -> RbfSpec:
@@ -147,12 +154,26 @@ def hybrid_design(scenario: Scenario) -> HybridDesign:
     return hybrid_lqr(D, plant.stiffness, plant.damping, lqr.a, lqr.b, q_w, r_w, q_design=q_design)
 
 
-def controller_spec(scenario: Scenario) -> ControllerSpec:
+def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
+    """The design of the scenario's scheme. For the flight schemes this designs the observer-LQR
+    for [simulation].control_period and, with `check`, verifies it by the sampled-data stability
+    check (flexspace.flight.FlightDesignError when no candidate passes)."""
     scheme = scenario.controller.scheme
     use_rbf = scheme in ("rbf", "hybrid")
-    hybrid = scheme in ("hybrid", "hybrid_without_rbf")
+    hybrid = scheme in ("hybrid", "hybrid_without_rbf", "hybrid_observer_lqr")
     n = scenario.plant.n_modes
     design = hybrid_design(scenario) if hybrid else None
+    spec = _paper_spec(scenario, use_rbf, hybrid, n, design)
+    if scheme in FLIGHT_SCHEMES:
+        from .flight import design_for_scenario
+
+        spec.flight = design_for_scenario(
+            scenario, check=check, controller_config_for=lambda d: core_controller_config(dataclasses.replace(spec, flight=d))
+        )
+    return spec
+
+
+def _paper_spec(scenario: Scenario, use_rbf: bool, hybrid: bool, n: int, design) -> ControllerSpec:
     return ControllerSpec(
         n_modes=n,
         nominal_params=scenario.nominal_params,
@@ -173,6 +194,7 @@ def controller_spec(scenario: Scenario) -> ControllerSpec:
             if hybrid and scenario.lqr.schedule_theta1
             else {}
         ),
+        start_blend=scenario.controller.start_blend,
     )
 
 
@@ -227,6 +249,20 @@ def core_controller_config(spec: ControllerSpec):
     if spec.schedule_gains.size:
         h.set_gain_schedule(spec.schedule_theta1, spec.schedule_theta2, np.ascontiguousarray(spec.schedule_gains))
     c.hybrid = h
+    c.start_blend_time = float(spec.start_blend)
+    if spec.flight is not None:
+        f = spec.flight
+        c.structure = "observer_lqr"
+        o = _core.ObserverLqrConfig()
+        o.period = f.design.period
+        o.observer_gain = f.observer_gain
+        o.prediction = f.prediction
+        d = f.design
+        if d.schedule_theta1.size > 1 or d.schedule_theta2.size > 1:
+            o.set_gain_schedule(d.schedule_theta1, d.schedule_theta2, np.ascontiguousarray(d.gains))
+        else:
+            o.set_gain(np.ascontiguousarray(d.gains[0, 0]))
+        c.observer_lqr = o
     return c
 
 

@@ -31,7 +31,7 @@ def test_run_writes_npz_csv_plots_and_report(tmp_path, scheme, capsys):
     signals, meta = load_result(out / f"{scheme}.npz")
     n = signals["t"].shape[0]
     assert n == 501 and signals["q"].shape == (n, 5) and signals["tau"].shape == (n, 3)
-    assert meta["scheme"] == scheme and meta["status"] == ""
+    assert meta["scheme"] == scheme and meta["status"] == "ok"
     header = (out / f"{scheme}.csv").read_text().splitlines()[0].split(",")
     assert header[:4] == ["t", "th0", "th1", "th2"] and "weight_norm" in header
     data = np.loadtxt(out / f"{scheme}.csv", delimiter=",", skiprows=1)

@@ -23,8 +23,17 @@ def results(paper):
 
 def test_every_scheme_completes(results):
     for scheme, r in results.items():
-        assert r.ok, (scheme, r.status)
+        assert r.completed, (scheme, r.numerics_status)
         assert r.t_stop == pytest.approx(8.0)
+
+
+def test_status_says_which_schemes_hold_the_trajectory(results):
+    # Without compensation joint 2 ends ~10 rad off: the integration completes, the control does not.
+    for scheme in ("computed_torque", "hybrid_without_rbf"):
+        assert results[scheme].status.startswith("tracking_lost:"), results[scheme].status
+        assert "joint 2" in results[scheme].status
+    for scheme in ("rbf", "hybrid"):
+        assert results[scheme].ok, (scheme, results[scheme].status)
 
 
 def test_compensation_lowers_every_joints_error_after_4s(results):

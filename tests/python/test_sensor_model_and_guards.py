@@ -51,7 +51,7 @@ def test_quantisation_changes_what_the_controller_sees(base):
     s = _sim(base, mode="sampled", quantization_angle=1e-3, quantization_rate=1e-2)
     q = run(s)
     clean = run(_sim(base, mode="sampled"))
-    assert q.ok and np.max(np.abs(q["tau"] - clean["tau"])) > 0
+    assert q.completed and np.max(np.abs(q["tau"] - clean["tau"])) > 0
     np.testing.assert_array_equal(run(s)["tau"], q["tau"])
 
 

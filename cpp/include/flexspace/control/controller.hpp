@@ -8,7 +8,9 @@
 //   W' = gamma alpha(X) x^T P B,  x = (e_r, e_r'),  X = (th, th', th''_est, eta, eta')
 #pragma once
 
+#include "flexspace/control/gain_schedule.hpp"
 #include "flexspace/control/nominal_model.hpp"
+#include "flexspace/control/observer_lqr.hpp"
 #include "flexspace/control/rbf_network.hpp"
 #include "flexspace/control/trajectory.hpp"
 
@@ -32,6 +34,7 @@ struct HybridConfig {
 };
 
 struct ControllerConfig {
+  ControlStructure structure = ControlStructure::kPaper;
   NominalModelConfig nominal;
   DesiredTrajectory trajectory = DesiredTrajectory::paper();
   Vector3 kp = Vector3::Constant(1.0);  //!< [1/s^2] diagonal, > 0
@@ -39,12 +42,21 @@ struct ControllerConfig {
   bool use_rbf = false;
   RbfConfig rbf;
   HybridConfig hybrid;
+  ObserverLqrConfig observer_lqr;  //!< structure == kObserverLqr only
+  StartBlendConfig start_blend;    //!< applied by step() (the sampled-data entry) only
 };
 
 //! Internal states of the controller: the RBF weights and the command generator.
 struct ControllerState {
   RbfWeights W;
   Vector3 eh = Vector3::Zero(), ehd = Vector3::Zero();
+  // Sampled-data states (step() only): the observer-LQR's integral of the error, disturbance
+  // estimate, previous measured rate and previous commanded acceleration; the blend's initial
+  // error; how many samples have been taken.
+  Vector3 xi = Vector3::Zero(), d_hat = Vector3::Zero();
+  Vector3 rate_prev = Vector3::Zero(), acc_prev = Vector3::Zero(), tau_prev = Vector3::Zero();
+  Vector3 blend_e0 = Vector3::Zero(), blend_ed0 = Vector3::Zero();
+  long samples = 0;
 };
 
 //! Everything a run records about one evaluation.
@@ -54,7 +66,7 @@ struct ControllerOutput {
   TrajectorySample reference;     //!< th_h (= th_d when hybrid is off) and its derivatives
   Vector3 e = Vector3::Zero(), ed = Vector3::Zero();    //!< th - th_d and its rate
   Vector3 er = Vector3::Zero(), erd = Vector3::Zero();  //!< th - reference and its rate
-  Vector3 f_hat = Vector3::Zero();  //!< RBF output (zero when off)
+  Vector3 f_hat = Vector3::Zero();  //!< RBF output, or the observer's d_hat [rad/s^2] (zero when off)
   Vector3 F = Vector3::Zero();      //!< virtual control force (zero when hybrid is off)
   double weight_norm = 0.0;         //!< |W|_F
 };
@@ -84,32 +96,51 @@ class Controller {
                   const Vector3& qdd_rigid_estimate, const ControllerState& s,
                   ControllerOutput& out, ControllerState& ds) noexcept;
 
-  //! Flight-software entry: evaluate with the internal state, then advance that state by dt:
+  //! Flight-software entry. Structure kObserverLqr: the law of observer_lqr.hpp, dt must equal
+  //! observer_lqr.period (else kBadPeriod). Structure kPaper: evaluate with the internal state,
+  //! then advance that state by dt:
   //!   W    += dt W'                         (explicit Euler, W' from this evaluation; with the
   //!                                          projection bound W is then clamped to the ball)
   //!   e_h' += dt e_h'';  e_h += dt e_h'     (semi-implicit Euler: e_h uses the updated e_h')
   //! The returned out.tau is the torque for the interval [t, t + dt) (held by the caller).
-  //! Returns the status; on failure the internal state is unchanged and out.tau is zero.
+  //! With start_blend.time > 0 the reference is th_d + blend(t), the blend of the error measured
+  //! at the first step() after reset(). Returns the status; on failure the internal state is
+  //! unchanged and out.tau is zero.
   Status step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
               const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
 
   const NominalModel& nominal() const noexcept { return nominal_; }
   const RbfNetwork& rbf() const noexcept { return rbf_; }  //!< default (0 nodes) without RBF
   const LqrGain& lqr_gain() const noexcept { return K_F_; }  //!< zero without hybrid
+  const ObserverLqrGain& observer_lqr_gain() const noexcept { return K_obs_; }  //!< last used
+
+  //! The internal state as a flat vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev,
+  //! tau_prev, blend_e0, blend_ed0, samples) and back: for linearizing the sampled closed loop from Python.
+  int packed_state_size() const noexcept;
+  void pack_state(double* out) const noexcept;
+  void unpack_state(const double* in) noexcept;
 
   ControllerState& state() noexcept { return state_; }
   const ControllerState& state() const noexcept { return state_; }
   void reset() noexcept { state_ = initial_state(); }
 
  private:
-  void scheduled_gain(double th1, double th2) noexcept;  // K_F_ at the measured joint angles
+  Status step_observer_lqr(double t, const ConstVectorRef& q, const ConstVectorRef& qd, double dt,
+                           ControllerOutput& out) noexcept;
+  // th_d + blend(t) when the blend is active (a step() has captured the initial error).
+  void blended_desired(double t, const ControllerState& s, TrajectorySample& out) const noexcept;
 
   ControllerConfig config_;
   int n_modes_;
   NominalModel nominal_;
   RbfNetwork rbf_;
   LqrGain K_F_;
-  std::vector<LqrGain> schedule_gains_;  //!< one per grid node, sized at construction (empty: fixed K_F)
+  GainSchedule<LqrGain> hybrid_schedule_;
+  GainSchedule<ObserverLqrGain> observer_schedule_;
+  ObserverLqrGain K_obs_;
+  ObserverLqrState x_obs_;
+  Eigen::Matrix2d generator_Ad_[kNumRigid];  //!< the command generator at observer_lqr.period
+  Eigen::Vector2d generator_Bd_[kNumRigid];
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
   LqrState z_;

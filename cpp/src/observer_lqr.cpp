@@ -1,0 +1,212 @@
+// The sampled-data flight structure of observer_lqr.hpp, the smooth start and the packed
+// controller state. Everything here runs in the control step: noexcept, no allocation.
+#include <cmath>
+
+#include <Eigen/Cholesky>
+
+#include "flexspace/control/controller.hpp"
+
+namespace flexspace {
+
+void locate_on_axis(const std::vector<double>& axis, double x, std::size_t& i, double& w) noexcept {
+  if (axis.size() == 1 || x <= axis.front()) {
+    i = 0;
+    w = 0.0;
+    return;
+  }
+  if (x >= axis.back()) {
+    i = axis.size() - 2;
+    w = 1.0;
+    return;
+  }
+  i = 0;
+  while (x >= axis[i + 1]) ++i;
+  w = (x - axis[i]) / (axis[i + 1] - axis[i]);
+}
+
+void start_blend_offset(double t, double tb, const Vector3& e0, const Vector3& ed0, Vector3& delta,
+                        Vector3& delta_rate, Vector3& delta_acc) noexcept {
+  if (!(tb > 0.0) || t >= tb || t < 0.0) {
+    delta.setZero();
+    delta_rate.setZero();
+    delta_acc.setZero();
+    return;
+  }
+  // Quintic Hermite: h0 carries the initial error, h1 the initial rate; both end with zero
+  // value, slope and curvature at s = 1 and start with zero curvature.
+  const double s = t / tb, s2 = s * s, s3 = s2 * s, s4 = s3 * s, s5 = s4 * s;
+  const double h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
+  const double h0d = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
+  const double h0dd = -60.0 * s + 180.0 * s2 - 120.0 * s3;
+  const double h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
+  const double h1d = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
+  const double h1dd = -36.0 * s + 96.0 * s2 - 60.0 * s3;
+  delta = h0 * e0 + (tb * h1) * ed0;
+  delta_rate = (h0d / tb) * e0 + h1d * ed0;
+  delta_acc = (h0dd / (tb * tb)) * e0 + (h1dd / tb) * ed0;
+}
+
+void discretize_command_generator(double a, double b, double T, Eigen::Matrix2d& Ad, Eigen::Vector2d& Bd) noexcept {
+  // exp([[A, B], [0, 0]] T) by scaling and squaring of a Taylor series: the top-left block is Ad,
+  // the top-right column Bd. Run once per axis at construction; 3x3, so a fixed cost.
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  M(0, 1) = 1.0;
+  M(1, 0) = -b;
+  M(1, 1) = -a;
+  M(1, 2) = 1.0;
+  M *= T;
+  int squarings = 0;
+  double norm = M.cwiseAbs().rowwise().sum().maxCoeff();
+  while (norm > 0.5 && squarings < 60) {
+    norm *= 0.5;
+    ++squarings;
+  }
+  M /= std::ldexp(1.0, squarings);
+  Eigen::Matrix3d E = Eigen::Matrix3d::Identity(), term = Eigen::Matrix3d::Identity();
+  for (int k = 1; k <= 18; ++k) {
+    term = term * M / static_cast<double>(k);
+    E += term;
+  }
+  for (int k = 0; k < squarings; ++k) E = E * E;
+  Ad = E.topLeftCorner<2, 2>();
+  Bd = E.block<2, 1>(0, 2);
+}
+
+void Controller::blended_desired(double t, const ControllerState& s, TrajectorySample& out) const noexcept {
+  config_.trajectory.evaluate(t, out);
+  if (config_.start_blend.time > 0.0 && s.samples > 0) {
+    Vector3 d, dd, ddd;
+    start_blend_offset(t, config_.start_blend.time, s.blend_e0, s.blend_ed0, d, dd, ddd);
+    out.position += d;
+    out.velocity += dd;
+    out.acceleration += ddd;
+  }
+}
+
+Status Controller::step_observer_lqr(double t, const ConstVectorRef& q, const ConstVectorRef& qd, double dt,
+                                     ControllerOutput& out) noexcept {
+  const int n = n_modes_, nd = kNumRigid + n_modes_;
+  const ObserverLqrConfig& cfg = config_.observer_lqr;
+  out.tau.setZero();
+  if (q.size() != nd || qd.size() != nd) return Status::kBadSize;
+  if (!q.allFinite() || !qd.allFinite() || !std::isfinite(t) || !std::isfinite(dt)) return Status::kNonFiniteInput;
+  if (std::abs(dt - cfg.period) > 1e-9 * cfg.period) return Status::kBadPeriod;
+  const double T = cfg.period;
+  const auto th = q.head<kNumRigid>();
+  const auto thd = qd.head<kNumRigid>();
+  ControllerState& s = state_;
+
+  config_.trajectory.evaluate(t, out.desired);
+  out.e = th - out.desired.position;
+  out.ed = thd - out.desired.velocity;
+  Vector3 blend_e0 = s.blend_e0, blend_ed0 = s.blend_ed0;
+  if (s.samples == 0) {  // the smooth start begins at the first measured state
+    blend_e0 = config_.start_blend.time > 0.0 ? out.e : Vector3::Zero();
+    blend_ed0 = config_.start_blend.time > 0.0 ? out.ed : Vector3::Zero();
+  }
+  TrajectorySample target = out.desired;
+  {
+    Vector3 d, dd, ddd;
+    start_blend_offset(t, config_.start_blend.time, blend_e0, blend_ed0, d, dd, ddd);
+    target.position += d;
+    target.velocity += dd;
+    target.acceleration += ddd;
+  }
+
+  // Hybrid trajectory on top: F = -K_F z on the error to the target, generator held over T.
+  Vector3 F = Vector3::Zero();
+  out.reference = target;
+  if (config_.hybrid.enabled) {
+    z_.head(n) = q.tail(n);
+    z_.segment<kNumRigid>(n) = th - target.position;
+    z_.segment(n + kNumRigid, n) = qd.tail(n);
+    z_.tail<kNumRigid>() = thd - target.velocity;
+    if (hybrid_schedule_.scheduled()) hybrid_schedule_.interpolate(q(1), q(2), K_F_);
+    F.noalias() = -K_F_ * z_;
+    out.reference.position += s.eh;
+    out.reference.velocity += s.ehd;
+    out.reference.acceleration +=
+        F - config_.hybrid.a.cwiseProduct(s.ehd) - config_.hybrid.b.cwiseProduct(s.eh);
+  }
+  out.F = F;
+  out.er = th - out.reference.position;
+  out.erd = thd - out.reference.velocity;
+
+  // Discrete integral LQR: u = r'' - K x, x = (xi, e_r, eta, e_r', eta').
+  x_obs_.segment<kNumRigid>(0) = s.xi;
+  x_obs_.segment<kNumRigid>(kNumRigid) = out.er;
+  x_obs_.segment(2 * kNumRigid, n) = q.tail(n);
+  x_obs_.segment<kNumRigid>(2 * kNumRigid + n) = out.erd;
+  x_obs_.segment(3 * kNumRigid + n, n) = qd.tail(n);
+  if (observer_schedule_.scheduled()) observer_schedule_.interpolate(q(1), q(2), K_obs_);
+  const Vector3 u = out.reference.acceleration - K_obs_ * x_obs_;
+
+  // Disturbance observer: the measured mean acceleration over the last period against the
+  // acceleration the nominal model predicted for the torque then held.
+  Vector3 d_hat = s.d_hat;
+  nominal_.evaluate(q, qd);
+  if (s.samples > 0) {
+    const Vector3 measured = (thd - s.rate_prev) / T;
+    Vector3 predicted = s.acc_prev;
+    if (cfg.prediction == ObserverLqrConfig::Prediction::kNominalNow) {
+      predicted = nominal_.D0().ldlt().solve(s.tau_prev - nominal_.C0());
+    }
+    d_hat += cfg.observer_gain * (measured - predicted - d_hat);
+  }
+  const Vector3 acc = u - d_hat;
+  out.tau.noalias() = nominal_.D0() * acc;
+  out.tau += nominal_.C0();
+  out.f_hat = d_hat;
+  out.weight_norm = 0.0;
+  if (!out.tau.allFinite() || !acc.allFinite()) {
+    out.tau.setZero();
+    return Status::kNonFiniteState;
+  }
+
+  // Commit the state only now: a failed step leaves it as it was.
+  s.xi += T * out.er;
+  s.d_hat = d_hat;
+  s.rate_prev = thd;
+  s.acc_prev = acc;
+  s.tau_prev = out.tau;
+  s.blend_e0 = blend_e0;
+  s.blend_ed0 = blend_ed0;
+  if (config_.hybrid.enabled) {
+    for (int i = 0; i < kNumRigid; ++i) {
+      const Eigen::Vector2d x(s.eh(i), s.ehd(i));
+      const Eigen::Vector2d next = generator_Ad_[i] * x + generator_Bd_[i] * F(i);
+      s.eh(i) = next(0);
+      s.ehd(i) = next(1);
+    }
+  }
+  ++s.samples;
+  return Status::kOk;
+}
+
+int Controller::packed_state_size() const noexcept {
+  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 1;
+}
+
+void Controller::pack_state(double* out) const noexcept {
+  const ControllerState& s = state_;
+  int k = 0;
+  for (int i = 0; i < s.W.rows(); ++i)
+    for (int j = 0; j < s.W.cols(); ++j) out[k++] = s.W(i, j);
+  for (const Vector3* v : {&s.eh, &s.ehd, &s.xi, &s.d_hat, &s.rate_prev, &s.acc_prev, &s.tau_prev, &s.blend_e0, &s.blend_ed0}) {
+    for (int i = 0; i < kNumRigid; ++i) out[k++] = (*v)(i);
+  }
+  out[k] = static_cast<double>(s.samples);
+}
+
+void Controller::unpack_state(const double* in) noexcept {
+  ControllerState& s = state_;
+  int k = 0;
+  for (int i = 0; i < s.W.rows(); ++i)
+    for (int j = 0; j < s.W.cols(); ++j) s.W(i, j) = in[k++];
+  for (Vector3* v : {&s.eh, &s.ehd, &s.xi, &s.d_hat, &s.rate_prev, &s.acc_prev, &s.tau_prev, &s.blend_e0, &s.blend_ed0}) {
+    for (int i = 0; i < kNumRigid; ++i) (*v)(i) = in[k++];
+  }
+  s.samples = static_cast<long>(in[k]);
+}
+
+}  // namespace flexspace

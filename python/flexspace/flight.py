@@ -1,0 +1,486 @@
+"""Flight-rate control: design of the sampled-data observer-LQR and the stability check.
+
+The flight structure (``ControllerConfig.structure = "observer_lqr"``, C++ ``observer_lqr.hpp``)
+runs once per control period T on the measured state: a disturbance observer estimates the
+acceleration the nominal model gets wrong, and a discrete-time LQR with integral action commands
+the joint accelerations that a computed-torque inner loop turns into a torque held over T.
+
+Design (:func:`design_observer_lqr`): at each node of a grid over (th1, th2) the exact one-step
+map of the nominal n-mode plant under that held torque, ``s_{k+1} = A s_k + B u_k`` with
+``s = (q, q')``, is linearized at rest with eta = 0 by central differences through the plant's own
+integrator, augmented with the error integral ``xi_{k+1} = xi_k + T e_k``, and the discrete
+Riccati equation gives ``K``. The plant's pinned-beam modes are a few thousand rad/s, so over
+one period the held torque does not give the acceleration a continuous-time ``th'' = u`` model
+predicts; the exact map is what keeps n = 4 and 6 stable.
+
+Check (:func:`stability_check`): the sampled closed loop, plant + hold + the controller's own
+update rule (through the C++ controller), is run period by period; at points along the run its
+one-period map is linearized by central differences and the spectral radius of that Jacobian
+is reported. A radius >= 1 at any point predicts that the design loses the trajectory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from . import _core
+from .params import PlantParams
+from .plant import Plant
+
+# Size of a central-difference step relative to the magnitude of each coordinate.
+_FD_RELATIVE = 1e-6
+_FD_ABSOLUTE = 1e-7
+
+
+@dataclasses.dataclass(frozen=True)
+class ObserverLqrWeights:
+    """Diagonal LQR weights on x = (xi, e, eta, e', eta') and u (rad/s^2) per unit of T."""
+
+    integral: float = 1e4  # on xi [rad s]
+    error: float = 1e2  # on e [rad]
+    modal: float = 1e2  # on eta [m]
+    rate: float = 1.0  # on e' [rad/s]
+    modal_rate: float = 1e-2  # on eta' [m/s]
+    control: float = 1e-6  # on u [rad/s^2]
+
+
+@dataclasses.dataclass
+class ObserverLqrDesign:
+    period: float  # [s]
+    schedule_theta1: np.ndarray  # (N1,) [rad]
+    schedule_theta2: np.ndarray  # (N2,) [rad]
+    gains: np.ndarray  # (N1, N2, 3, 2n + 9)
+    design_radius: np.ndarray  # (N1, N2) spectral radius of A - B K of the design model per node
+    model: str  # "exact" (held-torque one-step map) or "acceleration" (th'' = u held)
+
+    def gain_at(self, th1: float, th2: float) -> np.ndarray:
+        i = int(np.argmin(np.abs(self.schedule_theta1 - th1)))
+        j = int(np.argmin(np.abs(self.schedule_theta2 - th2)))
+        return self.gains[i, j]
+
+
+def _integrate(plant: Plant, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, steps: int, dt: float, integrator: str):
+    r = plant.rollout(q, qd, tau, steps=steps, dt=dt, integrator=integrator)
+    if not r.ok:
+        raise RuntimeError(f"plant integration failed in the design linearization: {r.status}")
+    return r.q[-1], r.qd[-1]
+
+
+def held_torque_map(
+    plant: Plant, q: np.ndarray, qd: np.ndarray, u: np.ndarray, period: float, dt: float, integrator: str = "rk4"
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q') one control period later when the exact computed-torque law for the commanded
+    joint acceleration u, tau = D_req(q) u + C_req(q, q'), is held over the period."""
+    D, C = plant.reduced_dynamics(q, qd)
+    steps = max(1, round(period / dt))
+    return _integrate(plant, q, qd, D @ u + C, steps, dt, integrator)
+
+
+def linearized_held_torque_map(
+    plant: Plant, q0: np.ndarray, period: float, dt: float, integrator: str = "rk4"
+) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of s_{k+1} = A s_k + B u_k about (q0, q' = 0, u = 0), s = (q, q')."""
+    nd = plant.n_dof
+    s0 = np.concatenate([q0, np.zeros(nd)])
+
+    def f(s: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.concatenate(held_torque_map(plant, s[:nd], s[nd:], u, period, dt, integrator))
+
+    A = np.empty((2 * nd, 2 * nd))
+    for i in range(2 * nd):
+        h = _FD_RELATIVE * max(1.0, abs(s0[i])) if i < 3 else _FD_ABSOLUTE
+        sp, sm = s0.copy(), s0.copy()
+        sp[i] += h
+        sm[i] -= h
+        A[:, i] = (f(sp, np.zeros(3)) - f(sm, np.zeros(3))) / (2 * h)
+    B = np.empty((2 * nd, 3))
+    for j in range(3):
+        h = 1e-4
+        up, um = np.zeros(3), np.zeros(3)
+        up[j], um[j] = h, -h
+        B[:, j] = (f(s0, up) - f(s0, um)) / (2 * h)
+    return A, B
+
+
+def acceleration_model_map(plant: Plant, q0: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the continuous model th'' = u, D_ff eta'' + K eta = -D_fr u at q0, discretized
+    exactly with u held (zero-order hold): the simpler design model, wrong for stiff pinned modes."""
+    nd, n = plant.n_dof, plant.n_dof - 3
+    D = plant.mass_matrix(q0)
+    Dff, Dfr = D[3:, 3:], D[3:, :3]
+    K = plant.stiffness
+    Ac = np.zeros((2 * nd, 2 * nd))
+    Bc = np.zeros((2 * nd, 3))
+    Ac[:nd, nd:] = np.eye(nd)
+    Ac[nd + 3 :, 3:nd] = -np.linalg.solve(Dff, K)
+    Bc[nd : nd + 3, :] = np.eye(3)
+    Bc[nd + 3 :, :] = -np.linalg.solve(Dff, Dfr)
+    M = np.zeros((2 * nd + 3, 2 * nd + 3))
+    M[: 2 * nd, : 2 * nd] = Ac
+    M[: 2 * nd, 2 * nd :] = Bc
+    E = scipy.linalg.expm(M * period)
+    del n
+    return E[: 2 * nd, : 2 * nd], E[: 2 * nd, 2 * nd :]
+
+
+def integral_augmented(A: np.ndarray, B: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """x = (xi, q, q') with xi_{k+1} = xi_k + T (th_k - r_k): the design model of the LQR."""
+    ns = A.shape[0]
+    Aa = np.zeros((ns + 3, ns + 3))
+    Aa[:3, :3] = np.eye(3)
+    Aa[:3, 3:6] = period * np.eye(3)
+    Aa[3:, 3:] = A
+    Ba = np.vstack([np.zeros((3, 3)), B])
+    return Aa, Ba
+
+
+def discrete_lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """K of u = -K x minimizing sum x^T Q x + u^T R u for x_{k+1} = A x_k + B u_k."""
+    try:
+        P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(f"the discrete LQR design has no stabilizing solution ({exc})") from exc
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    if not np.all(np.isfinite(K)):
+        raise ValueError("the discrete LQR design gave a non-finite gain")
+    return K
+
+
+def weight_matrices(weights: ObserverLqrWeights, n_modes: int, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Q, R of the discrete LQR: the continuous-time weights times T (a sum over samples
+    approximates the integral), so a design means the same thing at every rate."""
+    w = weights
+    q = np.concatenate(
+        [
+            np.full(3, w.integral),
+            np.full(3, w.error),
+            np.full(n_modes, w.modal),
+            np.full(3, w.rate),
+            np.full(n_modes, w.modal_rate),
+        ]
+    )
+    return np.diag(q) * period, np.eye(3) * w.control * period
+
+
+def design_observer_lqr(
+    params: PlantParams,
+    period: float,
+    dt: float,
+    schedule_theta1: Sequence[float],
+    schedule_theta2: Sequence[float],
+    th0: float = 0.0,
+    weights: ObserverLqrWeights | None = None,
+    model: str = "exact",
+    integrator: str = "rk4",
+) -> ObserverLqrDesign:
+    """One discrete integral LQR per (th1, th2) node on the nominal plant at the flight period."""
+    if not (period > 0 and math.isfinite(period)):
+        raise ValueError(f"period = {period!r} must be positive and finite")
+    if model not in ("exact", "acceleration"):
+        raise ValueError(f"model = {model!r} is not one of exact, acceleration")
+    weights = weights or ObserverLqrWeights()
+    plant = Plant(params)
+    n = params.n_modes
+    Q, R = weight_matrices(weights, n, period)
+    t1 = np.asarray(schedule_theta1, float)
+    t2 = np.asarray(schedule_theta2, float)
+    gains = np.zeros((t1.size, t2.size, 3, 2 * n + 9))
+    radius = np.zeros((t1.size, t2.size))
+    for i, a in enumerate(t1):
+        for j, b in enumerate(t2):
+            q0 = np.zeros(3 + n)
+            q0[:3] = (th0, a, b)
+            if model == "exact":
+                A, B = linearized_held_torque_map(plant, q0, period, dt, integrator)
+            else:
+                A, B = acceleration_model_map(plant, q0, period)
+            Aa, Ba = integral_augmented(A, B, period)
+            try:
+                K = discrete_lqr(Aa, Ba, Q, R)
+            except ValueError as exc:
+                raise ValueError(f"observer-LQR design at (th1, th2) = ({a:g}, {b:g}) rad: {exc}") from None
+            gains[i, j] = K
+            radius[i, j] = float(np.max(np.abs(np.linalg.eigvals(Aa - Ba @ K))))
+    return ObserverLqrDesign(period, t1, t2, gains, radius, model)
+
+
+def schedule_axes(
+    theta_min: np.ndarray, theta_max: np.ndarray, nodes: int = 5, margin: float = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
+    """Grid axes for th1, th2 that cover [min - margin, max + margin] with `nodes` nodes each."""
+    axes = []
+    for k in (1, 2):
+        lo, hi = float(theta_min[k]) - margin, float(theta_max[k]) + margin
+        axes.append(np.linspace(lo, hi, nodes) if nodes > 1 else np.array([0.5 * (lo + hi)]))
+    return axes[0], axes[1]
+
+
+# ---------------------------------------------------------------------------------------------
+# The stability check: the linearized sampled closed loop along the run
+
+
+@dataclasses.dataclass
+class StabilityCheck:
+    times: np.ndarray  # [s] where the one-period map was linearized
+    radius: np.ndarray  # spectral radius of its Jacobian at each time
+    period: float
+
+    @property
+    def max_radius(self) -> float:
+        return float(np.max(self.radius)) if self.radius.size else float("nan")
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.radius.size) and self.max_radius < 1.0
+
+    def summary(self) -> str:
+        k = int(np.argmax(self.radius)) if self.radius.size else 0
+        return (
+            f"spectral radius of the sampled closed loop (T = {self.period * 1e3:g} ms): max {self.max_radius:.6f} "
+            f"at t = {self.times[k]:.3g} s over {self.radius.size} points"
+        )
+
+
+class SampledLoop:
+    """The sampled closed loop driven period by period from Python: the C++ controller's own
+    step (its update rule) and the C++ plant under the held, saturated torque."""
+
+    def __init__(self, plant_params: PlantParams, controller_config, period: float, dt: float, integrator: str, saturation):
+        self.plant = Plant(plant_params)
+        self.n = plant_params.n_modes
+        self.ctl = _core.Controller(controller_config, self.n)
+        self.period, self.dt, self.integrator = period, dt, integrator
+        self.steps = max(1, round(period / dt))
+        self.saturation = np.asarray(saturation, float)
+        hybrid = controller_config.hybrid.enabled
+        observer = controller_config.structure == "observer_lqr"
+        nW = self.ctl.packed_state.size - 28
+        # Which packed controller states have dynamics (see Controller.packed_state): W, e_h, e_h',
+        # xi, d_hat, rate_prev, acc_prev, tau_prev, blend (constant), samples (a counter).
+        active = np.zeros(self.ctl.packed_state.size, bool)
+        active[:nW] = True
+        active[nW : nW + 6] = hybrid
+        active[nW + 6 : nW + 21] = observer
+        self.active = active
+        self.nW = nW
+
+    def map(self, t: float, q: np.ndarray, qd: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self.ctl.packed_state = c
+        tau = self.ctl.step(t, q, qd, np.zeros(3), self.period)
+        tau = np.clip(tau, -self.saturation, self.saturation)
+        q1, qd1 = _integrate(self.plant, q, qd, tau, self.steps, self.dt, self.integrator)
+        return q1, qd1, self.ctl.packed_state
+
+    def jacobian_radius(self, t: float, q: np.ndarray, qd: np.ndarray, c: np.ndarray, rbf_alpha=None) -> float:
+        nd = q.size
+        idx = np.flatnonzero(self.active)
+        z0 = np.concatenate([q, qd, c[idx]])
+        m = z0.size
+
+        def f(z: np.ndarray) -> np.ndarray:
+            cc = c.copy()
+            cc[idx] = z[2 * nd :]
+            q1, qd1, c1 = self.map(t, z[:nd], z[nd : 2 * nd], cc)
+            return np.concatenate([q1, qd1, c1[idx]])
+
+        J = np.empty((m, m))
+        for i in range(m):
+            h = _FD_RELATIVE * max(1.0, abs(z0[i]))
+            zp, zm = z0.copy(), z0.copy()
+            zp[i] += h
+            zm[i] -= h
+            J[:, i] = (f(zp) - f(zm)) / (2 * h)
+        if self.nW and rbf_alpha is not None:
+            J = _reduce_weights(J, 2 * nd, self.nW, rbf_alpha)
+        return float(np.max(np.abs(np.linalg.eigvals(J))))
+
+
+def _reduce_weights(J: np.ndarray, n_plant: int, nW: int, alpha: np.ndarray) -> np.ndarray:
+    """Restrict J to the plant states + the 3 weight directions W = a f^T (a = alpha / |alpha|):
+    weight changes orthogonal to the activations leave f_hat unchanged and only add eigenvalues 1."""
+    a = alpha / max(np.linalg.norm(alpha), 1e-300)
+    nodes = nW // 3
+    m = J.shape[0]
+    basis = np.zeros((m, m - nW + 3))
+    basis[:n_plant, :n_plant] = np.eye(n_plant)
+    for j in range(3):
+        col = np.zeros(nW)
+        col[j::3] = a[:nodes]
+        basis[n_plant : n_plant + nW, n_plant + j] = col
+    rest = m - n_plant - nW
+    basis[n_plant + nW :, n_plant + 3 :] = np.eye(rest)
+    return np.linalg.pinv(basis) @ J @ basis
+
+
+def stability_check(
+    plant_params: PlantParams,
+    controller_config,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    period: float,
+    dt: float,
+    duration: float,
+    integrator: str = "rk4",
+    saturation=(math.inf, math.inf, math.inf),
+    points: int = 24,
+) -> StabilityCheck:
+    """Spectral radius of the linearized one-period closed-loop map at `points` times of the run
+    (plant `plant_params`, the controller built from `controller_config` with its own update rule).
+    The run stops early if the loop diverges; the points reached are kept."""
+    loop = SampledLoop(plant_params, controller_config, period, dt, integrator, saturation)
+    samples = int(round(duration / period))
+    check_at = set(np.unique(np.linspace(1, samples - 1, points).round().astype(int)).tolist())
+    q, qd = np.asarray(q0, float).copy(), np.asarray(qd0, float).copy()
+    loop.ctl.reset()
+    c = loop.ctl.packed_state
+    times, radius = [], []
+    for k in range(samples):
+        t = k * period
+        if k in check_at:
+            radius.append(loop.jacobian_radius(t, q, qd, c))
+            times.append(t)
+        try:
+            q, qd, c = loop.map(t, q, qd, c)
+        except (RuntimeError, ValueError):
+            radius.append(math.inf)
+            times.append(t)
+            break
+        if not (np.all(np.isfinite(q)) and np.abs(q).max() < 1e6):
+            radius.append(math.inf)
+            times.append(t)
+            break
+    return StabilityCheck(np.asarray(times), np.asarray(radius), period)
+
+
+# ---------------------------------------------------------------------------------------------
+# From a scenario: the design the flight schemes run, with its automatic choices checked
+
+
+@dataclasses.dataclass
+class FlightDesign:
+    """What `flexspace design` produces: the gains, the choices made, and the check."""
+
+    design: ObserverLqrDesign
+    bandwidth: float  # [rad/s]
+    observer_gain: float
+    prediction: str
+    check: StabilityCheck | None
+    tried: list[str]  # one line per candidate tried, in order
+
+    def to_dict(self) -> dict:
+        d = {
+            "period": self.design.period,
+            "bandwidth_rad_s": self.bandwidth,
+            "observer_gain": self.observer_gain,
+            "prediction": self.prediction,
+            "design_model": self.design.model,
+            "schedule_theta1": self.design.schedule_theta1.tolist(),
+            "schedule_theta2": self.design.schedule_theta2.tolist(),
+            "design_radius_max": float(self.design.design_radius.max()),
+            "candidates_tried": self.tried,
+        }
+        if self.check is not None:
+            d |= {
+                "check_max_radius": self.check.max_radius,
+                "check_times": self.check.times.tolist(),
+                "check_radius": self.check.radius.tolist(),
+            }
+        return d
+
+
+class FlightDesignError(ValueError):
+    """No candidate design passed the sampled-data stability check."""
+
+
+def weights_for(bandwidth: float, settings) -> ObserverLqrWeights:
+    """LQR weights for an integral-error bandwidth (rad/s) and the scenario's [flight] factors."""
+    r = 1e-6
+    return ObserverLqrWeights(
+        integral=bandwidth**6 * r,
+        error=settings.error_factor * bandwidth**4 * r,
+        modal=settings.modal * r,
+        rate=settings.rate_factor * bandwidth**2 * r,
+        modal_rate=settings.modal_rate * r,
+        control=r,
+    )
+
+
+def candidate_settings(period: float, bandwidth, observer_gain) -> list[tuple[float, float]]:
+    """(bandwidth, observer gain) candidates in order of preference. The bandwidth scales as
+    T^-1/2 from 100 rad/s at 1 ms (measured: 100 rad/s holds n = 2 and 4 at 1-2 ms, 50-60 rad/s
+    n = 2 at 4 ms); a lower observer gain is what the stiff pinned modes of n = 6 need."""
+    base = 100.0 * math.sqrt(1e-3 / period)
+    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base, 0.35 * base]
+    gains = [float(observer_gain)] if observer_gain != "auto" else [1.0, 0.3, 0.1]
+    return [(b, g) for g in gains for b in bws]
+
+
+def trajectory_range(scenario, samples: int = 2001) -> tuple[np.ndarray, np.ndarray]:
+    """Min and max of th over the desired trajectory and the initial state."""
+    from .specs import core_trajectory, initial_state
+
+    traj = core_trajectory(scenario.trajectory)
+    ts = np.linspace(0.0, scenario.simulation.duration, samples)
+    th = traj.sample(ts)[0]
+    q0 = initial_state(scenario)[0][:3]
+    return np.minimum(th.min(axis=0), q0), np.maximum(th.max(axis=0), q0)
+
+
+def design_for_scenario(scenario, check: bool = True, controller_config_for=None) -> FlightDesign:
+    """Design the flight structure for the scenario's control period from its nominal model and,
+    with `check`, keep the first candidate whose sampled closed loop on the nominal plant has a
+    spectral radius below 1 at every checked point. Raises FlightDesignError naming the radii."""
+    from .specs import initial_state
+
+    sim, fl = scenario.simulation, scenario.flight
+    period, dt = sim.control_period, sim.dt
+    lo, hi = trajectory_range(scenario)
+    t1, t2 = schedule_axes(lo, hi, nodes=fl.schedule_nodes)
+    th0 = float(initial_state(scenario)[0][0])
+    tried: list[str] = []
+    q0, qd0 = initial_state(scenario)
+    for bandwidth, gain in candidate_settings(period, fl.bandwidth, fl.observer_gain):
+        try:
+            design = design_observer_lqr(
+                scenario.nominal_params,
+                period,
+                dt,
+                t1,
+                t2,
+                th0=th0,
+                weights=weights_for(bandwidth, fl),
+                model=fl.design_model,
+                integrator=sim.integrator,
+            )
+        except ValueError as exc:
+            tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: {exc}")
+            continue
+        result = FlightDesign(design, bandwidth, gain, fl.prediction, None, tried)
+        if not check or controller_config_for is None:
+            return result
+        cfg = controller_config_for(result)
+        chk = stability_check(
+            scenario.nominal_params,
+            cfg,
+            q0,
+            qd0,
+            period,
+            dt,
+            sim.duration,
+            integrator=sim.integrator,
+            saturation=sim.torque_saturation,
+            points=fl.check_points,
+        )
+        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: max radius {chk.max_radius:.6f}")
+        if chk.stable:
+            result.check = chk
+            return result
+    raise FlightDesignError(
+        f"no flight design for control_period = {period:g} s and n_modes = {scenario.plant.n_modes} passed the "
+        "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried)
+    )
