@@ -14,13 +14,8 @@ option(FLEXSPACE_BUILD_BENCHMARKS "Build the Google Benchmark suite (needs libbe
 option(FLEXSPACE_BUILD_EXAMPLES "Build the C++ examples" OFF)
 option(FLEXSPACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
-find_package(Eigen3 3.3 CONFIG QUIET)
-if(NOT TARGET Eigen3::Eigen)
-  message(FATAL_ERROR
-    "flexspace needs Eigen 3.4 and did not find it.\n"
-    "On Debian/Ubuntu install it with:  apt-get update && apt-get install -y libeigen3-dev\n"
-    "Elsewhere, point CMake at Eigen3Config.cmake with -DEigen3_DIR=<dir>.")
-endif()
+# The system's Eigen first; for the Python build only, PyPI's (cmeel-eigen) when there is none.
+include(cmake/flexspaceEigen.cmake)
 
 if(FLEXSPACE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -33,21 +28,27 @@ add_subdirectory(cpp)
 # CMake package: find_package(flexspace CONFIG REQUIRED) + target flexspace::core, from an
 # install prefix (`cmake --install build --prefix P`) or straight from this build tree
 # (-Dflexspace_DIR=<build>). Everything is in install component "devel"; the wheel
-# (pyproject.toml: install.components = ["python"]) never sees it.
-include(CMakePackageConfigHelpers)
-set(FLEXSPACE_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/flexspace CACHE STRING
-    "Install directory of flexspaceConfig.cmake, relative to the prefix")
-install(EXPORT flexspaceTargets NAMESPACE flexspace:: FILE flexspaceTargets.cmake
-  DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR} COMPONENT devel)
-configure_package_config_file(cmake/flexspaceConfig.cmake.in
-  ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfig.cmake
-  INSTALL_DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR})
-write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfigVersion.cmake
-  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfig.cmake
-  ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfigVersion.cmake
-  DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR} COMPONENT devel)
-export(EXPORT flexspaceTargets NAMESPACE flexspace:: FILE ${CMAKE_CURRENT_BINARY_DIR}/flexspaceTargets.cmake)
+# (pyproject.toml: install.components = ["python"]) never sees it. Not made at all when Eigen
+# came from PyPI: that Eigen belongs to the Python build's environment (pip's temporary one,
+# usually), so the package's find_dependency(Eigen3) would point at nothing.
+if(FLEXSPACE_EIGEN_FROM_PYPI)
+  message(STATUS "flexspace: no C++ CMake package in this build (its Eigen is the Python build's, from PyPI)")
+else()
+  include(CMakePackageConfigHelpers)
+  set(FLEXSPACE_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/flexspace CACHE STRING
+      "Install directory of flexspaceConfig.cmake, relative to the prefix")
+  install(EXPORT flexspaceTargets NAMESPACE flexspace:: FILE flexspaceTargets.cmake
+    DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR} COMPONENT devel)
+  configure_package_config_file(cmake/flexspaceConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfig.cmake
+    INSTALL_DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfigVersion.cmake
+    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfig.cmake
+    ${CMAKE_CURRENT_BINARY_DIR}/flexspaceConfigVersion.cmake
+    DESTINATION ${FLEXSPACE_INSTALL_CMAKEDIR} COMPONENT devel)
+  export(EXPORT flexspaceTargets NAMESPACE flexspace:: FILE ${CMAKE_CURRENT_BINARY_DIR}/flexspaceTargets.cmake)
+endif()
 
 if(FLEXSPACE_BUILD_PYTHON)
   add_subdirectory(python/bindings)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, plotting, report
+from . import __version__, _core, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, load_scenario
 from .simulation import Result, load_result, run
 
@@ -299,7 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="flexspace", description="Free-floating flexible space manipulator: simulate and control."
     )
-    parser.add_argument("--version", action="version", version=f"flexspace {__version__}")
+    # The Eigen the C++ core was compiled with: the system's, or PyPI's when the build found none.
+    version = f"flexspace {__version__} (Eigen {_core.eigen_version}, {_core.eigen_source})"
+    parser.add_argument("--version", action="version", version=version)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("run", help="run one scenario TOML file")
