@@ -1,9 +1,15 @@
 // Controller configuration file: reader and writer. Format: docs/config-file.md.
+//
+// Reading is layered so that each layer refuses what it can prove wrong before the next one
+// runs: bytes (size bound, no CR, no control bytes) -> frame (header first line, end marker
+// with the FNV-1a 64 checksum last) -> lines -> the key table (one row per key: requirement,
+// plausible range, handler) -> cross-key counts -> Controller construction -> one evaluation.
 #include "flexspace/control/config_io.hpp"
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <istream>
@@ -14,11 +20,15 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 namespace flexspace {
 
 namespace {
+
+constexpr const char* kEndPrefix = "end = fnv1a64 ";
+constexpr std::size_t kHexDigits = 16;
 
 // ---------------------------------------------------------------------------------------------
 // Lexing: lines -> entries (key, value tokens, line number)
@@ -30,9 +40,9 @@ struct Entry {
 };
 
 std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
+  const auto b = s.find_first_not_of(" \t");
   if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r\n");
+  const auto e = s.find_last_not_of(" \t");
   return s.substr(b, e - b + 1);
 }
 
@@ -42,6 +52,71 @@ std::vector<std::string> split_ws(const std::string& s) {
   std::string tok;
   while (is >> tok) out.push_back(tok);
   return out;
+}
+
+std::string printable(std::string_view s, std::size_t max_chars = 60) {
+  std::string out;
+  for (const char ch : s.substr(0, max_chars)) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u >= 0x20 && u < 0x7f) {
+      out += ch;
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", u);
+      out += buf;
+    }
+  }
+  if (s.size() > max_chars) out += "...";
+  return out;
+}
+
+//! Plausible values of a numeric key: finite, sign and zero as allowed, and a non-zero magnitude
+//! in [min_abs, max_abs]. The bounds are wide (many decades around any real manipulator); what
+//! they exclude are values such as l2 = 1e300 or input_scale = 1e-310 that load but make the
+//! first controller step overflow.
+struct Range {
+  double min_abs, max_abs;
+  bool negative, zero;
+  const char* unit;
+};
+
+constexpr Range kMass{1e-6, 1e9, false, false, "kg"};
+constexpr Range kLength{1e-6, 1e4, false, false, "m"};
+constexpr Range kOffsetLength{1e-6, 1e4, false, true, "m"};
+constexpr Range kInertia{1e-9, 1e12, false, false, "kg m^2"};
+constexpr Range kDensity{1e-9, 1e6, false, false, "kg/m"};
+constexpr Range kStiffness{1e-9, 1e12, false, false, "N m^2"};
+constexpr Range kDamping{1e-12, 10.0, false, true, "-"};
+constexpr Range kModelScale{1e-3, 1e3, false, false, "-"};
+constexpr Range kBiasScale{1e-3, 1e3, false, true, "-"};
+constexpr Range kKp{1e-9, 1e12, false, false, "1/s^2"};
+constexpr Range kKv{1e-9, 1e6, false, false, "1/s"};
+constexpr Range kScaledValue{1e-300, 1e6, true, true, "scaled input units"};
+constexpr Range kInputOffset{1e-300, 1e6, true, true, "feature units"};
+constexpr Range kInputScale{1e-9, 1e9, false, false, "feature units"};
+constexpr Range kWidth{1e-9, 1e9, false, false, "scaled input units"};
+constexpr Range kGamma{1e-300, 1e9, false, true, "-"};
+constexpr Range kLyapunov{1e-300, 1e12, true, true, "-"};
+constexpr Range kWeightNorm{1e-300, 1e12, false, true, "N m"};
+constexpr Range kSigma{1e-300, 1e6, false, true, "1/s"};
+constexpr Range kWeight{1e-300, 1e9, true, true, "N m"};
+constexpr Range kGeneratorDamping{1e-300, 1e6, false, true, "1/s"};
+constexpr Range kGeneratorStiffness{1e-300, 1e9, false, true, "1/s^2"};
+constexpr Range kLqrGain{1e-300, 1e9, true, true, "N m per state unit"};
+constexpr Range kScheduleAngle{1e-300, 100.0, true, true, "rad"};
+constexpr Range kAngle{1e-300, 1e3, true, true, "rad"};
+constexpr Range kRate{1e-300, 1e4, true, true, "rad/s"};
+constexpr Range kAcceleration{1e-300, 1e6, true, true, "rad/s^2"};
+constexpr Range kTime{1e-300, 1e7, true, true, "s"};
+constexpr Range kDuration{1e-6, 1e7, false, false, "s"};
+
+std::string range_text(const Range& r) {
+  std::ostringstream os;
+  os << "plausible: ";
+  if (r.negative) os << "|v| ";
+  if (r.zero) os << "0 or ";
+  os << r.min_abs << ".." << r.max_abs << " " << r.unit;
+  return os.str();
 }
 
 class Reader {
@@ -60,37 +135,38 @@ class Reader {
     throw std::invalid_argument(source_ + ": " + what);
   }
 
-  std::vector<Entry> lex(std::istream& in) const {
+  //! Splits `text` (every line ends with '\n') into entries.
+  std::vector<Entry> lex(std::string_view text) const {
     std::vector<Entry> entries;
-    std::string raw;
-    int line_no = 0;
-    while (std::getline(in, raw)) {
-      ++line_no;
-      const int first_line = line_no;
-      std::string text = strip_comment(raw);
+    std::vector<std::string> lines;
+    for (std::size_t b = 0; b < text.size();) {
+      const std::size_t e = text.find('\n', b);
+      lines.emplace_back(text.substr(b, e - b));
+      b = e + 1;
+    }
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      const int first_line = static_cast<int>(i) + 1;
+      std::string value = strip_comment(lines[i]);
       // A trailing backslash continues the value on the next line.
-      while (!trim(text).empty() && trim(text).back() == '\\') {
-        text = trim(text);
-        text.pop_back();
-        std::string next;
-        if (!std::getline(in, next)) fail(first_line, "", "the file ends after a continuation backslash");
-        ++line_no;
-        text += ' ';
-        text += strip_comment(next);
+      while (!trim(value).empty() && trim(value).back() == '\\') {
+        value = trim(value);
+        value.pop_back();
+        if (++i >= lines.size()) fail(first_line, "", "the file ends after a continuation backslash");
+        value += ' ';
+        value += strip_comment(lines[i]);
       }
-      text = trim(text);
-      if (text.empty()) continue;
-      const auto eq = text.find('=');
-      if (eq == std::string::npos) fail(first_line, "", "expected 'key = value', got '" + text + "'");
+      value = trim(value);
+      if (value.empty()) continue;
+      const auto eq = value.find('=');
+      if (eq == std::string::npos) fail(first_line, "", "expected 'key = value', got '" + printable(value) + "'");
       Entry e;
-      e.key = trim(text.substr(0, eq));
+      e.key = trim(value.substr(0, eq));
       e.line = first_line;
       if (e.key.empty()) fail(first_line, "", "missing key before '='");
-      if (e.key.find_first_of(" \t") != std::string::npos) fail(first_line, e.key, "a key has no spaces");
-      e.tokens = split_ws(text.substr(eq + 1));
+      if (e.key.find_first_of(" \t") != std::string::npos) fail(first_line, printable(e.key), "a key has no spaces");
+      e.tokens = split_ws(value.substr(eq + 1));
       entries.push_back(std::move(e));
     }
-    if (in.bad()) fail_file("read error");
     return entries;
   }
 
@@ -103,7 +179,7 @@ class Reader {
     double v = 0.0;
     const auto r = std::from_chars(b, end, v);
     if (r.ec != std::errc() || r.ptr != end) {
-      fail(e, "value #" + std::to_string(i + 1) + " '" + t + "' is not a number");
+      fail(e, "value #" + std::to_string(i + 1) + " '" + printable(t) + "' is not a number");
     }
     return v;
   }
@@ -131,7 +207,7 @@ class Reader {
     int v = 0;
     const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
     if (r.ec != std::errc() || r.ptr != t.data() + t.size()) {
-      fail(e, "value #" + std::to_string(i + 1) + " '" + t + "' is not an integer");
+      fail(e, "value #" + std::to_string(i + 1) + " '" + printable(t) + "' is not an integer");
     }
     return v;
   }
@@ -144,7 +220,7 @@ class Reader {
     const std::string& t = e.tokens[0];
     if (t == "true" || t == "1") return true;
     if (t == "false" || t == "0") return false;
-    fail(e, "'" + t + "' is not a boolean (true or false)");
+    fail(e, "'" + printable(t) + "' is not a boolean (true or false)");
   }
   const std::string& word(const Entry& e, std::initializer_list<const char*> choices) const {
     count(e, 1);
@@ -152,7 +228,24 @@ class Reader {
       if (e.tokens[0] == c) return e.tokens[0];
     std::string list;
     for (const char* c : choices) list += std::string(list.empty() ? "" : ", ") + c;
-    fail(e, "'" + e.tokens[0] + "' is not one of: " + list);
+    fail(e, "'" + printable(e.tokens[0]) + "' is not one of: " + list);
+  }
+  //! Every value of `e` within `r`; returns the value furthest (in decades) from 1, for naming
+  //! suspects when a later check fails.
+  double check_range(const Entry& e, const Range& r) const {
+    double extreme = 1.0;
+    for (std::size_t i = 0; i < e.tokens.size(); ++i) {
+      const double v = number(e, i);
+      const double a = std::fabs(v);
+      const bool ok = std::isfinite(v) && (v == 0.0 ? r.zero : (v > 0.0 || r.negative) && a >= r.min_abs &&
+                                                                      a <= r.max_abs);
+      if (!ok) {
+        fail(e, (e.tokens.size() > 1 ? "value #" + std::to_string(i + 1) + " " : std::string("value ")) +
+                    printable(e.tokens[i]) + " is not plausible (" + range_text(r) + ")");
+      }
+      if (v != 0.0 && std::fabs(std::log10(a)) > std::fabs(std::log10(std::fabs(extreme)))) extreme = v;
+    }
+    return extreme;
   }
 
  private:
@@ -163,63 +256,194 @@ class Reader {
   std::string source_;
 };
 
-// Trajectory fields as read (the kind decides which are allowed).
+// ---------------------------------------------------------------------------------------------
+// The frame: bytes, header, end marker
+
+int line_of(std::string_view text, std::size_t pos) {
+  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(pos), '\n'));
+}
+
+//! Checks bytes, header and end marker; returns the content before the end marker.
+std::string_view check_frame(const Reader& rd, std::string_view text) {
+  if (text.empty()) rd.fail_file("the file is empty (a controller configuration starts with 'format = " +
+                                 std::string(kControllerConfigFormat) + "')");
+  if (const auto cr = text.find('\r'); cr != std::string_view::npos) {
+    rd.fail(line_of(text, cr), "",
+            "carriage return (CR) found: the file must use LF line endings; CR-only and CRLF files are refused "
+            "rather than guessed at (convert with dos2unix, then reseal)");
+  }
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto u = static_cast<unsigned char>(text[i]);
+    if ((u < 0x20 && u != '\t' && u != '\n') || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "0x%02x", u);
+      rd.fail(line_of(text, i), "", std::string("control byte ") + buf + " at offset " + std::to_string(i) +
+                                        ": not a controller configuration text file");
+    }
+  }
+  // Header: line 1 must be the format line (no comment before it, so `head -c` of another file
+  // or a file of another version is recognised at once).
+  const std::string_view first = text.substr(0, text.find('\n'));
+  const std::string header = std::string("format = ") + kControllerConfigFormat;
+  if (first != header) {
+    const std::string f(first);
+    const auto eq = f.find('=');
+    if (eq != std::string::npos && trim(f.substr(0, eq)) == "format") {
+      rd.fail(1, "format",
+              "unsupported format '" + printable(trim(f.substr(eq + 1))) + "' (this reader understands '" +
+                  kControllerConfigFormat +
+                  "'; version 1 files carry no checksum and let the controller kind default: regenerate them "
+                  "with a flexspace writer)");
+    }
+    rd.fail(1, "", "the first line must be the header '" + header + "', got '" + printable(first) + "'");
+  }
+  // End marker: the last line, followed by nothing but its newline.
+  const std::string marker_help = std::string("the last line must be the end marker '") + kEndPrefix +
+                                  "<16 hex digits>' (FNV-1a 64 of every byte before it)";
+  if (text.back() != '\n') {
+    rd.fail(line_of(text, text.size() - 1), "",
+            "the file does not end with a newline: it is truncated (" + marker_help + ")");
+  }
+  const std::size_t last_begin = text.rfind('\n', text.size() - 2) == std::string_view::npos
+                                     ? 0
+                                     : text.rfind('\n', text.size() - 2) + 1;
+  const std::string_view last = text.substr(last_begin, text.size() - 1 - last_begin);
+  const int last_line = line_of(text, last_begin);
+  const std::string_view prefix(kEndPrefix);
+  const bool hex_ok = last.size() == prefix.size() + kHexDigits && last.substr(0, prefix.size()) == prefix &&
+                      std::all_of(last.begin() + static_cast<std::ptrdiff_t>(prefix.size()), last.end(),
+                                  [](char ch) { return (ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f'); });
+  if (!hex_ok) {
+    rd.fail(last_line, "",
+            marker_help + ", got '" + printable(last) + "': the file is truncated, or was not written by a flexspace "
+                                                        "writer");
+  }
+  const std::string_view content = text.substr(0, last_begin);
+  const std::string expected = controller_config_end_line(content);
+  if (expected.compare(0, expected.size() - 1, last) != 0) {
+    rd.fail(last_line, "end",
+            "checksum mismatch: the marker says " + std::string(last.substr(prefix.size())) +
+                ", the content before it hashes to " + expected.substr(prefix.size(), kHexDigits) +
+                ": the file was damaged or edited after it was written (after a deliberate edit, reseal it with "
+                "'python -m flexspace.flight_config seal FILE')");
+  }
+  return content;
+}
+
+std::string read_bounded(std::istream& in, const Reader& rd) {
+  std::string text;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof buf);
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxControllerConfigBytes) {
+      rd.fail_file("larger than " + std::to_string(kMaxControllerConfigBytes) +
+                   " bytes (16 MiB): not a controller configuration file");
+    }
+  }
+  if (in.bad()) rd.fail_file("read error (a directory, or an I/O error)");
+  return text;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The key table
+
+//! When a key must be present, decided after the whole file is read (so it may depend on the
+//! controller kind); nullptr = optional (its default is documented in docs/config-file.md).
+using Need = bool (*)(const ControllerConfig&);
+bool always(const ControllerConfig&) { return true; }
+bool with_rbf(const ControllerConfig& c) { return c.use_rbf; }
+bool with_projection(const ControllerConfig& c) { return c.use_rbf && c.rbf.bound == WeightBound::kProjection; }
+bool with_sigma(const ControllerConfig& c) { return c.use_rbf && c.rbf.bound == WeightBound::kSigma; }
+bool with_hybrid(const ControllerConfig& c) { return c.hybrid.enabled; }
+constexpr Need kOptional = nullptr;
+
+struct Key {
+  const char* name;
+  Need need;
+  const Range* range;  //!< nullptr for words, booleans, integers
+  std::function<void(const Entry&)> read;
+};
+
+// Trajectory fields (the kind decides which are allowed and which are required).
+struct TrajectoryField {
+  const char* name;
+  const Range* range;
+  bool required;
+};
+
+const std::map<std::string, std::vector<TrajectoryField>>& trajectory_fields_by_kind() {
+  static const std::map<std::string, std::vector<TrajectoryField>> m = {
+      {"paper", {}},
+      {"sinusoid",
+       {{"offset", &kAngle, false},
+        {"amplitude", &kAngle, true},
+        {"angular_frequency", &kRate, true},
+        {"phase", &kAngle, false}}},
+      {"constant", {{"position", &kAngle, true}}},
+      {"quintic",
+       {{"start", &kAngle, true}, {"goal", &kAngle, true}, {"t_start", &kTime, false}, {"duration", &kDuration, true}}},
+      {"table",
+       {{"time", &kTime, true},
+        {"table_position", &kAngle, true},
+        {"table_velocity", &kRate, true},
+        {"table_acceleration", &kAcceleration, true}}},
+  };
+  return m;
+}
+
+const TrajectoryField* trajectory_field(const std::string& kind, const std::string& name) {
+  for (const TrajectoryField& f : trajectory_fields_by_kind().at(kind))
+    if (name == f.name) return &f;
+  return nullptr;
+}
+
 struct TrajectoryFields {
   const Entry* kind = nullptr;
   std::map<std::string, const Entry*> fields;  // "offset" -> entry
 };
 
-const std::map<std::string, std::set<std::string>>& trajectory_fields_by_kind() {
-  static const std::map<std::string, std::set<std::string>> m = {
-      {"paper", {}},
-      {"sinusoid", {"offset", "amplitude", "angular_frequency", "phase"}},
-      {"constant", {"position"}},
-      {"quintic", {"start", "goal", "t_start", "duration"}},
-      {"table", {"time", "table_position", "table_velocity", "table_acceleration"}},
-  };
-  return m;
-}
-
 DesiredTrajectory build_trajectory(const Reader& rd, const TrajectoryFields& tf) {
-  const std::string kind = tf.kind ? tf.kind->tokens[0] : std::string("paper");
-  const auto& allowed = trajectory_fields_by_kind().at(kind);
+  const std::string kind = tf.kind->tokens[0];
   for (const auto& [name, entry] : tf.fields) {
-    if (!allowed.count(name)) rd.fail(*entry, "not used by trajectory = " + kind);
+    const TrajectoryField* f = trajectory_field(kind, name);
+    if (!f) rd.fail(*entry, "not used by trajectory = " + kind);
+    rd.check_range(*entry, *f->range);
+  }
+  for (const TrajectoryField& f : trajectory_fields_by_kind().at(kind)) {
+    if (f.required && !tf.fields.count(f.name)) {
+      rd.fail(tf.kind->line, "trajectory", "trajectory = " + kind + " needs trajectory." + f.name);
+    }
   }
   const auto get = [&](const char* name) -> const Entry* {
     const auto it = tf.fields.find(name);
     return it == tf.fields.end() ? nullptr : it->second;
   };
-  const auto required = [&](const char* name) -> const Entry& {
-    const Entry* e = get(name);
-    if (!e) rd.fail(tf.kind->line, "trajectory", std::string("trajectory = ") + kind + " needs trajectory." + name);
-    return *e;
-  };
-  const int line = tf.kind ? tf.kind->line : 0;
+  const int line = tf.kind->line;
   try {
     if (kind == "paper") return DesiredTrajectory::paper();
     if (kind == "sinusoid") {
       SinusoidSpec s;
       if (const Entry* e = get("offset")) s.offset = rd.vector3(*e);
-      s.amplitude = rd.vector3(required("amplitude"));
-      s.angular_frequency = rd.vector3(required("angular_frequency"));
+      s.amplitude = rd.vector3(*get("amplitude"));
+      s.angular_frequency = rd.vector3(*get("angular_frequency"));
       if (const Entry* e = get("phase")) s.phase = rd.vector3(*e);
       return DesiredTrajectory::sinusoid(s);
     }
-    if (kind == "constant") return DesiredTrajectory::constant(rd.vector3(required("position")));
+    if (kind == "constant") return DesiredTrajectory::constant(rd.vector3(*get("position")));
     if (kind == "quintic") {
       QuinticSpec s;
-      s.start = rd.vector3(required("start"));
-      s.goal = rd.vector3(required("goal"));
+      s.start = rd.vector3(*get("start"));
+      s.goal = rd.vector3(*get("goal"));
       if (const Entry* e = get("t_start")) s.t_start = rd.scalar(*e);
-      if (const Entry* e = get("duration")) s.duration = rd.scalar(*e);
+      s.duration = rd.scalar(*get("duration"));
       return DesiredTrajectory::quintic(s);
     }
     // table: time has N knots, the three others 3N numbers (one row of 3 per knot).
     TableSpec s;
-    s.time = rd.numbers(required("time"));
+    s.time = rd.numbers(*get("time"));
     const auto rows = [&](const char* name, std::vector<Vector3>& out) {
-      const Entry& e = required(name);
+      const Entry& e = *get(name);
       rd.count(e, 3 * s.time.size());
       const std::vector<double> v = rd.numbers(e);
       out.resize(s.time.size());
@@ -232,9 +456,16 @@ DesiredTrajectory build_trajectory(const Reader& rd, const TrajectoryFields& tf)
   } catch (const std::invalid_argument& ex) {
     const std::string what = ex.what();
     // Our own messages already carry "<source>:<line>:"; the factories' do not.
-    if (line > 0 && what.find(": key '") == std::string::npos) rd.fail(line, "trajectory", what);
+    if (what.find(": key '") == std::string::npos) rd.fail(line, "trajectory", what);
     throw;
   }
+}
+
+bool is_paper_trajectory(const DesiredTrajectory& t) {
+  if (t.kind() != TrajectoryKind::kSinusoid) return false;
+  const SinusoidSpec a = t.sinusoid_spec(), b = DesiredTrajectory::paper().sinusoid_spec();
+  return a.offset == b.offset && a.amplitude == b.amplitude && a.angular_frequency == b.angular_frequency &&
+         a.phase == b.phase;
 }
 
 const char* shape_name(ShapeFamily f) { return f == ShapeFamily::kPolynomial ? "polynomial" : "cantilever"; }
@@ -245,6 +476,27 @@ const char* bound_name(WeightBound b) {
     case WeightBound::kNone: break;
   }
   return "none";
+}
+
+//! Evaluates `controller` once at the trajectory's t = 0 state, and once with a small tracking
+//! error and modal deflection (so that the adaptation law and the LQR gain are exercised too).
+Status first_evaluation(Controller& controller, const DesiredTrajectory& trajectory) {
+  const int n = controller.n_modes();
+  TrajectorySample d;
+  trajectory.evaluate(0.0, d);
+  VectorX q = VectorX::Zero(kNumRigid + n), qd = VectorX::Zero(kNumRigid + n);
+  ControllerOutput out;
+  for (const double offset : {0.0, 1e-2}) {
+    q.head<kNumRigid>() = d.position + Vector3::Constant(offset);
+    qd.head<kNumRigid>() = d.velocity + Vector3::Constant(offset);
+    q.tail(n).setConstant(0.1 * offset);
+    qd.tail(n).setConstant(0.1 * offset);
+    const ControllerState s = controller.initial_state();
+    ControllerState ds = s;
+    const Status st = controller.evaluate(0.0, q, qd, d.acceleration, s, out, ds);
+    if (st != Status::kOk) return st;
+  }
+  return Status::kOk;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -288,9 +540,28 @@ void put_ints(std::ostream& os, const std::string& key, const std::vector<Int>& 
 
 // -----------------------------------------------------------------------------------------------
 
-ControllerConfig parse_controller_config(std::istream& in, const std::string& source_name) {
+std::uint64_t fnv1a64(std::string_view bytes) noexcept {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const char ch : bytes) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+std::string controller_config_end_line(std::string_view content) {
+  char hex[kHexDigits + 1];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a64(content)));
+  return std::string(kEndPrefix) + hex + "\n";
+}
+
+ControllerConfig parse_controller_config_text(std::string_view text, const std::string& source_name) {
   const Reader rd(source_name);
-  const std::vector<Entry> entries = rd.lex(in);
+  if (text.size() > kMaxControllerConfigBytes) {
+    rd.fail_file("larger than " + std::to_string(kMaxControllerConfigBytes) +
+                 " bytes (16 MiB): not a controller configuration file");
+  }
+  const std::vector<Entry> entries = rd.lex(check_frame(rd, text));
 
   ControllerConfig c;
   PlantParams& p = c.nominal.params;
@@ -300,126 +571,127 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
   const Entry *e_centres = nullptr, *e_widths = nullptr, *e_offset = nullptr, *e_scale = nullptr,
               *e_weights = nullptr, *e_kf = nullptr, *e_indices = nullptr, *e_damping = nullptr;
 
-  using Handler = std::function<void(const Entry&)>;
   const auto plant_param = [&](double PlantParams::*field) {
     return [&rd, &p, field](const Entry& e) { p.*field = rd.scalar(e); };
   };
-  const std::map<std::string, Handler> handlers = {
-      {"format",
-       [&](const Entry& e) {
-         std::string v;
-         for (const auto& t : e.tokens) v += (v.empty() ? "" : " ") + t;
-         if (v != kControllerConfigFormat) {
-           rd.fail(e, "unsupported format '" + v + "' (this reader understands '" + kControllerConfigFormat + "')");
-         }
-       }},
-      {"nominal.m0", plant_param(&PlantParams::m0)},
-      {"nominal.l0", plant_param(&PlantParams::l0)},
-      {"nominal.J0", plant_param(&PlantParams::J0)},
-      {"nominal.m1", plant_param(&PlantParams::m1)},
-      {"nominal.l1", plant_param(&PlantParams::l1)},
-      {"nominal.a1", plant_param(&PlantParams::a1)},
-      {"nominal.J1", plant_param(&PlantParams::J1)},
-      {"nominal.l2", plant_param(&PlantParams::l2)},
-      {"nominal.rho", plant_param(&PlantParams::rho)},
-      {"nominal.EI", plant_param(&PlantParams::EI)},
-      {"nominal.n_modes",
+  const auto keep = [](const Entry*& slot, std::vector<double>& out, const Reader& reader) {
+    return [&slot, &out, &reader](const Entry& e) {
+      slot = &e;
+      out = reader.numbers(e);
+    };
+  };
+  // One row per key. A new key (or controller kind) is one more row: its requirement, its
+  // plausible range and how it is read. Trajectory fields are in trajectory_fields_by_kind().
+  const std::vector<Key> keys = {
+      {"format", always, nullptr, [](const Entry&) {}},  // checked by check_frame (line 1)
+      {"nominal.m0", always, &kMass, plant_param(&PlantParams::m0)},
+      {"nominal.l0", always, &kLength, plant_param(&PlantParams::l0)},
+      {"nominal.J0", always, &kInertia, plant_param(&PlantParams::J0)},
+      {"nominal.m1", always, &kMass, plant_param(&PlantParams::m1)},
+      {"nominal.l1", always, &kLength, plant_param(&PlantParams::l1)},
+      {"nominal.a1", always, &kOffsetLength, plant_param(&PlantParams::a1)},
+      {"nominal.J1", always, &kInertia, plant_param(&PlantParams::J1)},
+      {"nominal.l2", always, &kLength, plant_param(&PlantParams::l2)},
+      {"nominal.rho", always, &kDensity, plant_param(&PlantParams::rho)},
+      {"nominal.EI", always, &kStiffness, plant_param(&PlantParams::EI)},
+      {"nominal.n_modes", always, nullptr,
        [&](const Entry& e) {
          p.n_modes = rd.integer(e);
          if (p.n_modes < 1 || p.n_modes > kMaxModes) {
            rd.fail(e, "n_modes = " + std::to_string(p.n_modes) + " must be in 1.." + std::to_string(kMaxModes));
          }
        }},
-      {"nominal.shapes",
+      {"nominal.shapes", always, nullptr,
        [&](const Entry& e) {
          p.shapes = rd.word(e, {"cantilever", "polynomial"}) == "polynomial" ? ShapeFamily::kPolynomial
                                                                             : ShapeFamily::kCantilever;
        }},
-      {"nominal.damping_ratio", [&](const Entry& e) { e_damping = &e; }},
-      {"nominal.mass_scale", [&](const Entry& e) { c.nominal.mass_scale = rd.scalar(e); }},
-      {"nominal.bias_scale", [&](const Entry& e) { c.nominal.bias_scale = rd.scalar(e); }},
-      {"trajectory",
+      {"nominal.damping_ratio", always, &kDamping, [&](const Entry& e) { e_damping = &e; }},
+      {"nominal.mass_scale", always, &kModelScale, [&](const Entry& e) { c.nominal.mass_scale = rd.scalar(e); }},
+      {"nominal.bias_scale", always, &kBiasScale, [&](const Entry& e) { c.nominal.bias_scale = rd.scalar(e); }},
+      {"trajectory", always, nullptr,
        [&](const Entry& e) {
          rd.word(e, {"paper", "sinusoid", "constant", "quintic", "table"});
          traj.kind = &e;
        }},
-      {"kp", [&](const Entry& e) { c.kp = rd.vector3(e); }},
-      {"kv", [&](const Entry& e) { c.kv = rd.vector3(e); }},
-      {"use_rbf", [&](const Entry& e) { c.use_rbf = rd.boolean(e); }},
-      {"rbf.n_nodes",
+      {"kp", always, &kKp, [&](const Entry& e) { c.kp = rd.vector3(e); }},
+      {"kv", always, &kKv, [&](const Entry& e) { c.kv = rd.vector3(e); }},
+      {"use_rbf", always, nullptr, [&](const Entry& e) { c.use_rbf = rd.boolean(e); }},
+      {"rbf.n_nodes", with_rbf, nullptr,
        [&](const Entry& e) {
          r.n_nodes = rd.integer(e);
          if (r.n_nodes < 0 || r.n_nodes > kMaxRbfNodes) {
            rd.fail(e, "n_nodes = " + std::to_string(r.n_nodes) + " must be in 0.." + std::to_string(kMaxRbfNodes));
          }
        }},
-      {"rbf.input_indices",
+      {"rbf.input_indices", with_rbf, nullptr,
        [&](const Entry& e) {
          e_indices = &e;
          r.input_indices.resize(e.tokens.size());
          for (std::size_t i = 0; i < e.tokens.size(); ++i) r.input_indices[i] = rd.integer(e, i);
        }},
-      {"rbf.input_offset", [&](const Entry& e) {
-         e_offset = &e;
-         r.input_offset = rd.numbers(e);
-       }},
-      {"rbf.input_scale", [&](const Entry& e) {
-         e_scale = &e;
-         r.input_scale = rd.numbers(e);
-       }},
-      {"rbf.centres", [&](const Entry& e) {
-         e_centres = &e;
-         r.centres = rd.numbers(e);
-       }},
-      {"rbf.widths", [&](const Entry& e) {
-         e_widths = &e;
-         r.widths = rd.numbers(e);
-       }},
-      {"rbf.gamma", [&](const Entry& e) { r.gamma = rd.scalar(e); }},
-      {"rbf.P",
+      {"rbf.input_offset", with_rbf, &kInputOffset, keep(e_offset, r.input_offset, rd)},
+      {"rbf.input_scale", with_rbf, &kInputScale, keep(e_scale, r.input_scale, rd)},
+      {"rbf.centres", with_rbf, &kScaledValue, keep(e_centres, r.centres, rd)},
+      {"rbf.widths", with_rbf, &kWidth, keep(e_widths, r.widths, rd)},
+      {"rbf.gamma", with_rbf, &kGamma, [&](const Entry& e) { r.gamma = rd.scalar(e); }},
+      {"rbf.P", with_rbf, &kLyapunov,
        [&](const Entry& e) {
          if (!e.tokens.empty()) rd.count(e, 36);  // empty: not set (RBF off)
          r.P = rd.numbers(e);
        }},
-      {"rbf.bound",
+      {"rbf.bound", with_rbf, nullptr,
        [&](const Entry& e) {
          const std::string& w = rd.word(e, {"none", "projection", "sigma"});
          r.bound = w == "projection" ? WeightBound::kProjection
                    : w == "sigma"    ? WeightBound::kSigma
                                      : WeightBound::kNone;
        }},
-      {"rbf.max_weight_norm", [&](const Entry& e) { r.max_weight_norm = rd.scalar(e); }},
-      {"rbf.sigma", [&](const Entry& e) { r.sigma = rd.scalar(e); }},
-      {"rbf.initial_weights", [&](const Entry& e) {
-         e_weights = &e;
-         r.initial_weights = rd.numbers(e);
-       }},
-      {"hybrid.enabled", [&](const Entry& e) { c.hybrid.enabled = rd.boolean(e); }},
-      {"hybrid.a", [&](const Entry& e) { c.hybrid.a = rd.vector3(e); }},
-      {"hybrid.b", [&](const Entry& e) { c.hybrid.b = rd.vector3(e); }},
-      {"hybrid.K_F", [&](const Entry& e) {
-         e_kf = &e;
-         c.hybrid.K_F = rd.numbers(e);
-       }},
-      {"hybrid.schedule_theta1", [&](const Entry& e) { c.hybrid.schedule_theta1 = rd.numbers(e); }},
-      {"hybrid.schedule_theta2", [&](const Entry& e) { c.hybrid.schedule_theta2 = rd.numbers(e); }},
+      {"rbf.max_weight_norm", with_projection, &kWeightNorm, [&](const Entry& e) { r.max_weight_norm = rd.scalar(e); }},
+      {"rbf.sigma", with_sigma, &kSigma, [&](const Entry& e) { r.sigma = rd.scalar(e); }},
+      {"rbf.initial_weights", kOptional, &kWeight, keep(e_weights, r.initial_weights, rd)},
+      {"hybrid.enabled", always, nullptr, [&](const Entry& e) { c.hybrid.enabled = rd.boolean(e); }},
+      {"hybrid.a", with_hybrid, &kGeneratorDamping, [&](const Entry& e) { c.hybrid.a = rd.vector3(e); }},
+      {"hybrid.b", with_hybrid, &kGeneratorStiffness, [&](const Entry& e) { c.hybrid.b = rd.vector3(e); }},
+      {"hybrid.K_F", with_hybrid, &kLqrGain, keep(e_kf, c.hybrid.K_F, rd)},
+      {"hybrid.schedule_theta1", kOptional, &kScheduleAngle,
+       [&](const Entry& e) { c.hybrid.schedule_theta1 = rd.numbers(e); }},
+      {"hybrid.schedule_theta2", kOptional, &kScheduleAngle,
+       [&](const Entry& e) { c.hybrid.schedule_theta2 = rd.numbers(e); }},
   };
 
   std::map<std::string, int> seen;  // key -> first line
+  std::vector<std::pair<double, std::string>> extremes;  // decades from 1, "key (value)"
+  const auto note_extreme = [&](const Entry& e, double v) {
+    if (v != 1.0) extremes.emplace_back(std::fabs(std::log10(std::fabs(v))), "'" + e.key + "' (" + fmt(v) + ")");
+  };
   for (const Entry& e : entries) {
     const auto [it, inserted] = seen.emplace(e.key, e.line);
     if (!inserted) rd.fail(e, "repeated (first set on line " + std::to_string(it->second) + ")");
+    if (e.key == "end") rd.fail(e, "the end marker must be the last line of the file");
     if (e.key.rfind("trajectory.", 0) == 0) {
       const std::string field = e.key.substr(11);
       bool known = false;
-      for (const auto& [kind, fields] : trajectory_fields_by_kind()) known = known || fields.count(field) > 0;
+      for (const auto& kind : trajectory_fields_by_kind()) known = known || trajectory_field(kind.first, field);
       if (!known) rd.fail(e, "unknown key");
       traj.fields[field] = &e;
       continue;
     }
-    const auto h = handlers.find(e.key);
-    if (h == handlers.end()) rd.fail(e, "unknown key");
-    h->second(e);
+    const auto k = std::find_if(keys.begin(), keys.end(), [&](const Key& key) { return e.key == key.name; });
+    if (k == keys.end()) rd.fail(e.line, printable(e.key), "unknown key");
+    if (k->range) note_extreme(e, rd.check_range(e, *k->range));
+    k->read(e);
+  }
+
+  // Required keys: those a flight build must not take from defaults.
+  std::string missing;
+  for (const Key& k : keys) {
+    if (k.need && k.need(c) && !seen.count(k.name)) missing += std::string(missing.empty() ? "" : ", ") + k.name;
+  }
+  if (!missing.empty()) {
+    rd.fail_file("missing required key(s): " + missing +
+                 " (a flight configuration states the controller kind, gains, sizes and nominal model; what "
+                 "use_rbf = true and hybrid.enabled = true need is required with them)");
   }
 
   // Sizes that depend on other keys.
@@ -436,10 +708,10 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
   if (e_widths) rd.count(*e_widths, nodes);
   if (e_weights && !r.initial_weights.empty()) rd.count(*e_weights, nodes * kNumRigid);
   if (e_kf && !c.hybrid.K_F.empty()) {
-    const std::size_t nodes = c.hybrid.schedule_theta1.empty() || c.hybrid.schedule_theta2.empty()
-                                  ? 1
-                                  : c.hybrid.schedule_theta1.size() * c.hybrid.schedule_theta2.size();
-    rd.count(*e_kf, nodes * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
+    const std::size_t grid = c.hybrid.schedule_theta1.empty() || c.hybrid.schedule_theta2.empty()
+                                 ? 1
+                                 : c.hybrid.schedule_theta1.size() * c.hybrid.schedule_theta2.size();
+    rd.count(*e_kf, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
   }
   if (e_indices) {
     const int n_features = 3 * kNumRigid + 2 * p.n_modes;
@@ -452,29 +724,46 @@ ControllerConfig parse_controller_config(std::istream& in, const std::string& so
   }
   c.trajectory = build_trajectory(rd, traj);
 
-  // A config that loads is a config that runs.
+  // A config that loads is a config that runs: it builds, and its first evaluation is finite.
   const std::string params_error = validation_error(p);
   if (!params_error.empty()) rd.fail_file("invalid nominal parameters: " + params_error);
+  Status first = Status::kOk;
   try {
     Controller check(c, p.n_modes);
-    (void)check;
+    first = first_evaluation(check, c.trajectory);
   } catch (const std::invalid_argument& ex) {
     rd.fail_file(std::string("invalid configuration: ") + ex.what());
+  }
+  if (first != Status::kOk) {
+    std::sort(extremes.begin(), extremes.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    std::string suspects;
+    for (std::size_t i = 0; i < std::min<std::size_t>(3, extremes.size()); ++i) {
+      suspects += (i ? ", " : "") + extremes[i].second;
+    }
+    rd.fail_file(std::string("the controller's first evaluation at the trajectory's t = 0 state is not finite (") +
+                 to_string(first) + "): implausible value(s), the most extreme being " +
+                 (suspects.empty() ? std::string("(none noted)") : suspects));
   }
   return c;
 }
 
+ControllerConfig parse_controller_config(std::istream& in, const std::string& source_name) {
+  const Reader rd(source_name);
+  return parse_controller_config_text(read_bounded(in, rd), source_name);
+}
+
 ControllerConfig load_controller_config(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw std::invalid_argument(path + ": cannot open the controller configuration file");
   return parse_controller_config(in, path);
 }
 
-void write_controller_config(const ControllerConfig& c, std::ostream& os) {
+void write_controller_config(const ControllerConfig& c, std::ostream& out) {
+  std::ostringstream os;
   const PlantParams& p = c.nominal.params;
   const RbfConfig& r = c.rbf;
-  os << "# flexspace controller configuration (docs/config-file.md)\n";
   put(os, "format", kControllerConfigFormat);
+  os << "# flexspace controller configuration (docs/config-file.md)\n";
   os << "\n# Nominal model: D0 = mass_scale D_req(nominal), C0 = bias_scale C_req(nominal)\n";
   put(os, "nominal.m0", p.m0);
   put(os, "nominal.l0", p.l0);
@@ -498,39 +787,43 @@ void write_controller_config(const ControllerConfig& c, std::ostream& os) {
 
   os << "\n# Desired trajectory\n";
   const DesiredTrajectory& t = c.trajectory;
-  switch (t.kind()) {
-    case TrajectoryKind::kSinusoid:
-      put(os, "trajectory", "sinusoid");
-      put(os, "trajectory.offset", t.sinusoid_spec().offset);
-      put(os, "trajectory.amplitude", t.sinusoid_spec().amplitude);
-      put(os, "trajectory.angular_frequency", t.sinusoid_spec().angular_frequency);
-      put(os, "trajectory.phase", t.sinusoid_spec().phase);
-      break;
-    case TrajectoryKind::kConstant:
-      put(os, "trajectory", "constant");
-      put(os, "trajectory.position", t.constant_position());
-      break;
-    case TrajectoryKind::kQuintic:
-      put(os, "trajectory", "quintic");
-      put(os, "trajectory.start", t.quintic_spec().start);
-      put(os, "trajectory.goal", t.quintic_spec().goal);
-      put(os, "trajectory.t_start", t.quintic_spec().t_start);
-      put(os, "trajectory.duration", t.quintic_spec().duration);
-      break;
-    case TrajectoryKind::kTable: {
-      const TableSpec& s = t.table_spec();
-      put(os, "trajectory", "table");
-      put_rows(os, "trajectory.time", s.time, 0);
-      const auto flat = [](const std::vector<Vector3>& rows) {
-        std::vector<double> v;
-        v.reserve(3 * rows.size());
-        for (const Vector3& x : rows) v.insert(v.end(), {x(0), x(1), x(2)});
-        return v;
-      };
-      put_rows(os, "trajectory.table_position", flat(s.position), 3);
-      put_rows(os, "trajectory.table_velocity", flat(s.velocity), 3);
-      put_rows(os, "trajectory.table_acceleration", flat(s.acceleration), 3);
-      break;
+  if (is_paper_trajectory(t)) {
+    put(os, "trajectory", "paper");
+  } else {
+    switch (t.kind()) {
+      case TrajectoryKind::kSinusoid:
+        put(os, "trajectory", "sinusoid");
+        put(os, "trajectory.offset", t.sinusoid_spec().offset);
+        put(os, "trajectory.amplitude", t.sinusoid_spec().amplitude);
+        put(os, "trajectory.angular_frequency", t.sinusoid_spec().angular_frequency);
+        put(os, "trajectory.phase", t.sinusoid_spec().phase);
+        break;
+      case TrajectoryKind::kConstant:
+        put(os, "trajectory", "constant");
+        put(os, "trajectory.position", t.constant_position());
+        break;
+      case TrajectoryKind::kQuintic:
+        put(os, "trajectory", "quintic");
+        put(os, "trajectory.start", t.quintic_spec().start);
+        put(os, "trajectory.goal", t.quintic_spec().goal);
+        put(os, "trajectory.t_start", t.quintic_spec().t_start);
+        put(os, "trajectory.duration", t.quintic_spec().duration);
+        break;
+      case TrajectoryKind::kTable: {
+        const TableSpec& s = t.table_spec();
+        put(os, "trajectory", "table");
+        put_rows(os, "trajectory.time", s.time, 0);
+        const auto flat = [](const std::vector<Vector3>& rows) {
+          std::vector<double> v;
+          v.reserve(3 * rows.size());
+          for (const Vector3& x : rows) v.insert(v.end(), {x(0), x(1), x(2)});
+          return v;
+        };
+        put_rows(os, "trajectory.table_position", flat(s.position), 3);
+        put_rows(os, "trajectory.table_velocity", flat(s.velocity), 3);
+        put_rows(os, "trajectory.table_acceleration", flat(s.acceleration), 3);
+        break;
+      }
     }
   }
 
@@ -564,22 +857,37 @@ void write_controller_config(const ControllerConfig& c, std::ostream& os) {
   }
   const std::size_t m = c.hybrid.K_F.empty() ? 1 : 2 * static_cast<std::size_t>(c.nominal.params.n_modes) + 2 * kNumRigid;
   put_rows(os, "hybrid.K_F", c.hybrid.K_F, m);
+  os << "\n";
+  const std::string content = os.str();
+  out << content << controller_config_end_line(content);
 }
 
 void save_controller_config(const ControllerConfig& config, const std::string& path) {
   std::ostringstream os;
   write_controller_config(config, os);
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) throw std::invalid_argument(path + ": cannot open for writing");
-  out << os.str();
-  out.flush();
-  if (!out) throw std::invalid_argument(path + ": write failed");
+  // Temporary file beside the target, then rename: a reader sees the old file or the new one.
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc | std::ios::binary);
+    if (!out) throw std::invalid_argument(path + ": cannot open '" + tmp + "' for writing");
+    out << os.str();
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw std::invalid_argument(path + ": write failed (disk full?)");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::invalid_argument(path + ": cannot replace the file (rename from '" + tmp + "' failed)");
+  }
 }
 
 std::string summarize_controller_config(const ControllerConfig& c) {
   std::ostringstream os;
   const auto v3 = [](const Vector3& v) { return "(" + fmt(v(0)) + "," + fmt(v(1)) + "," + fmt(v(2)) + ")"; };
-  os << "n_modes=" << c.nominal.params.n_modes << " trajectory=" << c.trajectory.kind_name()
+  os << "n_modes=" << c.nominal.params.n_modes
+     << " trajectory=" << (is_paper_trajectory(c.trajectory) ? "paper" : c.trajectory.kind_name())
      << " kp=" << v3(c.kp) << " kv=" << v3(c.kv) << " nominal_scales=" << fmt(c.nominal.mass_scale) << "/"
      << fmt(c.nominal.bias_scale);
   if (c.use_rbf) {

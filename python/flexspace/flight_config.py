@@ -6,7 +6,10 @@ text that the C++ library reads with ``flexspace::load_controller_config`` -- no
 or NumPy on the flight side. The format is specified in ``docs/config-file.md``; the C++ writer
 (``flexspace::save_controller_config``) emits the same keys. Every float is written with
 ``repr`` (the shortest string that reads back to the same double), so the C++ side loads
-exactly the numbers Python designed.
+exactly the numbers Python designed. The first line is the format header, the last line an end
+marker with the FNV-1a 64 checksum of every byte before it (the C++ writer computes the same),
+so the C++ reader refuses a truncated or damaged file; the file is written to a temporary name
+and renamed, so a reader never sees half of it.
 
 Typical use::
 
@@ -29,10 +32,36 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = "flexspace-controller 1"
+FORMAT = "flexspace-controller 2"
+END_PREFIX = "end = fnv1a64 "
 
 _PLANT_FIELDS = ("m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI")
 _TRAJECTORY_KINDS = ("paper", "sinusoid", "constant", "quintic", "table")
+
+
+def fnv1a64(data: bytes) -> int:
+    """FNV-1a 64-bit hash (offset basis 0xcbf29ce484222325, prime 0x100000001b3), as C++
+    ``flexspace::fnv1a64``."""
+    h = 0xCBF29CE484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def end_line(content: str) -> str:
+    """The end-marker line for a file whose text before it is ``content``."""
+    return f"{END_PREFIX}{fnv1a64(content.encode('utf-8')):016x}\n"
+
+
+def seal(content: str) -> str:
+    """``content`` (ending with a newline) followed by its end marker. A stale end marker at the
+    end of ``content`` is replaced, so ``seal`` also reseals a deliberately edited file."""
+    lines = content.splitlines(keepends=True)
+    if lines and lines[-1].startswith(END_PREFIX.split("=")[0]):
+        content = "".join(lines[:-1])
+    if not content.endswith("\n"):
+        content += "\n"
+    return content + end_line(content)
 
 
 def _num(x: Any) -> str:
@@ -129,6 +158,9 @@ def _trajectory_from_core(traj: Any) -> str:
     """Read a _core.DesiredTrajectory: its spec getters when the binding has them, otherwise the
     kinds that can be recognised exactly (the paper's trajectory, a constant)."""
     kind = str(traj.kind)
+    core = type(traj)
+    if kind == "sinusoid" and hasattr(core, "paper") and _same_trajectory(traj, core.paper()):
+        return _line("trajectory", "paper")
     getters = {
         "sinusoid": "sinusoid_spec",
         "constant": "constant_position",
@@ -152,9 +184,6 @@ def _trajectory_from_core(traj: Any) -> str:
                 }
             )
         return _trajectory_from_spec({"kind": kind, **{f: _get(s, f) for f in _spec_fields(kind)}})
-    core = type(traj)
-    if kind == "sinusoid" and hasattr(core, "paper") and _same_trajectory(traj, core.paper()):
-        return _line("trajectory", "paper")
     if kind == "constant":
         position = traj.evaluate(0.0)[0]
         candidate = core.constant(np.asarray(position, dtype=float))
@@ -177,13 +206,35 @@ def _spec_fields(kind: str) -> tuple[str, ...]:
 # ---------------------------------------------------------------------------------------------
 
 
-def controller_config_text(config: Any, trajectory: Any = None) -> str:
+def _check_trajectory_matches(config: Any, spec: Any) -> None:
+    """Refuse a ``trajectory=`` specification that does not describe ``config.trajectory``
+    (otherwise the file would carry another trajectory than the one designed for)."""
+    from flexspace import config as scenario_config
+    from flexspace import specs
+
+    tc = spec
+    if isinstance(spec, dict):
+        tc = scenario_config.TrajectoryConfig(**spec)
+    core = getattr(config, "trajectory", None)
+    if core is None or not hasattr(core, "sample"):
+        return
+    if not _same_trajectory(core, specs.core_trajectory(tc)):
+        raise ValueError(
+            f"trajectory= gives a {_get(spec, 'kind')!r} trajectory that differs from config.trajectory "
+            f"(a {core.kind!r} trajectory): pass the specification config.trajectory was built from, or none "
+            "(the writer then reads config.trajectory)"
+        )
+
+
+def controller_config_text(config: Any, trajectory: Any = None, comment: str | None = None) -> str:
     """The file's text for a ``_core.ControllerConfig`` (see :func:`write_controller_config`)."""
     nominal = config.nominal
     p = nominal.params
     n = int(p.n_modes)
-    out = "# flexspace controller configuration (docs/config-file.md), written by flexspace.flight_config\n"
-    out += _line("format", FORMAT)
+    out = _line("format", FORMAT)
+    out += "# flexspace controller configuration (docs/config-file.md), written by flexspace.flight_config\n"
+    if comment:
+        out += "".join(f"# {line}".rstrip() + "\n" for line in comment.splitlines())
     out += "\n# Nominal model: D0 = mass_scale D_req(nominal), C0 = bias_scale C_req(nominal)\n"
     for f in _PLANT_FIELDS:
         out += _line(f"nominal.{f}", _num(getattr(p, f)))
@@ -194,7 +245,11 @@ def controller_config_text(config: Any, trajectory: Any = None) -> str:
     out += _line("nominal.bias_scale", _num(nominal.bias_scale))
 
     out += "\n# Desired trajectory\n"
-    out += _trajectory_from_spec(trajectory) if trajectory is not None else _trajectory_from_core(config.trajectory)
+    if trajectory is not None:
+        _check_trajectory_matches(config, trajectory)
+        out += _trajectory_from_spec(trajectory)
+    else:
+        out += _trajectory_from_core(config.trajectory)
 
     out += "\n# Computed torque gains (diagonal)\n"
     out += _line("kp", _vec3("kp", config.kp))
@@ -232,10 +287,12 @@ def controller_config_text(config: Any, trajectory: Any = None) -> str:
         out += _rows("hybrid.K_F", K.reshape(-1, m), m)
     else:
         out += _rows("hybrid.K_F", K, K.shape[1] if K.ndim == 2 else 0)
-    return out
+    return seal(out + "\n")
 
 
-def write_controller_config(config: Any, path: str | os.PathLike[str], trajectory: Any = None) -> Path:
+def write_controller_config(
+    config: Any, path: str | os.PathLike[str], trajectory: Any = None, comment: str | None = None
+) -> Path:
     """Write ``config`` (a ``flexspace._core.ControllerConfig``) to ``path`` for
     ``flexspace::load_controller_config`` in C++.
 
@@ -243,13 +300,57 @@ def write_controller_config(config: Any, path: str | os.PathLike[str], trajector
     ``flexspace.config.TrajectoryConfig`` or a dict with its field names: ``kind`` and the
     fields of that kind). Without it the trajectory is read from ``config.trajectory``; a
     trajectory whose parameters the core object does not expose and that cannot be recognised
-    (only the paper's trajectory and constants can) raises ``ValueError``.
-    Returns the path written.
+    (only the paper's trajectory and constants can) raises ``ValueError``; so does a
+    specification that does not describe ``config.trajectory``. ``comment`` (free text) is
+    written as comment lines after the header. The text goes to a temporary file beside
+    ``path`` that is then renamed over it. Returns the path written.
     """
-    text = controller_config_text(config, trajectory)
+    text = controller_config_text(config, trajectory, comment)
     path = Path(path)
-    path.write_text(text, encoding="ascii")
+    _write_atomic(path, text)
     return path
 
 
-__all__ = ["FORMAT", "controller_config_text", "write_controller_config"]
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+__all__ = ["FORMAT", "controller_config_text", "end_line", "fnv1a64", "seal", "write_controller_config"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m flexspace.flight_config seal FILE...``: rewrite each FILE's end marker after a
+    deliberate hand edit (the C++ reader refuses a file whose checksum does not match)."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) < 2 or args[0] != "seal":
+        print("usage: python -m flexspace.flight_config seal FILE...", file=sys.stderr)
+        return 2
+    for name in args[1:]:
+        path = Path(name)
+        try:
+            text = path.read_bytes().decode("utf-8")
+            if "\r" in text:
+                raise ValueError("carriage returns: convert the file to LF line endings first")
+            if not text.startswith(f"format = {FORMAT}\n"):
+                raise ValueError(f"the first line is not 'format = {FORMAT}'")
+            _write_atomic(path, seal(text))
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            print(f"{path}: {e}", file=sys.stderr)
+            return 1
+        print(f"{path}: sealed")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -2,19 +2,22 @@
 // build uses), builds the Controller, evaluates it once at the paper's initial state and prints
 //   ok <summary> tau0=(...)
 // Exit status 0 when the file loads, 1 with the reader's message on stderr otherwise.
+// flexspace_config_check FILE OUT also writes the loaded configuration to OUT with the C++
+// writer (so the Python tests can check the C++ writer's checksum and numbers).
 #include <cstdio>
 #include <exception>
 
 #include "flexspace/control/config_io.hpp"
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: %s CONFIG_FILE\n", argv[0]);
+  if (argc != 2 && argc != 3) {
+    std::fprintf(stderr, "usage: %s CONFIG_FILE [OUT]\n", argv[0]);
     return 2;
   }
   try {
     using namespace flexspace;
     const ControllerConfig cfg = load_controller_config(argv[1]);
+    if (argc == 3) save_controller_config(cfg, argv[2]);
     const int n = cfg.nominal.params.n_modes;
     Controller controller(cfg, n);
     VectorX q = VectorX::Zero(kNumRigid + n), qd = VectorX::Zero(kNumRigid + n);

@@ -2,6 +2,7 @@
 // the line and the key, and a loaded configuration that drives a Controller bit-identically.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -173,65 +174,241 @@ TEST(ConfigIo, LoadedConfigDrivesTheControllerBitIdentically) {
   }
 }
 
-TEST(ConfigIo, MinimalHandWrittenFile) {
-  std::istringstream in(
-      "# computed torque on the paper's nominal model\n"
-      "kp = 2 2 2   # [1/s^2]\n"
-      "kv = +3 3 3e0\n"
-      "\n"
-      "trajectory = constant\n"
-      "trajectory.position = 0 \\\n"
-      "   1.5 -0.5\n");
-  const fs::ControllerConfig c = fs::parse_controller_config(in, "inline");
-  EXPECT_EQ(c.kp, fs::Vector3::Constant(2.0));
-  EXPECT_EQ(c.kv, fs::Vector3::Constant(3.0));
-  EXPECT_EQ(c.trajectory.kind(), fs::TrajectoryKind::kConstant);
-  EXPECT_EQ(c.trajectory.constant_position(), fs::Vector3(0.0, 1.5, -0.5));
-  EXPECT_FALSE(c.use_rbf);
-  EXPECT_EQ(c.nominal.params.n_modes, 2);
-  EXPECT_EQ(c.nominal.mass_scale, 0.9);
-  EXPECT_FALSE(fs::summarize_controller_config(c).empty());
+// --- file texts for the error tests ---------------------------------------------------------
+
+//! The writer's text without its end marker.
+std::string content_of(const fs::ControllerConfig& c) {
+  std::ostringstream os;
+  fs::write_controller_config(c, os);
+  const std::string text = os.str();
+  return text.substr(0, text.rfind('\n', text.size() - 2) + 1);
 }
+
+//! `content` with the end marker that proves it whole.
+std::string sealed(const std::string& content) { return content + fs::controller_config_end_line(content); }
+
+//! Removes `key`'s line (and its continuation lines); returns the position where it was.
+std::size_t drop_key(std::string& content, const std::string& key) {
+  const std::size_t at = content.find("\n" + key + " =");
+  if (at == std::string::npos) return std::string::npos;
+  std::size_t end = at + 1;
+  for (;;) {
+    const std::size_t nl = content.find('\n', end);
+    const bool continued = nl > end && content[nl - 1] == '\\';
+    end = nl + 1;
+    if (!continued) break;
+  }
+  content.erase(at + 1, end - at - 1);
+  return at + 1;
+}
+
+//! Sets `key = value` in place (or appends the line before the end marker).
+std::string with_key(std::string content, const std::string& key, const std::string& value) {
+  const std::size_t at = drop_key(content, key);
+  const std::string line = key + " = " + value + "\n";
+  if (at == std::string::npos) return content + line;
+  return content.insert(at, line);
+}
+
+std::string without_key(std::string content, const std::string& key) {
+  EXPECT_NE(drop_key(content, key), std::string::npos) << key;
+  return content;
+}
+
+int line_of_key(const std::string& content, const std::string& key) {
+  const std::size_t at = content.find("\n" + key + " =");
+  return 2 + static_cast<int>(std::count(content.begin(), content.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
+}
+
+std::string computed_torque_content() { return content_of(fs::testing::computed_torque_config(2)); }
+std::string hybrid_content() { return content_of(fs::testing::hybrid_rbf_config(2)); }
+
+fs::ControllerConfig parse(const std::string& text) { return fs::parse_controller_config_text(text, "test.cfg"); }
 
 // The message must carry the source, the line and the key.
 void expect_error(const std::string& text, const std::string& must_contain) {
-  std::istringstream in(text);
   try {
-    fs::parse_controller_config(in, "test.cfg");
+    parse(text);
     ADD_FAILURE() << "no error for:\n" << text;
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find(must_contain), std::string::npos)
         << "message '" << e.what() << "' lacks '" << must_contain << "'";
   }
 }
+void expect_key_error(const std::string& content, const std::string& key, const std::string& value,
+                      const std::string& must_contain) {
+  expect_error(sealed(with_key(content, key, value)), must_contain);
+}
+
+TEST(ConfigIo, HandEditedAndResealedFileLoads) {
+  std::string content = computed_torque_content();
+  content = with_key(content, "kp", "2 2 2   # [1/s^2]");
+  content = with_key(content, "kv", "+3 3 3e0");
+  content = without_key(content, "trajectory");
+  content += "trajectory = constant\ntrajectory.position = 0 \\\n   1.5 -0.5\n";
+  const fs::ControllerConfig c = parse(sealed(content));
+  EXPECT_EQ(c.kp, fs::Vector3::Constant(2.0));
+  EXPECT_EQ(c.kv, fs::Vector3::Constant(3.0));
+  EXPECT_EQ(c.trajectory.kind(), fs::TrajectoryKind::kConstant);
+  EXPECT_EQ(c.trajectory.constant_position(), fs::Vector3(0.0, 1.5, -0.5));
+  EXPECT_FALSE(c.use_rbf);
+  EXPECT_EQ(c.nominal.params.n_modes, 2);
+}
 
 TEST(ConfigIo, BadInputNamesLineAndKey) {
-  expect_error("kp = 1 1 1\nkv = 1 x 1\n", "test.cfg:2: key 'kv': value #2 'x' is not a number");
-  expect_error("kp = 1 1\n", "test.cfg:1: key 'kp': expected 3 values, got 2");
-  expect_error("\n\nkpp = 1 1 1\n", "test.cfg:3: key 'kpp': unknown key");
-  expect_error("kp = 1 1 1\nkp = 2 2 2\n", "test.cfg:2: key 'kp': repeated (first set on line 1)");
-  expect_error("use_rbf = maybe\n", "test.cfg:1: key 'use_rbf': 'maybe' is not a boolean");
-  expect_error("just words\n", "test.cfg:1: expected 'key = value'");
-  expect_error("rbf.bound = soft\n", "key 'rbf.bound': 'soft' is not one of: none, projection, sigma");
-  expect_error("trajectory = spline\n", "key 'trajectory'");
-  expect_error("trajectory = constant\ntrajectory.amplitude = 1 1 1\n",
-               "test.cfg:2: key 'trajectory.amplitude': not used by trajectory = constant");
-  expect_error("trajectory = quintic\ntrajectory.start = 0 0 0\ntrajectory.goal = 1 1 1\ntrajectory.duration = -1\n",
-               "test.cfg:1: key 'trajectory': QuinticSpec.duration");
-  expect_error("trajectory = sinusoid\ntrajectory.amplitude = 1 1 1\n", "needs trajectory.angular_frequency");
-  expect_error("nominal.n_modes = 9\n", "test.cfg:1: key 'nominal.n_modes': n_modes = 9 must be in 1..6");
-  expect_error("nominal.n_modes = 2\nnominal.damping_ratio = 0 0 0\n",
-               "test.cfg:2: key 'nominal.damping_ratio': expected 2 values, got 3");
-  expect_error("rbf.n_nodes = 2\nrbf.input_indices = 0 1\nrbf.centres = 1 2 3\n",
-               "test.cfg:3: key 'rbf.centres': expected 4 values, got 3");
-  expect_error("rbf.input_indices = 0 13\n", "key 'rbf.input_indices': index 13 is outside");
-  expect_error("hybrid.K_F = 1 2 3\n", "key 'hybrid.K_F': expected 30 values, got 3");
-  expect_error("format = flexspace-controller 2\n", "key 'format': unsupported format");
-  expect_error("kp = 1 1\\\n", "the file ends after a continuation backslash");
+  const std::string ct = computed_torque_content(), hy = hybrid_content();
+  {
+    const std::string text = with_key(ct, "kv", "1 x 1");
+    expect_error(sealed(text), "test.cfg:" + std::to_string(line_of_key(text, "kv")) +
+                                   ": key 'kv': value #2 'x' is not a number");
+  }
+  expect_key_error(ct, "kp", "1 1", "key 'kp': expected 3 values, got 2");
+  expect_key_error(ct, "kpp", "1 1 1", "key 'kpp': unknown key");
+  expect_error(sealed(ct + "kp = 2 2 2\n"), "key 'kp': repeated (first set on line");
+  expect_key_error(ct, "use_rbf", "maybe", "key 'use_rbf': 'maybe' is not a boolean");
+  expect_error(sealed(ct + "just words\n"), "expected 'key = value'");
+  expect_key_error(ct, "rbf.bound", "soft", "key 'rbf.bound': 'soft' is not one of: none, projection, sigma");
+  expect_key_error(ct, "trajectory", "spline", "key 'trajectory'");
+  expect_error(sealed(with_key(ct, "trajectory", "constant") + "trajectory.position = 0 0 0\ntrajectory.amplitude = 1 1 1\n"),
+               "key 'trajectory.amplitude': not used by trajectory = constant");
+  expect_error(sealed(with_key(ct, "trajectory", "quintic") +
+                      "trajectory.start = 0 0 0\ntrajectory.goal = 1 1 1\ntrajectory.duration = -1\n"),
+               "key 'trajectory.duration': value -1 is not plausible");
+  expect_error(sealed(with_key(ct, "trajectory", "quintic") + "trajectory.start = 0 0 0\ntrajectory.goal = 1 1 1\n"),
+               "needs trajectory.duration");
+  expect_error(sealed(with_key(ct, "trajectory", "sinusoid") + "trajectory.amplitude = 1 1 1\n"),
+               "needs trajectory.angular_frequency");
+  expect_key_error(ct, "nominal.n_modes", "9", "key 'nominal.n_modes': n_modes = 9 must be in 1..6");
+  expect_key_error(ct, "nominal.damping_ratio", "0 0 0", "key 'nominal.damping_ratio': expected 2 values, got 3");
+  expect_key_error(hy, "rbf.centres", "1 2 3", "key 'rbf.centres': expected 91 values, got 3");
+  expect_key_error(hy, "rbf.input_indices", "0 1 2 3 4 5 6 7 8 9 10 11 13", "key 'rbf.input_indices': index 13 is outside");
+  expect_key_error(ct, "hybrid.K_F", "1 2 3", "key 'hybrid.K_F': expected 30 values, got 3");
+  expect_error(sealed(ct + "kq = 1 1\\\n"), "the file ends after a continuation backslash");
   // Semantic problems found when the controller is built: the file, and the field.
-  expect_error("kp = 1 -1 1\n", "test.cfg: invalid configuration: ControllerConfig.kp[1]");
-  expect_error("nominal.m0 = 0\n", "test.cfg: invalid nominal parameters: PlantParams.m0");
-  expect_error("hybrid.enabled = true\n", "HybridConfig.K_F has 0 entries");
+  expect_key_error(ct, "kp", "1 -1 1", "key 'kp': value #2 -1 is not plausible");
+  expect_key_error(ct, "nominal.a1", "3", "test.cfg: invalid nominal parameters: PlantParams.a1");
+  expect_key_error(ct, "hybrid.enabled", "true", "HybridConfig.K_F has 0 entries");
+  expect_error(sealed(without_key(hy, "rbf.P") + "rbf.P = 1 0 0 0 0 0 0 1 0 0 0 0 0 0 1 0 0 0 0 0 0 -1 0 0 0 0 0 0 1 0 0 0 0 0 0 1\n"),
+               "test.cfg: invalid configuration: ");
+}
+
+// Values that load but would make the first controller step overflow: refused with the key.
+TEST(ConfigIo, ImplausibleValuesAreRefusedNamingTheKey) {
+  const std::string hy = hybrid_content();
+  expect_key_error(hy, "nominal.l2", "1e300", "key 'nominal.l2': value 1e300 is not plausible (plausible: ");
+  expect_key_error(hy, "nominal.mass_scale", "1e308", "key 'nominal.mass_scale': value 1e308 is not plausible");
+  expect_key_error(hy, "rbf.gamma", "1e308", "key 'rbf.gamma': value 1e308 is not plausible");
+  std::string scale = "1e-310";
+  for (int i = 1; i < 13; ++i) scale += " 1";
+  expect_key_error(hy, "rbf.input_scale", scale, "key 'rbf.input_scale': value #1 1e-310 is not plausible");
+  expect_key_error(hy, "nominal.m0", "nan", "key 'nominal.m0': value nan is not plausible");
+  expect_key_error(hy, "kv", "3 inf 3", "key 'kv': value #2 inf is not plausible");
+  expect_key_error(hy, "hybrid.b", "50 50 -1", "key 'hybrid.b': value #3 -1 is not plausible");
+}
+
+// Every key a flight build must not default is required; the parts switched on need theirs.
+TEST(ConfigIo, RequiredKeysAreRequired) {
+  const std::string ct = computed_torque_content(), hy = hybrid_content();
+  for (const char* key : {"nominal.m0", "nominal.l0", "nominal.J0", "nominal.m1", "nominal.l1", "nominal.a1",
+                          "nominal.J1", "nominal.l2", "nominal.rho", "nominal.EI", "nominal.n_modes",
+                          "nominal.shapes", "nominal.damping_ratio", "nominal.mass_scale", "nominal.bias_scale",
+                          "trajectory", "kp", "kv", "use_rbf", "hybrid.enabled"}) {
+    expect_error(sealed(without_key(ct, key)), std::string("test.cfg: missing required key(s): ") + key);
+  }
+  for (const char* key : {"rbf.n_nodes", "rbf.input_indices", "rbf.input_offset", "rbf.input_scale", "rbf.centres",
+                          "rbf.widths", "rbf.gamma", "rbf.P", "rbf.bound", "hybrid.a", "hybrid.b", "hybrid.K_F"}) {
+    expect_error(sealed(without_key(hy, key)), std::string("test.cfg: missing required key(s): ") + key);
+  }
+  // ... but not without their part: a computed-torque file may leave out every rbf.* and hybrid.* key.
+  std::string bare = ct;
+  for (const char* key : {"rbf.n_nodes", "rbf.input_indices", "rbf.input_offset", "rbf.input_scale", "rbf.centres",
+                          "rbf.widths", "rbf.gamma", "rbf.P", "rbf.bound", "rbf.max_weight_norm", "rbf.sigma",
+                          "rbf.initial_weights", "hybrid.a", "hybrid.b", "hybrid.K_F"}) {
+    bare = without_key(bare, key);
+  }
+  EXPECT_FALSE(parse(sealed(bare)).use_rbf);
+  // The bound's parameter is required with that bound.
+  expect_error(sealed(with_key(without_key(hy, "rbf.max_weight_norm"), "rbf.bound", "projection")),
+               "missing required key(s): rbf.max_weight_norm");
+}
+
+TEST(ConfigIo, HeaderAndEndMarkerAreRequired) {
+  const std::string ct = computed_torque_content();
+  expect_error("", "test.cfg: the file is empty");
+  expect_error(sealed("# a comment first\n" + ct), "test.cfg:1: the first line must be the header");
+  std::string v1 = ct;
+  v1.replace(0, v1.find('\n'), "format = flexspace-controller 1");
+  expect_error(sealed(v1), "test.cfg:1: key 'format': unsupported format 'flexspace-controller 1'");
+  expect_error(ct, "the last line must be the end marker");
+  expect_error(sealed(ct) + "kp = 1 1 1\n", "the last line must be the end marker");
+  const std::string text = sealed(ct);
+  expect_error(text.substr(0, text.size() - 1), "does not end with a newline");
+  expect_error(sealed(ct + "end = fnv1a64 0000000000000000\n"), "the end marker must be the last line");
+}
+
+// Truncation at any line or byte, and any changed byte, are detected.
+TEST(ConfigIo, EveryTruncationAndEveryByteFlipIsRefused) {
+  const std::string text = sealed(hybrid_content());
+  ASSERT_NO_THROW(parse(text));
+  for (std::size_t cut = 0; cut < text.size(); ++cut) {
+    EXPECT_THROW(parse(text.substr(0, cut)), std::invalid_argument) << "cut at byte " << cut;
+  }
+  const std::size_t content_size = text.rfind('\n', text.size() - 2) + 1;
+  for (std::size_t i = 0; i < content_size; i += 7) {
+    std::string damaged = text;
+    damaged[i] = damaged[i] == '1' ? '2' : '1';
+    try {
+      parse(damaged);
+      ADD_FAILURE() << "byte " << i << " changed and the file still loads";
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_TRUE(what.find("checksum mismatch") != std::string::npos ||
+                  what.find("test.cfg:1: ") != std::string::npos)  // the header itself
+          << what;
+    }
+  }
+}
+
+TEST(ConfigIo, CarriageReturnsAndControlBytesAreRefused) {
+  const std::string text = sealed(computed_torque_content());
+  std::string cr_only = text, crlf, mixed = text;
+  std::replace(cr_only.begin(), cr_only.end(), '\n', '\r');
+  for (const char ch : text) crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+  mixed.insert(mixed.find('\n', 200), "\r");
+  for (const std::string& t : {cr_only, crlf, mixed}) expect_error(t, "carriage return (CR) found");
+  std::string nul = text;
+  nul[100] = '\0';
+  expect_error(nul, "control byte 0x00");
+}
+
+TEST(ConfigIo, ReadSizeIsBounded) {
+  std::istringstream huge(std::string(fs::kMaxControllerConfigBytes + 1, '#'));
+  try {
+    fs::parse_controller_config(huge, "huge.cfg");
+    ADD_FAILURE() << "a 16 MiB + 1 byte stream loads";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.cfg: larger than 16777216 bytes"), std::string::npos) << e.what();
+  }
+  std::ifstream zero("/dev/zero");
+  if (zero) {
+    EXPECT_THROW(fs::load_controller_config("/dev/zero"), std::invalid_argument);  // returns, does not hang
+  }
+}
+
+TEST(ConfigIo, WritersAgreeOnTheChecksum) {
+  // FNV-1a 64 reference values (the algorithm's published test vectors).
+  EXPECT_EQ(fs::fnv1a64(""), 0xcbf29ce484222325ULL);
+  EXPECT_EQ(fs::fnv1a64("a"), 0xaf63dc4c8601ec8cULL);
+  EXPECT_EQ(fs::fnv1a64("foobar"), 0x85944171f73967e8ULL);
+  EXPECT_EQ(fs::controller_config_end_line("a"), "end = fnv1a64 af63dc4c8601ec8c\n");
+}
+
+TEST(ConfigIo, SummaryNamesThePaperTrajectory) {
+  const fs::ControllerConfig c = parse(sealed(with_key(computed_torque_content(), "trajectory", "paper")));
+  EXPECT_NE(fs::summarize_controller_config(c).find("trajectory=paper"), std::string::npos)
+      << fs::summarize_controller_config(c);
+  // The C++ writer writes the paper's trajectory as `trajectory = paper` too.
+  EXPECT_NE(computed_torque_content().find("\ntrajectory = paper\n"), std::string::npos);
 }
 
 TEST(ConfigIo, MissingFileIsReported) {

@@ -40,9 +40,10 @@ TOOL = _find_tool()
 needs_tool = pytest.mark.skipif(TOOL is None, reason="flexspace_config_check is not built (set FLEXSPACE_CONFIG_CHECK)")
 
 
-def _check(path: Path) -> subprocess.CompletedProcess[str]:
+def _check(path: Path, resave: Path | None = None) -> subprocess.CompletedProcess[str]:
     assert TOOL is not None
-    return subprocess.run([str(TOOL), str(path)], capture_output=True, text=True, timeout=60, check=False)
+    args = [str(TOOL), str(path)] + ([str(resave)] if resave is not None else [])
+    return subprocess.run(args, capture_output=True, text=True, timeout=60, check=False)
 
 
 def _paper_config(scheme: str = "hybrid"):
@@ -98,6 +99,36 @@ def test_any_trajectory_kind_is_written_from_the_core_object(tmp_path):
     assert "quintic" in text
 
 
+def test_file_is_framed_by_header_and_checksummed_end_marker():
+    from flexspace.flight_config import END_PREFIX, FORMAT, fnv1a64, seal
+
+    assert fnv1a64(b"") == 0xCBF29CE484222325  # FNV-1a 64 published test vectors
+    assert fnv1a64(b"a") == 0xAF63DC4C8601EC8C
+    assert fnv1a64(b"foobar") == 0x85944171F73967E8
+    cfg, _ = _paper_config()
+    from flexspace.flight_config import controller_config_text
+
+    text = controller_config_text(cfg)
+    lines = text.splitlines(keepends=True)
+    assert lines[0] == f"format = {FORMAT}\n"
+    assert lines[-1].startswith(END_PREFIX)
+    content = "".join(lines[:-1])
+    assert lines[-1] == f"{END_PREFIX}{fnv1a64(content.encode()):016x}\n"
+    assert seal(text) == text  # resealing an intact file changes nothing
+
+
+def test_a_mismatched_trajectory_spec_is_refused():
+    from flexspace import config
+    from flexspace.flight_config import controller_config_text
+
+    cfg, _ = _paper_config("computed_torque")
+    cfg.trajectory = _core.DesiredTrajectory.quintic(np.zeros(3), np.ones(3), 0.5, 2.0)
+    with pytest.raises(ValueError, match="differs from config.trajectory"):
+        controller_config_text(cfg, trajectory=config.TrajectoryConfig(kind="paper"))
+    # Without a spec the quintic itself is written.
+    assert "trajectory = quintic\n" in controller_config_text(cfg)
+
+
 # --------------------------------------------------------------------------------------------
 # Python writes, C++ reads
 
@@ -120,52 +151,103 @@ def test_cpp_loads_python_file_and_computes_the_same_torque(tmp_path, scheme):
     np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
 
 
+TRAJECTORY_CASES = [
+    ("paper", {}),
+    (
+        "sinusoid",
+        {
+            "offset": (0.1, 0.2, 0.3),
+            "amplitude": (0.0, 0.5, 1 / 3),
+            "angular_frequency": (1.0, 2.0, 3.0),
+            "phase": (0.0, 0.1, -0.2),
+        },
+    ),
+    ("constant", {"position": (0.0, 1.0 / 7.0, -0.5)}),
+    ("quintic", {"start": (0.1, 1.5, -0.5), "goal": (0.0, 2.0, -1.0), "t_start": 0.25, "duration": 3.3}),
+    (
+        "table",
+        {
+            "time": (0.0, 0.5, 2.0),
+            "table_position": ((0, 1.5, -0.5), (0, 1.6, -0.4), (0, 1.7, -0.3)),
+            "table_velocity": ((0, 0, 0), (0, 0.1, 0.1), (0, 0, 0)),
+            "table_acceleration": ((0, 0, 0), (0, 0, 0), (0, 0, 0)),
+        },
+    ),
+]
+
+
+def _trajectory_values(text: str) -> dict[str, list[float] | str]:
+    """The trajectory keys of a file: kind and numbers (continuations joined)."""
+    out: dict[str, list[float] | str] = {}
+    for line in text.replace("\\\n", " ").splitlines():
+        key, _, value = line.partition("=")
+        key = key.strip()
+        if key == "trajectory":
+            out[key] = value.strip()
+        elif key.startswith("trajectory."):
+            out[key] = [float(v) for v in value.split()]
+    return out
+
+
 @needs_tool
-@pytest.mark.parametrize(
-    "kind,spec",
-    [
-        (
-            "sinusoid",
-            {
-                "offset": (0.1, 0.2, 0.3),
-                "amplitude": (0.0, 0.5, 1 / 3),
-                "angular_frequency": (1.0, 2.0, 3.0),
-                "phase": (0.0, 0.1, -0.2),
-            },
-        ),
-        ("constant", {"position": (0.0, 1.0 / 7.0, -0.5)}),
-        ("quintic", {"start": (0.1, 1.5, -0.5), "goal": (0.0, 2.0, -1.0), "t_start": 0.25, "duration": 3.3}),
-        (
-            "table",
-            {
-                "time": (0.0, 0.5, 2.0),
-                "table_position": ((0, 1.5, -0.5), (0, 1.6, -0.4), (0, 1.7, -0.3)),
-                "table_velocity": ((0, 0, 0), (0, 0.1, 0.1), (0, 0, 0)),
-                "table_acceleration": ((0, 0, 0), (0, 0, 0), (0, 0, 0)),
-            },
-        ),
-    ],
-)
-def test_every_trajectory_kind_reaches_cpp(tmp_path, kind, spec):
+@pytest.mark.parametrize("with_spec", [True, False])
+@pytest.mark.parametrize("kind,spec", TRAJECTORY_CASES, ids=[k for k, _ in TRAJECTORY_CASES])
+def test_every_trajectory_kind_round_trips_between_python_and_cpp(tmp_path, kind, spec, with_spec):
     from flexspace import config, specs
-    from flexspace.flight_config import write_controller_config
+    from flexspace.flight_config import END_PREFIX, seal, write_controller_config
 
     tc = config.TrajectoryConfig(kind=kind, **spec)
     cfg, _ = _paper_config("computed_torque")
     cfg.trajectory = specs.core_trajectory(tc)
-    path = write_controller_config(cfg, tmp_path / f"{kind}.cfg", trajectory=tc)
+    path = write_controller_config(cfg, tmp_path / f"{kind}.cfg", trajectory=tc if with_spec else None)
+    python_text = path.read_text()
+    assert f"trajectory = {kind}\n" in python_text
+    # Python writes, C++ reads (and writes again).
+    resaved = tmp_path / f"{kind}.cpp.cfg"
+    result = _check(path, resave=resaved)
+    assert result.returncode == 0, result.stderr
+    assert f"trajectory={kind} " in result.stdout
+    np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
+    # C++ writes: Python computes the same checksum, and the trajectory is the same numbers.
+    cpp_text = resaved.read_text()
+    assert cpp_text.splitlines()[-1].startswith(END_PREFIX)
+    assert seal(cpp_text) == cpp_text
+    assert _trajectory_values(cpp_text) == _trajectory_values(python_text)
+    again = _check(resaved)
+    assert again.returncode == 0, again.stderr
+    assert _parse_tau(again.stdout).tolist() == _parse_tau(result.stdout).tolist()
+
+
+@needs_tool
+def test_truncated_or_edited_python_file_is_refused_until_resealed(tmp_path):
+    from flexspace.flight_config import main, write_controller_config
+
+    cfg, _ = _paper_config()
+    path = write_controller_config(cfg, tmp_path / "h.cfg")
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    for k in (1, len(lines) // 2, len(lines) - 1):  # cut at line boundaries
+        cut = tmp_path / f"cut{k}.cfg"
+        cut.write_text("".join(lines[:k]))
+        result = _check(cut)
+        assert result.returncode == 1
+        assert "end marker" in result.stderr, result.stderr
+    edited = text.replace("kv = 3.0 3.0 3.0", "kv = 3.0 3.5 3.0")
+    path.write_text(edited)
+    result = _check(path)
+    assert result.returncode == 1 and "checksum mismatch" in result.stderr, result.stderr
+    assert main(["seal", str(path)]) == 0
     result = _check(path)
     assert result.returncode == 0, result.stderr
-    assert f"trajectory={kind}" in result.stdout
-    np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
+    assert "kv=(3,3.5,3)" in result.stdout
 
 
 @needs_tool
 def test_cpp_reports_line_and_key_of_a_bad_file(tmp_path):
-    from flexspace.flight_config import controller_config_text
+    from flexspace.flight_config import controller_config_text, seal
 
     cfg, _ = _paper_config()
-    text = controller_config_text(cfg).replace("kv = 3.0 3.0 3.0", "kv = 3.0 three 3.0")
+    text = seal(controller_config_text(cfg).replace("kv = 3.0 3.0 3.0", "kv = 3.0 three 3.0"))
     path = tmp_path / "bad.cfg"
     path.write_text(text)
     line = next(i for i, s in enumerate(text.splitlines(), start=1) if s.startswith("kv ="))
