@@ -18,6 +18,7 @@ import numpy as np
 
 from . import __version__, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, load_scenario
+from .outputs import results_folder
 from .simulation import Result, load_result, run
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
@@ -58,9 +59,19 @@ def _run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     scheme = args.scheme or scenario.controller.scheme
-    out = Path(args.out)
+    with results_folder(args.out, "run") as out:
+        code = _run_into(scenario, scheme, out)
+    print(f"wrote {Path(args.out) / (scheme + '.npz')}, .csv, figures and {Path(args.out) / 'report.md'}")
+    return code
+
+
+def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     result = _run_and_save(scenario, scheme, out)
-    figures = plotting.run_figures(result.signals, out, scheme)
+    try:
+        figures = plotting.run_figures(result.signals, out, scheme)
+    except ValueError as exc:  # too few samples to draw: the report is written regardless
+        figures = []
+        sys.stderr.write(f"warning: figures not drawn: {exc}\n")
     m = result.metrics()
     sections = [
         ("", f"# flexspace run: {scenario.name} ({scheme})\n\n{scenario.description}"),
@@ -72,7 +83,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(
         f"{scheme}: status {result.status or 'ok'}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
     )
-    print(f"wrote {out / (scheme + '.npz')}, {out / (scheme + '.csv')}, {len(figures)} figures, {out / 'report.md'}")
     return 0 if result.ok else 3
 
 
@@ -94,7 +104,13 @@ def _relative_change(a: list[float], b: list[float]) -> float:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    out = Path(args.out)
+    with results_folder(args.out, "paper") as out:
+        code = _paper_into(args, out)
+    print(f"wrote {Path(args.out) / 'report.md'}")
+    return code
+
+
+def _paper_into(args: argparse.Namespace, out: Path) -> int:
     paper = load_scenario(args.scenario or bundled_scenario("paper"))
     printed = load_scenario(args.as_printed or bundled_scenario("paper_as_printed"))
     extra_runs = 0 if args.quick else 9
@@ -207,13 +223,12 @@ def cmd_paper(args: argparse.Namespace) -> int:
             + f"\n![errors]({err_fig_printed.relative_to(out)})",
         )
     )
-    path = report.write_report(out / "report.md", sections)
+    report.write_report(out / "report.md", sections)
     h = m_ours["hybrid"]["tracking_error_after"]
     print(
         f"hybrid + RBF: max |e| after 4 s = {[float(f'{x:.3g}') for x in h]} rad (paper: {list(report.PAPER_TRACKING_ERROR)})"
     )
-    print(f"wrote {path}")
-    return 0
+    return 0 if all(r.ok for r in (*ours.values(), *as_printed.values())) else 3
 
 
 def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
@@ -288,7 +303,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_animate(args: argparse.Namespace) -> int:
     from .animation import animate
 
-    signals, meta = load_result(args.result)
+    if not (args.fps > 0):
+        raise ValueError(f"--fps {args.fps} is invalid: must be a positive integer")
+    if not np.isfinite(args.exaggerate) or args.exaggerate < 0:
+        raise ValueError(f"--exaggerate {args.exaggerate} is invalid: must be finite and >= 0")
+    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration {args.duration} is invalid: must be positive and finite")
+    try:
+        signals, meta = load_result(args.result)
+    except (ValueError, OSError, EOFError) as exc:
+        if isinstance(exc, FileNotFoundError):
+            raise
+        raise ValueError(f"{args.result}: not a result file written by 'flexspace run' or 'paper' (.npz)") from None
+    missing = [k for k in ("t", "q") if k not in signals]
+    if missing:
+        raise ValueError(f"{args.result}: has no {', '.join(missing)} signal: not a result of 'flexspace run'")
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".gif")
     animate(signals, meta, out, exaggerate=args.exaggerate, fps=args.fps, duration=args.duration)
     print(f"wrote {out}")
@@ -341,6 +370,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (ConfigError, ValueError) as exc:
         sys.stderr.write(f"flexspace: error: {exc}\n")
+        return 2
+    except OSError as exc:  # one line naming the path: read-only or full folder, --out a file, ...
+        where = f"{exc.filename}: " if exc.filename else ""
+        sys.stderr.write(f"flexspace: error: {where}{exc.strerror or exc}\n")
         return 2
 
 

@@ -14,6 +14,15 @@ from . import _core
 _SHAPES = {"cantilever": _core.ShapeFamily.cantilever, "polynomial": _core.ShapeFamily.polynomial}
 
 
+def _as_float(name: str, value: Any) -> float:
+    """float(value), with an integer too large for a double (10**400) as ValueError."""
+    try:
+        return float(value)
+    except OverflowError:
+        text = repr(value) if len(repr(value)) <= 40 else f"{repr(value)[:12]}...({len(repr(value))} digits)"
+        raise ValueError(f"{name} = {text} is invalid: too large for a double (must be finite)") from None
+
+
 @dataclasses.dataclass(frozen=True)
 class PlantParams:
     """Planar free-floating base + rigid link + flexible Euler-Bernoulli link.
@@ -59,6 +68,7 @@ class PlantParams:
                 for i, z in enumerate(ratios):
                     if isinstance(z, (bool, np.bool_)) or not isinstance(z, numbers.Real):
                         raise ValueError(f"PlantParams.damping_ratio[{i}] = {z!r} is invalid: must be a number")
+                    _as_float(f"PlantParams.damping_ratio[{i}]", z)
                 object.__setattr__(self, "damping_ratio", ratios)
                 if len(ratios) not in (0, self.n_modes):
                     raise ValueError(
@@ -67,6 +77,8 @@ class PlantParams:
                     )
             elif isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ValueError(f"PlantParams.{f.name} = {value!r} is invalid: must be a number")
+            else:
+                _as_float(f"PlantParams.{f.name}", value)
         message = _core.validation_error(self.to_cpp())
         if message:
             raise ValueError(message)

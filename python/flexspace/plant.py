@@ -26,6 +26,73 @@ class Trajectory:
         return self.status == ""
 
 
+# Rollout outputs: refuse before allocating more than this (q and qd, float64).
+MAX_ROLLOUT_BYTES = 8 << 30
+
+
+def _real_array_arg(name: str, value: object) -> None:
+    """Refuse arrays that the binding would cast silently (complex, strings, objects, bools)."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} = {value!r} is invalid: must be a float array")
+    if isinstance(value, (list, tuple, np.ndarray)):
+        kind = np.asarray(value).dtype.kind
+        if kind not in "iuf":
+            raise ValueError(
+                f"{name} has dtype {np.asarray(value).dtype} ({'complex' if kind == 'c' else 'not real numbers'}): "
+                "must be a real float array"
+            )
+
+
+def _finite_output(method: str, out: object) -> object:
+    """Refuse a non-finite result: it means the state or the parameters are outside the range
+    the model can evaluate in double precision (e.g. q = 1e154, l2 = 1e300)."""
+    values = out.values() if isinstance(out, dict) else out if isinstance(out, tuple) else (out,)
+    for v in values:
+        if isinstance(v, np.ndarray) and v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+            raise ValueError(
+                f"Plant.{method} gives non-finite values: the state or the plant parameters are outside the "
+                "range the model can evaluate in double precision"
+            )
+        if isinstance(v, float) and not np.isfinite(v):
+            raise ValueError(f"Plant.{method} gives {v}: the state or the plant parameters are out of range")
+    return out
+
+
+def _checked(method: str):
+    base = getattr(_core.PlantCore, method)
+
+    names = _ARG_NAMES[method]
+
+    def wrapper(self, *args, **kwargs):
+        for name, a in zip(names, args):
+            _real_array_arg(name, a)
+        for k, a in kwargs.items():
+            if k in names:
+                _real_array_arg(k, a)
+        return _finite_output(method, base(self, *args, **kwargs))
+
+    wrapper.__name__ = method
+    wrapper.__doc__ = base.__doc__
+    return wrapper
+
+
+_ARG_NAMES = {
+    "mass_matrix": ("q",),
+    "bias_forces": ("q", "qd"),
+    "forward_dynamics": ("q", "qd", "tau"),
+    "reduced_dynamics": ("q", "qd", "tau"),
+    "kinetic_energy": ("q", "qd"),
+    "potential_energy": ("q",),
+    "energy": ("q", "qd"),
+    "angular_momentum": ("q", "qd"),
+    "body_positions": ("q",),
+    "flexible_link_points": ("q", "x"),
+    "center_of_mass_offset": ("q",),
+    "modal_analysis": ("q",),
+    "step": ("q", "qd", "tau"),
+}
+
+
 class Plant(_core.PlantCore):
     """Free-floating base + rigid link + flexible link (assumed modes), exact Lagrangian model.
 
@@ -62,8 +129,19 @@ class Plant(_core.PlantCore):
         is reported in ``Trajectory.status``; what was computed up to then is kept."""
         if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, numbers.Integral):
             raise ValueError(f"steps = {steps!r} is invalid: must be a non-negative integer")
+        steps = int(steps)
+        if steps >= 2**31 - 1:
+            raise ValueError(f"steps = {steps} is invalid: at most {2**31 - 2} steps per rollout")
+        need = 2 * (steps + 1) * self.n_dof * 8
+        if need > MAX_ROLLOUT_BYTES:
+            raise ValueError(
+                f"steps = {steps} would need {need / 2**30:.1f} GiB for q and qd (limit "
+                f"{MAX_ROLLOUT_BYTES / 2**30:.0f} GiB): roll out in pieces"
+            )
+        for name, a in (("q0", q0), ("qd0", qd0), ("tau", tau)):
+            _real_array_arg(name, a)
         tau = np.asarray(tau, dtype=float)
-        q, qd, done, status = self._rollout(q0, qd0, tau, int(steps), float(dt), integrator)
+        q, qd, done, status = self._rollout(q0, qd0, tau, steps, float(dt), integrator)
         t = dt * np.arange(q.shape[0])
         return Trajectory(t=t, q=q, qd=qd, status=status, steps_completed=done)
 
@@ -71,4 +149,13 @@ class Plant(_core.PlantCore):
         """The whole arm as a polyline for drawing: base, O1, O2, then the deformed link."""
         b = self.body_positions(q)
         x = np.linspace(0.0, self.params.l2, points)
-        return np.vstack([b["base"], b["joint1"], b["joint2"], self.flexible_link_points(q, x)])
+        return _finite_output(
+            "link_shape", np.vstack([b["base"], b["joint1"], b["joint2"], self.flexible_link_points(q, x)])
+        )
+
+
+# Every array-in method of the binding, checked on the way in (real arrays only) and out
+# (finite results only): the class of "silent garbage" inputs and outputs, not one method.
+for _method in _ARG_NAMES:
+    setattr(Plant, _method, _checked(_method))
+del _method

@@ -6,8 +6,10 @@ closed loop in C++ with the GIL released and returns a :class:`Result` with ever
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +44,7 @@ class Result:
         return self.scenario.plant.n_modes
 
     def metrics(self, t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1) -> dict[str, Any]:
+        """:func:`compute_metrics` of this run (NumPy arrays; NaN where a window is empty)."""
         return compute_metrics(self.signals, t_settle=t_settle, t_late=t_late, window=window)
 
     def save(self, path: str | Path) -> Path:
@@ -57,9 +60,27 @@ class Result:
             "design": self.design,
             "plant": self.scenario.plant.to_dict(),
         }
-        np.savez_compressed(path.with_suffix(".npz"), **self.signals, metadata=json.dumps(meta))
-        write_csv(self.signals, path.with_suffix(".csv"), self.n_modes)
-        return path.with_suffix(".npz")
+        npz = path.with_suffix(".npz")
+        with atomic_path(npz) as tmp:
+            with open(tmp, "wb") as f:
+                np.savez_compressed(f, **self.signals, metadata=json.dumps(meta))
+        with atomic_path(path.with_suffix(".csv")) as tmp:
+            write_csv(self.signals, tmp, self.n_modes)
+        return npz
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path):
+    """Yields a temporary path beside ``path``; on success it is renamed over ``path`` (a reader
+    sees the old file or the whole new one, never a torn one), on failure removed."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:
@@ -77,8 +98,11 @@ def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:
 
 
 def moving_average(x: np.ndarray, samples: int) -> np.ndarray:
-    """Centred moving average along axis 0 (edges use the available samples)."""
-    samples = max(1, int(samples))
+    """Centred moving average along axis 0 (edges use the available samples). The window is
+    clamped to the signal's length, so short signals (early divergence) work too."""
+    if x.shape[0] == 0:
+        return x.astype(float)
+    samples = min(max(1, int(samples)), x.shape[0])
     kernel = np.ones(samples)
     num = np.apply_along_axis(lambda c: np.convolve(c, kernel, mode="same"), 0, x)
     den = np.convolve(np.ones(x.shape[0]), kernel, mode="same")
@@ -88,34 +112,44 @@ def moving_average(x: np.ndarray, samples: int) -> np.ndarray:
 def compute_metrics(
     signals: dict[str, np.ndarray], t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1
 ) -> dict[str, Any]:
-    """The figures the report compares with the paper.
+    """The figures the report compares with the paper, for a run of any length.
 
     tracking_error_after: max |th_i - th_d,i| for t >= t_settle (the paper's "after about 4 s").
+    tracking_error_rms_after: RMS of th_i - th_d,i for t >= t_settle.
     deflection_late: max |eta_i| for t >= t_late (envelope, includes the quasi-static bending).
+    deflection_max, peak_torque: max |eta_i|, max |tau_i| over the whole run.
     vibration_late / vibration_early: max |eta_i - moving average over `window`| for t >= t_late /
-    t <= 1 s: the oscillation about the quasi-static deflection (model-spec section 4).
+    t <= 1 s: the oscillation about the quasi-static deflection.
+    energy_used: sum |tau . th'| dt [J]; t_end: the last recorded time [s].
+
+    Vector metrics are float arrays (one entry per joint or mode). A metric whose time window
+    holds no sample (a run that stopped before t_settle or t_late, or recorded nothing) is NaN
+    in every entry, never an error and never a value from another window; energy_used needs two
+    samples and t_end one, else NaN.
     """
-    t, q, e, tau = signals["t"], signals["q"], signals["e"], signals["tau"]
+    t, q, e, tau, qd = (np.asarray(signals[k], dtype=float) for k in ("t", "q", "e", "tau", "qd"))
     eta = q[:, 3:]
-    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
-    vib = eta - moving_average(eta, round(window / dt))
-    settle, late, early = t >= t_settle, t >= t_late, t <= 1.0
+    dt = float(t[1] - t[0]) if t.size > 1 else float("nan")
+    vib = eta - moving_average(eta, round(window / dt) if t.size > 1 else 1)
+    settle, late, early, every = t >= t_settle, t >= t_late, t <= 1.0, np.ones(t.shape, dtype=bool)
 
-    def amax(x, mask):
-        return np.abs(x[mask]).max(axis=0).tolist() if mask.any() else [float("nan")] * x.shape[1]
+    def amax(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        return np.abs(x[mask]).max(axis=0) if mask.any() else np.full(x.shape[1], np.nan)
 
-    qd = signals["qd"]
+    def rms(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.mean(x[mask] ** 2, axis=0)) if mask.any() else np.full(x.shape[1], np.nan)
+
     power = np.abs(np.sum(tau * qd[:, :3], axis=1))
     return {
         "tracking_error_after": amax(e, settle),
-        "tracking_error_rms_after": np.sqrt(np.mean(e[settle] ** 2, axis=0)).tolist() if settle.any() else None,
+        "tracking_error_rms_after": rms(e, settle),
         "deflection_late": amax(eta, late),
-        "deflection_max": amax(eta, t >= 0),
+        "deflection_max": amax(eta, every),
         "vibration_late": amax(vib, late),
         "vibration_early": amax(vib, early),
-        "peak_torque": amax(tau, t >= 0),
-        "energy_used": float(np.sum(power) * dt),
-        "t_end": float(t[-1]) if t.size else 0.0,
+        "peak_torque": amax(tau, every),
+        "energy_used": float(np.sum(power) * dt) if t.size > 1 else float("nan"),
+        "t_end": float(t[-1]) if t.size else float("nan"),
     }
 
 

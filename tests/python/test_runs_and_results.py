@@ -1,0 +1,211 @@
+"""Runs and results that never lose, mix or misread data: metrics of any run length, a results
+folder replaced as a whole, atomic writes, one-line OSErrors, plant inputs and outputs that are
+refused instead of cast or returned as garbage, and clear `flexspace animate` errors."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from flexspace import cli
+from flexspace.params import PlantParams
+from flexspace.plant import Plant
+from flexspace.simulation import compute_metrics
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "python" / "flexspace" / "scenarios" / "paper.toml"
+
+
+def _signals(n_samples: int, dt: float, n_modes: int = 2) -> dict[str, np.ndarray]:
+    t = dt * np.arange(n_samples)
+    rng = np.random.default_rng(n_samples)
+    nd = 3 + n_modes
+    return {
+        "t": t,
+        "q": rng.normal(size=(n_samples, nd)),
+        "qd": rng.normal(size=(n_samples, nd)),
+        "e": rng.normal(size=(n_samples, 3)),
+        "tau": rng.normal(size=(n_samples, 3)),
+    }
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(0, 300), dt=st.sampled_from([1e-3, 0.01, 0.05, 0.5]))
+def test_metrics_work_for_any_run_length(n, dt):
+    s = _signals(n, dt)
+    m = compute_metrics(s)
+    t = s["t"]
+    for key, mask, width in (
+        ("tracking_error_after", t >= 4.0, 3),
+        ("deflection_late", t >= 7.0, 2),
+        ("vibration_late", t >= 7.0, 2),
+        ("vibration_early", t <= 1.0, 2),
+        ("peak_torque", t >= 0.0, 3),
+        ("tracking_error_rms_after", t >= 4.0, 3),
+    ):
+        v = m[key]
+        assert isinstance(v, np.ndarray) and v.shape == (width,), key
+        # NaN exactly when the window is empty, finite otherwise.
+        assert np.all(np.isnan(v)) if not mask.any() else np.all(np.isfinite(v)), (key, n, dt)
+    if n:
+        np.testing.assert_array_equal(m["peak_torque"], np.abs(s["tau"]).max(axis=0))
+    assert np.isnan(m["energy_used"]) == (n < 2)
+    assert np.isnan(m["t_end"]) == (n == 0)
+
+
+def _short_scenario(tmp_path: Path, duration: float) -> Path:
+    text = PAPER.read_text().replace("duration = 8.0", f"duration = {duration}")
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    return path
+
+
+def test_short_run_writes_its_report_and_replaces_the_previous_folder(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(out), "--scheme", "hybrid"]) == 0
+    report = (out / "report.md").read_text()
+    assert "n/a" in report  # the empty windows (t >= 4 s) are said to be empty
+    (out / "hybrid_stale.png").write_bytes(b"")  # as if an earlier run had left it (it is flexspace's folder)
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(out), "--scheme", "rbf"]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert "rbf.npz" in names and "report.md" in names
+    assert not any(n.startswith("hybrid") for n in names), names  # nothing of the previous run
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]  # no staging left behind
+
+
+def test_out_folder_of_foreign_files_or_a_file_is_refused_in_one_line(tmp_path, capsys):
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("precious")
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(foreign)]) == 2
+    assert "files that flexspace did not write" in capsys.readouterr().err
+    assert (foreign / "thesis.tex").read_text() == "precious"
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(a_file)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(a_file) in err and "Traceback" not in err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_read_only_parent_gives_one_line_naming_the_path(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(ro / "out")]) == 2
+    finally:
+        ro.chmod(0o700)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(ro) in err
+
+
+def test_save_is_atomic(tmp_path, monkeypatch):
+    from flexspace import config
+    from flexspace.simulation import run
+
+    result = run(config.load_scenario(_short_scenario(tmp_path, 0.02)), "computed_torque")
+    path = result.save(tmp_path / "r.npz")
+    before = path.read_bytes()
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez_compressed", disk_full)
+    with pytest.raises(OSError):
+        result.save(tmp_path / "r.npz")
+    assert path.read_bytes() == before  # the previous file is whole
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+# --------------------------------------------------------------------------------------------
+# Plant: inputs refused rather than cast, outputs refused rather than returned as garbage
+
+Q = np.array([0.1, 1.5, -0.5, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    "method,args",
+    [
+        ("mass_matrix", (Q,)),
+        ("bias_forces", (Q, Q)),
+        ("forward_dynamics", (Q, Q, np.zeros(3))),
+        ("body_positions", (Q,)),
+        ("energy", (Q, Q)),
+        ("natural_frequencies", (Q,)),
+    ],
+)
+@pytest.mark.parametrize("bad", ["complex", "string", "bool"])
+def test_non_real_arrays_are_refused_naming_the_argument(method, args, bad):
+    plant = Plant()
+    args = list(args)
+    args[0] = {"complex": Q + 0j, "string": Q.astype(str), "bool": Q > 0}[bad]
+    with pytest.raises(ValueError, match=r"^q has dtype"):
+        getattr(plant, method)(*args)
+
+
+@settings(max_examples=25, deadline=None)
+@given(scale=st.floats(1e150, 1e308))
+def test_out_of_range_states_give_errors_not_garbage(scale):
+    plant = Plant()
+    q = np.full(5, scale)
+    for call in (
+        lambda: plant.natural_frequencies(q),
+        lambda: plant.body_positions(q),
+        lambda: plant.link_shape(q),
+    ):
+        try:
+            out = call()
+        except ValueError as exc:
+            assert "non-finite" in str(exc)
+        else:
+            values = out.values() if isinstance(out, dict) else [out]
+            assert all(np.all(np.isfinite(v)) for v in values)
+
+
+def test_huge_plant_parameters_are_value_errors():
+    with pytest.raises(ValueError, match=r"PlantParams.m0 = .* too large"):
+        PlantParams(m0=10**400)
+    with pytest.raises(ValueError, match=r"damping_ratio\[1\]"):
+        PlantParams(damping_ratio=(0.0, 10**400))
+    with pytest.raises(ValueError, match="non-finite"):
+        Plant(PlantParams(l2=1e300)).natural_frequencies(Q)
+
+
+def test_rollout_size_is_checked_before_allocating():
+    plant = Plant()
+    with pytest.raises(ValueError, match="steps = 2147483647 is invalid"):
+        plant.rollout(Q, np.zeros(5), np.zeros(3), 2**31 - 1, 1e-3)
+    with pytest.raises(ValueError, match="GiB"):
+        plant.rollout(Q, np.zeros(5), np.zeros(3), 2**30, 1e-3)
+
+
+# --------------------------------------------------------------------------------------------
+# flexspace animate
+
+
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (["--fps", "0"], "--fps 0 is invalid"),
+        (["--duration", "-1"], "--duration -1.0 is invalid"),
+        (["--exaggerate", "nan"], "--exaggerate nan is invalid"),
+    ],
+)
+def test_animate_refuses_bad_options(tmp_path, capsys, extra, message):
+    np.savez(tmp_path / "r.npz", t=np.zeros(2), q=np.zeros((2, 5)))
+    assert cli.main(["animate", str(tmp_path / "r.npz"), *extra]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_animate_refuses_files_that_are_not_results(tmp_path, capsys):
+    assert cli.main(["animate", str(PAPER)]) == 2
+    err = capsys.readouterr().err
+    assert "not a result file" in err and "allow_pickle" not in err
+    np.savez(tmp_path / "noq.npz", t=np.zeros(2))
+    assert cli.main(["animate", str(tmp_path / "noq.npz")]) == 2
+    assert "has no q signal" in capsys.readouterr().err
