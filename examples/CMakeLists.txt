@@ -11,9 +11,10 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 if(FLEXSPACE_BUILD_TESTS)
-  # A short paced run of the shipped hybrid + RBF configuration, as a smoke test.
+  # A short paced run of the shipped flight configuration, as a smoke test (CI also runs the
+  # whole 8 s trajectory unpaced and checks the late tracking error: see .ci/run).
   add_test(NAME example.flight_loop
-    COMMAND flight_loop --duration 0.3 --config ${CMAKE_CURRENT_SOURCE_DIR}/hybrid_rbf_n2.cfg)
+    COMMAND flight_loop --duration 0.3 --config ${CMAKE_CURRENT_SOURCE_DIR}/flight_n2.cfg)
   set_tests_properties(example.flight_loop PROPERTIES LABELS example TIMEOUT 30
     PASS_REGULAR_EXPRESSION "flight_loop: status=ok")
 endif()

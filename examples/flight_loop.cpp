@@ -8,13 +8,18 @@
 //   actuate  hold tau over the period and advance the simulated plant (integrator_step).
 // A cycle whose work ends after its deadline is a deadline miss. The loop does not try to
 // catch up lost time with bursts: after a miss the next deadline is the first one still ahead.
-// At the end one line summarises steps, misses, the worst cycle time and the tracking error.
+// At the end one line summarises steps, misses, the worst cycle time and the tracking error,
+// with late_max_abs_error_rad = max over joints of |e| for t >= --late-from (4 s); the status is
+// tracking_lost (exit 1) when that exceeds --max-late-error (1e-3 rad): a test of the control,
+// not of the timing.
 //
 //   flight_loop [--duration S] [--rate HZ] [--config FILE] [--substeps N] [--cpu N] [--no-sleep]
+//               [--late-from S] [--max-late-error RAD]
 //
 // Without --config the controller is computed torque on the paper's nominal model; pass a file
 // written by flexspace.flight_config.write_controller_config (or save_controller_config), e.g.
-// examples/hybrid_rbf_n2.cfg, for the paper's hybrid + RBF scheme.
+// examples/flight_n2.cfg (the flight design of `flexspace design bundled:flight`) or
+// examples/hybrid_rbf_n2.cfg (the paper's hybrid + RBF scheme, which does not hold at 1 kHz).
 #include <sched.h>
 #include <time.h>
 
@@ -37,6 +42,8 @@ using flexspace::Status;
 
 struct Options {
   double duration = 2.0;  //!< [s]
+  double late_from = 4.0;  //!< [s] start of the late window
+  double max_late_error = 1e-3;  //!< [rad]
   double rate = 1000.0;   //!< [Hz]
   std::string config;     //!< controller configuration file; empty = computed torque defaults
   int substeps = 1;       //!< plant integration steps per control period
@@ -53,7 +60,9 @@ void usage(const char* argv0) {
       "                 torque on the paper's nominal model\n"
       "  --substeps N   RK4 plant steps per control period (default 1)\n"
       "  --cpu N        pin the process to CPU N\n"
-      "  --no-sleep     do not pace the loop (as fast as possible)\n",
+      "  --no-sleep     do not pace the loop (as fast as possible)\n"
+      "  --late-from S  start of the late window of late_max_abs_error_rad (default 4)\n"
+      "  --max-late-error RAD  status tracking_lost (exit 1) above this late error (default 1e-3)\n",
       argv0);
 }
 
@@ -87,6 +96,10 @@ bool parse(int argc, char** argv, Options& o) {
       o.substeps = static_cast<int>(number("--substeps"));
     } else if (a == "--cpu") {
       o.cpu = static_cast<int>(number("--cpu"));
+    } else if (a == "--late-from") {
+      o.late_from = number("--late-from");
+    } else if (a == "--max-late-error") {
+      o.max_late_error = number("--max-late-error");
     } else if (a == "--no-sleep") {
       o.sleep = false;
     } else if (a == "--help" || a == "-h") {
@@ -168,7 +181,8 @@ int main(int argc, char** argv) {
   std::int64_t max_step_ns = 0, total_step_ns = 0, max_late_ns = 0;
   Status status = Status::kOk;
   const char* failed_in = "";
-  double max_abs_e = 0.0;
+  double max_abs_e = 0.0, late_max_abs_e = 0.0;
+  bool late_window = false;
 
   // --- the loop (no allocation, no exception) ----------------------------------------------
   const std::int64_t start = now_ns();
@@ -199,6 +213,10 @@ int main(int argc, char** argv) {
       break;
     }
     max_abs_e = std::max(max_abs_e, out.e.cwiseAbs().maxCoeff());
+    if (t >= opt.late_from) {
+      late_window = true;
+      late_max_abs_e = std::max(late_max_abs_e, out.e.cwiseAbs().maxCoeff());
+    }
 
     const std::int64_t t1 = now_ns();
     const std::int64_t work = t1 - t0;
@@ -223,12 +241,18 @@ int main(int argc, char** argv) {
   TrajectorySample desired;
   config.trajectory.evaluate(k * period, desired);
   const Vector3 e_final = q.head<3>() - desired.position;
+  // The control status: ok only when the numerics held AND the late error is within the target.
+  const bool lost = status == Status::kOk && late_window && !(late_max_abs_e <= opt.max_late_error);
+  const char* control = status != Status::kOk ? to_string(status) : lost ? "tracking_lost" : "ok";
+  char late[64];
+  if (late_window) std::snprintf(late, sizeof late, "%.3e", late_max_abs_e);
+  else std::snprintf(late, sizeof late, "nan");
   std::printf(
       "flight_loop: status=%s%s%s steps=%lld rate_hz=%g wall_s=%.3f misses=%lld max_late_us=%.1f "
       "max_step_us=%.2f mean_step_us=%.2f final_tracking_error_rad=(%.3e,%.3e,%.3e) max_abs_error_rad=%.3e "
-      "controller=\"%s\"\n",
-      to_string(status), *failed_in ? " in " : "", failed_in, k, opt.rate, wall, misses, 1e-3 * max_late_ns,
+      "late_max_abs_error_rad=%s late_from_s=%g max_late_error_rad=%g controller=\"%s\"\n",
+      control, *failed_in ? " in " : "", failed_in, k, opt.rate, wall, misses, 1e-3 * max_late_ns,
       1e-3 * max_step_ns, k > 0 ? 1e-3 * total_step_ns / k : 0.0, e_final(0), e_final(1), e_final(2), max_abs_e,
-      summarize_controller_config(config).c_str());
-  return status == Status::kOk ? 0 : 1;
+      late, opt.late_from, opt.max_late_error, summarize_controller_config(config).c_str());
+  return status == Status::kOk && !lost ? 0 : 1;
 }

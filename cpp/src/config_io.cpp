@@ -104,6 +104,10 @@ constexpr Range kGeneratorDamping{1e-300, 1e6, false, true, "1/s"};
 constexpr Range kGeneratorStiffness{1e-300, 1e9, false, true, "1/s^2"};
 constexpr Range kLqrGain{1e-300, 1e9, true, true, "N m per state unit"};
 constexpr Range kScheduleAngle{1e-300, 100.0, true, true, "rad"};
+constexpr Range kControlPeriod{1e-6, 10.0, false, false, "s"};
+constexpr Range kObserverGain{1e-6, 1.0, false, false, "-"};
+constexpr Range kObserverLqrGain{1e-300, 1e12, true, true, "rad/s^2 per state unit"};
+constexpr Range kBlendTime{1e-300, 1e4, false, true, "s"};
 constexpr Range kAngle{1e-300, 1e3, true, true, "rad"};
 constexpr Range kRate{1e-300, 1e4, true, true, "rad/s"};
 constexpr Range kAcceleration{1e-300, 1e6, true, true, "rad/s^2"};
@@ -356,6 +360,7 @@ bool with_rbf(const ControllerConfig& c) { return c.use_rbf; }
 bool with_projection(const ControllerConfig& c) { return c.use_rbf && c.rbf.bound == WeightBound::kProjection; }
 bool with_sigma(const ControllerConfig& c) { return c.use_rbf && c.rbf.bound == WeightBound::kSigma; }
 bool with_hybrid(const ControllerConfig& c) { return c.hybrid.enabled; }
+bool with_observer_lqr(const ControllerConfig& c) { return c.structure == ControlStructure::kObserverLqr; }
 constexpr Need kOptional = nullptr;
 
 struct Key {
@@ -491,9 +496,15 @@ Status first_evaluation(Controller& controller, const DesiredTrajectory& traject
     qd.head<kNumRigid>() = d.velocity + Vector3::Constant(offset);
     q.tail(n).setConstant(0.1 * offset);
     qd.tail(n).setConstant(0.1 * offset);
-    const ControllerState s = controller.initial_state();
-    ControllerState ds = s;
-    const Status st = controller.evaluate(0.0, q, qd, d.acceleration, s, out, ds);
+    Status st;
+    if (controller.config().structure == ControlStructure::kObserverLqr) {
+      controller.reset();
+      st = controller.step(0.0, q, qd, d.acceleration, controller.config().observer_lqr.period, out);
+    } else {
+      const ControllerState s = controller.initial_state();
+      ControllerState ds = s;
+      st = controller.evaluate(0.0, q, qd, d.acceleration, s, out, ds);
+    }
     if (st != Status::kOk) return st;
   }
   return Status::kOk;
@@ -569,7 +580,9 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
   TrajectoryFields traj;
   // Entries whose size depends on other keys, checked once everything is read.
   const Entry *e_centres = nullptr, *e_widths = nullptr, *e_offset = nullptr, *e_scale = nullptr,
-              *e_weights = nullptr, *e_kf = nullptr, *e_indices = nullptr, *e_damping = nullptr;
+              *e_weights = nullptr, *e_kf = nullptr, *e_indices = nullptr, *e_damping = nullptr,
+              *e_observer_k = nullptr;
+  ObserverLqrConfig& o = c.observer_lqr;
 
   const auto plant_param = [&](double PlantParams::*field) {
     return [&rd, &p, field](const Entry& e) { p.*field = rd.scalar(e); };
@@ -658,6 +671,26 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
        [&](const Entry& e) { c.hybrid.schedule_theta1 = rd.numbers(e); }},
       {"hybrid.schedule_theta2", kOptional, &kScheduleAngle,
        [&](const Entry& e) { c.hybrid.schedule_theta2 = rd.numbers(e); }},
+      {"structure", always, nullptr,
+       [&](const Entry& e) {
+         c.structure = rd.word(e, {"paper", "observer_lqr"}) == "observer_lqr" ? ControlStructure::kObserverLqr
+                                                                                : ControlStructure::kPaper;
+       }},
+      {"start_blend", always, &kBlendTime, [&](const Entry& e) { c.start_blend.time = rd.scalar(e); }},
+      {"observer_lqr.period", with_observer_lqr, &kControlPeriod, [&](const Entry& e) { o.period = rd.scalar(e); }},
+      {"observer_lqr.observer_gain", with_observer_lqr, &kObserverGain,
+       [&](const Entry& e) { o.observer_gain = rd.scalar(e); }},
+      {"observer_lqr.prediction", with_observer_lqr, nullptr,
+       [&](const Entry& e) {
+         o.prediction = rd.word(e, {"commanded", "nominal_now"}) == "commanded"
+                            ? ObserverLqrConfig::Prediction::kCommanded
+                            : ObserverLqrConfig::Prediction::kNominalNow;
+       }},
+      {"observer_lqr.K", with_observer_lqr, &kObserverLqrGain, keep(e_observer_k, o.K, rd)},
+      {"observer_lqr.schedule_theta1", kOptional, &kScheduleAngle,
+       [&](const Entry& e) { o.schedule_theta1 = rd.numbers(e); }},
+      {"observer_lqr.schedule_theta2", kOptional, &kScheduleAngle,
+       [&](const Entry& e) { o.schedule_theta2 = rd.numbers(e); }},
   };
 
   std::map<std::string, int> seen;  // key -> first line
@@ -712,6 +745,12 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
                                  ? 1
                                  : c.hybrid.schedule_theta1.size() * c.hybrid.schedule_theta2.size();
     rd.count(*e_kf, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
+  }
+  if (e_observer_k) {
+    const std::size_t grid = o.schedule_theta1.empty() || o.schedule_theta2.empty()
+                                 ? 1
+                                 : o.schedule_theta1.size() * o.schedule_theta2.size();
+    rd.count(*e_observer_k, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 3 * kNumRigid));
   }
   if (e_indices) {
     const int n_features = 3 * kNumRigid + 2 * p.n_modes;
@@ -857,6 +896,25 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
   }
   const std::size_t m = c.hybrid.K_F.empty() ? 1 : 2 * static_cast<std::size_t>(c.nominal.params.n_modes) + 2 * kNumRigid;
   put_rows(os, "hybrid.K_F", c.hybrid.K_F, m);
+
+  os << "\n# Structure: paper (the law above) or observer_lqr (sampled-data flight structure)\n";
+  const bool observer = c.structure == ControlStructure::kObserverLqr;
+  put(os, "structure", observer ? "observer_lqr" : "paper");
+  put(os, "start_blend", c.start_blend.time);
+  if (observer) {
+    const ObserverLqrConfig& o = c.observer_lqr;
+    os << "# disturbance observer + discrete integral LQR, u = r'' - K x, x = (xi, e, eta, e', eta')\n";
+    put(os, "observer_lqr.period", o.period);
+    put(os, "observer_lqr.observer_gain", o.observer_gain);
+    put(os, "observer_lqr.prediction",
+        o.prediction == ObserverLqrConfig::Prediction::kCommanded ? "commanded" : "nominal_now");
+    if (!o.schedule_theta1.empty()) {
+      os << "# gain schedule over (th1, th2): one K per grid node, th1 index major\n";
+      put_rows(os, "observer_lqr.schedule_theta1", o.schedule_theta1, 0);
+      put_rows(os, "observer_lqr.schedule_theta2", o.schedule_theta2, 0);
+    }
+    put_rows(os, "observer_lqr.K", o.K, 2 * static_cast<std::size_t>(c.nominal.params.n_modes) + 3 * kNumRigid);
+  }
   os << "\n";
   const std::string content = os.str();
   out << content << controller_config_end_line(content);
@@ -886,7 +944,15 @@ void save_controller_config(const ControllerConfig& config, const std::string& p
 std::string summarize_controller_config(const ControllerConfig& c) {
   std::ostringstream os;
   const auto v3 = [](const Vector3& v) { return "(" + fmt(v(0)) + "," + fmt(v(1)) + "," + fmt(v(2)) + ")"; };
-  os << "n_modes=" << c.nominal.params.n_modes
+  os << "structure=" << (c.structure == ControlStructure::kObserverLqr ? "observer_lqr" : "paper");
+  if (c.structure == ControlStructure::kObserverLqr) {
+    const std::size_t nodes = c.observer_lqr.schedule_theta1.empty()
+                                  ? 1
+                                  : c.observer_lqr.schedule_theta1.size() * c.observer_lqr.schedule_theta2.size();
+    os << "(period=" << fmt(c.observer_lqr.period) << ", observer_gain=" << fmt(c.observer_lqr.observer_gain)
+       << ", nodes=" << nodes << ")";
+  }
+  os << " start_blend=" << fmt(c.start_blend.time) << " n_modes=" << c.nominal.params.n_modes
      << " trajectory=" << (is_paper_trajectory(c.trajectory) ? "paper" : c.trajectory.kind_name())
      << " kp=" << v3(c.kp) << " kv=" << v3(c.kv) << " nominal_scales=" << fmt(c.nominal.mass_scale) << "/"
      << fmt(c.nominal.bias_scale);

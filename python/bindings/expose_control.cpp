@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common.hpp"
+#include "flexspace/control/config_io.hpp"
 #include "flexspace/control/controller.hpp"
 #include "flexspace/sim/closed_loop.hpp"
 
@@ -658,6 +659,17 @@ void expose_control(py::module_& m) {
       .def_readwrite("quantization_angle", &SimulationConfig::quantization_angle)
       .def_readwrite("quantization_rate", &SimulationConfig::quantization_rate)
       .def_readwrite("noise_seed", &SimulationConfig::noise_seed);
+
+  // ---- the flight controller file, read and written by the C++ library itself
+  m.def("load_controller_config", &load_controller_config, py::arg("path"),
+        "Read a controller configuration file exactly as a flight build does (ValueError naming the key and "
+        "line on any defect).");
+  m.def(
+      "parse_controller_config",
+      [](const std::string& text, const std::string& source) { return parse_controller_config_text(text, source); },
+      py::arg("text"), py::arg("source") = "<string>", "As load_controller_config, from the file's text.");
+  m.def("save_controller_config", &save_controller_config, py::arg("config"), py::arg("path"),
+        "Write the file with the C++ writer (atomic: temporary file, then rename).");
 
   py::class_<ClosedLoop>(m, "ClosedLoop", "Plant + controller stepped together (continuous or sampled-data).")
       .def(py::init<const PlantParams&, const ControllerConfig&, const SimulationConfig&>(), py::arg("plant_params"),

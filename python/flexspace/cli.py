@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, _core, plotting, report
-from .config import SCHEMES, ConfigError, Scenario, load_scenario
+from .config import SCHEMES, ConfigError, Scenario
 from .outputs import results_folder
 from .simulation import Result, load_result, run
 
@@ -56,8 +56,66 @@ def _run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
     return result
 
 
+def _warn_if_unstable(result: Result) -> None:
+    """A flight design is verified on the nominal plant when it is made; warn when its sampled
+    closed loop on the plant the run used has a spectral radius >= 1 somewhere along the run."""
+    flight = result.design.get("flight")
+    if not flight:
+        return
+    from . import flight as fl
+    from .specs import controller_spec, core_controller_config, initial_state
+
+    sc = result.scenario
+    spec = controller_spec(sc, check=False)
+    spec.flight.observer_gain, spec.flight.prediction = flight["observer_gain"], flight["prediction"]
+    q0, qd0 = initial_state(sc)
+    s = sc.simulation
+    chk = fl.stability_check(
+        sc.plant,
+        core_controller_config(spec),
+        q0,
+        qd0,
+        s.control_period,
+        s.dt,
+        s.duration,
+        s.integrator,
+        s.torque_saturation,
+        points=sc.flight.check_points,
+    )
+    result.design["flight"]["check_on_plant_max_radius"] = chk.max_radius
+    if not chk.stable:
+        sys.stderr.write(f"warning: on this plant, {chk.summary()}: the design is predicted to lose the trajectory\n")
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from . import flight as fl
+    from .overrides import load_with_overrides
+
+    sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
+    sets.append('simulation.mode="sampled"')
+    scenario, doc = load_with_overrides(args.scenario, sets)
+    scenario = fl.design_scenario(scenario)
+    try:
+        spec, cfg = fl.write_design(scenario, doc, Path(args.out))
+    except fl.FlightDesignError as exc:
+        sys.stderr.write(f"flexspace design: refused: {exc}\n")
+        return 4
+    f = spec.flight
+    print(
+        f"design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}: bandwidth {f.bandwidth:.4g} rad/s, "
+        f"observer gain {f.observer_gain:g}, {f.design.schedule_theta1.size} x {f.design.schedule_theta2.size} "
+        f"gain schedule; {f.check.summary()}"
+    )
+    print(
+        f"wrote {cfg}, {Path(args.out) / 'scenario.toml'}, {Path(args.out) / 'design.json'}, {Path(args.out) / 'stability.png'}"
+    )
+    return 0
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    from .overrides import load_with_overrides
+
+    scenario, _ = load_with_overrides(args.scenario, args.set)
     scheme = args.scheme or scenario.controller.scheme
     with results_folder(args.out, "run") as out:
         code = _run_into(scenario, scheme, out)
@@ -111,8 +169,10 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _paper_into(args: argparse.Namespace, out: Path) -> int:
-    paper = load_scenario(args.scenario or bundled_scenario("paper"))
-    printed = load_scenario(args.as_printed or bundled_scenario("paper_as_printed"))
+    from .overrides import load_with_overrides
+
+    paper, _ = load_with_overrides(args.scenario or bundled_scenario("paper"), args.set)
+    printed, _ = load_with_overrides(args.as_printed or bundled_scenario("paper_as_printed"), args.set)
     extra_runs = 0 if args.quick else 9
     progress = Progress(2 * len(PAPER_SCHEMES) + extra_runs, "flexspace paper")
 
@@ -326,6 +386,9 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6 (default: none)"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="flexspace", description="Free-floating flexible space manipulator: simulate and control."
@@ -339,13 +402,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--scheme", choices=SCHEMES, help="override [controller].scheme")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "design",
+        help="design the sampled-data flight controller for a control period, check it, write its files",
+    )
+    p.add_argument("scenario", help="scenario TOML file or bundled name (e.g. bundled:flight)")
+    p.add_argument("--period", type=float, default=None, help="control period T [s] (default: the scenario's)")
+    p.add_argument("--out", required=True, help="output directory (controller.cfg, scenario.toml, design.json)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
+    p.set_defaults(func=cmd_design)
 
     p = sub.add_parser("paper", help="reproduce the paper's Section 4 (four schemes, figures, report)")
     p.add_argument("--out", required=True)
     p.add_argument("--scenario", help="default: the bundled scenarios/paper.toml")
     p.add_argument("--as-printed", help="default: the bundled scenarios/paper_as_printed.toml")
     p.add_argument("--quick", action="store_true", help="skip the step-halving, sampled-data and n-modes studies")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("sweep", help="Monte-Carlo / parameter sweep over a scenario")

@@ -348,7 +348,7 @@ def _auto_or_number(where: str, key: str, value: Any, **checks: bool) -> float |
     if value == "auto":
         return "auto"
     if isinstance(value, str):
-        raise ConfigError(f"[{where}].{key} = {value!r} must be a number or \"auto\"")
+        raise ConfigError(f'[{where}].{key} = {value!r} must be a number or "auto"')
     return _number(where, key, value, **checks)
 
 
@@ -383,7 +383,10 @@ def _parse_status(t: Mapping[str, Any]) -> StatusLimits:
     _check_keys(t, {f.name for f in dataclasses.fields(StatusLimits)}, "status")
     d = StatusLimits()
     return StatusLimits(
-        **{f.name: _number("status", f.name, t.get(f.name, getattr(d, f.name)), positive=True) for f in dataclasses.fields(StatusLimits)}
+        **{
+            f.name: _number("status", f.name, t.get(f.name, getattr(d, f.name)), positive=True)
+            for f in dataclasses.fields(StatusLimits)
+        }
     )
 
 
@@ -536,7 +539,18 @@ def _seed(where: str, value: Any) -> int:
 
 def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     """Validate a parsed TOML document (or any mapping of the same shape)."""
-    sections = {"plant", "nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation", "flight", "status"}
+    sections = {
+        "plant",
+        "nominal",
+        "trajectory",
+        "initial",
+        "controller",
+        "rbf",
+        "lqr",
+        "simulation",
+        "flight",
+        "status",
+    }
     _check_keys(data, sections | {"name", "description"}, "top level")
     try:
         plant = PlantParams.from_mapping(_table("plant", data.get("plant", {})))

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg
@@ -229,28 +230,35 @@ class StabilityCheck:
     times: np.ndarray  # [s] where the one-period map was linearized
     radius: np.ndarray  # spectral radius of its Jacobian at each time
     period: float
+    diverged_at: float | None = None  # [s] when the nonlinear loop itself left the state bounds
 
     @property
     def max_radius(self) -> float:
+        """Largest radius at the points linearized (all before a divergence, if any)."""
         return float(np.max(self.radius)) if self.radius.size else float("nan")
 
     @property
     def stable(self) -> bool:
-        return bool(self.radius.size) and self.max_radius < 1.0
+        return self.diverged_at is None and bool(self.radius.size) and self.max_radius < 1.0
 
     def summary(self) -> str:
         k = int(np.argmax(self.radius)) if self.radius.size else 0
-        return (
+        text = (
             f"spectral radius of the sampled closed loop (T = {self.period * 1e3:g} ms): max {self.max_radius:.6f} "
             f"at t = {self.times[k]:.3g} s over {self.radius.size} points"
+            if self.radius.size
+            else f"sampled closed loop (T = {self.period * 1e3:g} ms): no point linearized"
         )
+        return text + (f"; the loop diverged at t = {self.diverged_at:.3g} s" if self.diverged_at is not None else "")
 
 
 class SampledLoop:
     """The sampled closed loop driven period by period from Python: the C++ controller's own
     step (its update rule) and the C++ plant under the held, saturated torque."""
 
-    def __init__(self, plant_params: PlantParams, controller_config, period: float, dt: float, integrator: str, saturation):
+    def __init__(
+        self, plant_params: PlantParams, controller_config, period: float, dt: float, integrator: str, saturation
+    ):
         self.plant = Plant(plant_params)
         self.n = plant_params.n_modes
         self.ctl = _core.Controller(controller_config, self.n)
@@ -339,6 +347,7 @@ def stability_check(
     loop.ctl.reset()
     c = loop.ctl.packed_state
     times, radius = [], []
+    diverged_at = None
     for k in range(samples):
         t = k * period
         if k in check_at:
@@ -347,14 +356,12 @@ def stability_check(
         try:
             q, qd, c = loop.map(t, q, qd, c)
         except (RuntimeError, ValueError):
-            radius.append(math.inf)
-            times.append(t)
+            diverged_at = t
             break
-        if not (np.all(np.isfinite(q)) and np.abs(q).max() < 1e6):
-            radius.append(math.inf)
-            times.append(t)
+        if not (np.all(np.isfinite(q)) and np.abs(q).max() < 1e3 and np.abs(qd).max() < 1e6):
+            diverged_at = t
             break
-    return StabilityCheck(np.asarray(times), np.asarray(radius), period)
+    return StabilityCheck(np.asarray(times), np.asarray(radius), period, diverged_at)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -412,9 +419,9 @@ def weights_for(bandwidth: float, settings) -> ObserverLqrWeights:
 
 def candidate_settings(period: float, bandwidth, observer_gain) -> list[tuple[float, float]]:
     """(bandwidth, observer gain) candidates in order of preference. The bandwidth scales as
-    T^-1/2 from 100 rad/s at 1 ms (measured: 100 rad/s holds n = 2 and 4 at 1-2 ms, 50-60 rad/s
-    n = 2 at 4 ms); a lower observer gain is what the stiff pinned modes of n = 6 need."""
-    base = 100.0 * math.sqrt(1e-3 / period)
+    T^-0.4 from 100 rad/s at 1 ms (measured on the paper's arm: 100 rad/s holds n = 2 and 4 at
+    1 ms, 50-65 rad/s holds n = 2 at 4 ms); lower observer gains follow for stiffer plants."""
+    base = 100.0 * (1e-3 / period) ** 0.4
     bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base, 0.35 * base]
     gains = [float(observer_gain)] if observer_gain != "auto" else [1.0, 0.3, 0.1]
     return [(b, g) for g in gains for b in bws]
@@ -484,3 +491,76 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
         f"no flight design for control_period = {period:g} s and n_modes = {scenario.plant.n_modes} passed the "
         "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried)
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# `flexspace design`
+
+
+def design_scenario(scenario):
+    """The scenario as a flight design target: a flight scheme in sampled mode."""
+    from .config import FLIGHT_SCHEMES
+
+    if scenario.controller.scheme not in FLIGHT_SCHEMES:
+        scenario = scenario.with_scheme("observer_lqr")
+    if scenario.simulation.mode != "sampled":
+        scenario = scenario.replace("simulation", mode="sampled")
+    return scenario
+
+
+def write_design(scenario, document: dict, out, check_plant: bool = True) -> tuple[object, Path]:
+    """Design the flight controller of `scenario`, write DIR/scenario.toml (the scenario as
+    designed), DIR/controller.cfg (the flight controller file), DIR/design.json and
+    DIR/stability.png. Returns (spec, controller file). Raises FlightDesignError on refusal."""
+    import json
+
+    from .flight_config import write_controller_config
+    from .overrides import dumps_toml
+    from .specs import controller_spec, core_controller_config
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = controller_spec(scenario)
+    f = spec.flight
+    doc = dict(document)
+    doc["controller"] = dict(doc.get("controller", {}), scheme=scenario.controller.scheme)
+    doc["simulation"] = dict(
+        doc.get("simulation", {}),
+        mode="sampled",
+        control_period=scenario.simulation.control_period,
+        dt=scenario.simulation.dt,
+    )
+    doc["flight"] = dict(doc.get("flight", {}), bandwidth=f.bandwidth, observer_gain=f.observer_gain)
+    header = (
+        f"Scenario as designed by `flexspace design` for T = {f.design.period:g} s, n = {scenario.plant.n_modes}:\n"
+        f"bandwidth {f.bandwidth:.4g} rad/s, observer gain {f.observer_gain:g}, "
+        f"stability check max spectral radius {f.check.max_radius:.6f}."
+    )
+    (out / "scenario.toml").write_text(dumps_toml(doc, header))
+    cfg_path = out / "controller.cfg"
+    comment = (
+        f"flight design for control period T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}, "
+        f"scenario {scenario.name!r}\nsampled-data stability check: {f.check.summary()}"
+    )
+    write_controller_config(core_controller_config(spec), cfg_path, trajectory=spec.trajectory, comment=comment)
+    (out / "design.json").write_text(json.dumps(f.to_dict(), indent=1))
+    _radius_figure(f.check, out / "stability.png")
+    return spec, cfg_path
+
+
+def _radius_figure(check: StabilityCheck, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.plot(check.times, check.radius, "o-", ms=3, label="spectral radius of the one-period map")
+    ax.axhline(1.0, color="r", lw=1, ls="--", label="1 (stability limit)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("spectral radius [-]")
+    ax.set_title(f"Sampled closed loop linearized along the run, T = {check.period * 1e3:g} ms")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

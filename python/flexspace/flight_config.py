@@ -287,6 +287,23 @@ def controller_config_text(config: Any, trajectory: Any = None, comment: str | N
         out += _rows("hybrid.K_F", K.reshape(-1, m), m)
     else:
         out += _rows("hybrid.K_F", K, K.shape[1] if K.ndim == 2 else 0)
+
+    observer = config.structure == "observer_lqr"
+    out += "\n# Structure: paper (the law above) or observer_lqr (sampled-data flight structure)\n"
+    out += _line("structure", config.structure)
+    out += _line("start_blend", _num(config.start_blend_time))
+    if observer:
+        o = config.observer_lqr
+        m = 2 * n + 9
+        out += "# disturbance observer + discrete integral LQR, u = r'' - K x, x = (xi, e, eta, e', eta')\n"
+        out += _line("observer_lqr.period", _num(o.period))
+        out += _line("observer_lqr.observer_gain", _num(o.observer_gain))
+        out += _line("observer_lqr.prediction", o.prediction)
+        if len(o.schedule_theta1):
+            out += "# gain schedule over (th1, th2): one K per grid node, th1 index major\n"
+            out += _rows("observer_lqr.schedule_theta1", np.asarray(o.schedule_theta1, dtype=float), 0)
+            out += _rows("observer_lqr.schedule_theta2", np.asarray(o.schedule_theta2, dtype=float), 0)
+        out += _rows("observer_lqr.K", np.asarray(o.K, dtype=float).reshape(-1, m), m)
     return seal(out + "\n")
 
 

@@ -177,7 +177,9 @@ def compute_metrics(
         "vibration_late": amax(vib, late),
         "vibration_early": amax(vib, early),
         "peak_torque": amax(tau, every),
-        "tip_deflection_max": float(np.abs(eta @ tip_shape).max()) if tip_shape is not None and t.size else float("nan"),
+        "tip_deflection_max": float(np.abs(eta @ tip_shape).max())
+        if tip_shape is not None and t.size
+        else float("nan"),
         "energy_used": float(np.sum(power) * dt) if t.size > 1 else float("nan"),
         "t_end": float(t[-1]) if t.size else float("nan"),
     }

@@ -168,7 +168,9 @@ def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
         from .flight import design_for_scenario
 
         spec.flight = design_for_scenario(
-            scenario, check=check, controller_config_for=lambda d: core_controller_config(dataclasses.replace(spec, flight=d))
+            scenario,
+            check=check,
+            controller_config_for=lambda d: core_controller_config(dataclasses.replace(spec, flight=d)),
         )
     return spec
 

@@ -51,7 +51,7 @@ def control_status(numerics_status: str, metrics: Mapping[str, Any], limits: Con
         text = numerics_status.strip()
         if text.startswith("interrupted"):
             return "interrupted"
-        kind = "non_finite" if "finite" in text else "diverged"
+        kind = "non_finite" if ("finite" in text or "nan" in text.lower()) else "diverged"
         return f"{kind}: {text}"
     torque = _max(metrics.get("peak_torque"))
     if torque > limits.torque:

@@ -25,7 +25,7 @@ flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_
 
 if(FLEXSPACE_HAVE_CONTROLLER)
   flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp
-    test_controller_contract.cpp)
+    test_controller_contract.cpp test_observer_lqr.cpp)
   target_compile_definitions(flexspace_test_closed_loop PRIVATE
     FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   # Loads a controller configuration file and prints a summary (used by the Python
@@ -34,7 +34,9 @@ if(FLEXSPACE_HAVE_CONTROLLER)
   target_link_libraries(flexspace_config_check PRIVATE flexspace::core)
   add_test(NAME config_check.example_file
     COMMAND flexspace_config_check ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg)
-  set_tests_properties(config_check.example_file PROPERTIES LABELS cpp)
+  add_test(NAME config_check.flight_file
+    COMMAND flexspace_config_check ${PROJECT_SOURCE_DIR}/examples/flight_n2.cfg)
+  set_tests_properties(config_check.example_file config_check.flight_file PROPERTIES LABELS cpp)
 else()
   message(STATUS "flexspace tests: controller sources missing, closed-loop tests not built")
 endif()

@@ -203,6 +203,47 @@ TEST_P(ClosedLoopAllocations, ControllerStepAllocatesNothing) {
   EXPECT_TRUE(out.tau.allFinite());
 }
 
+TEST_P(ClosedLoopAllocations, ObserverLqrFlightStepAllocatesNothing) {
+  // The sampled-data flight structure (observer + scheduled integral LQR + hybrid generator +
+  // smooth start), alone and inside the sampled closed loop.
+  const int n = GetParam();
+  fs::Controller controller(fs::testing::observer_lqr_config(n), n);
+  controller.reset();
+  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
+  fs::ControllerOutput out;
+  fs::Status status = fs::Status::kOk;
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      const double t = 1e-3 * k;
+      q(1) = 1.5 + 0.1 * std::sin(t);
+      qd(1) = 0.1 * std::cos(t);
+      status = controller.step(t, q, qd, fs::Vector3::Zero(), 1e-3, out);
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(out.tau.allFinite());
+
+  fs::SimulationConfig sim = fs::testing::short_simulation(kSteps, 5e-4);
+  sim.mode = fs::ControlMode::kSampled;
+  sim.control_period = 1e-3;
+  fs::ClosedLoop loop(fs::testing::plant_params(n), fs::testing::observer_lqr_config(n), sim);
+  loop.reset(fs::testing::initial_q(n), fs::VectorX::Zero(fs::kNumRigid + n));  // may allocate
+  int steps = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (; steps < kSteps && loop.status() == fs::Status::kOk; ++steps) loop.step();
+    allocations = scope.total();
+  }
+  EXPECT_EQ(steps, kSteps) << fs::to_string(loop.status());
+  EXPECT_EQ(allocations, 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, ClosedLoopAllocations, ::testing::Range(1, fs::kMaxModes + 1),
                          [](const auto& info) { return "n" + std::to_string(info.param); });
 #endif

@@ -426,6 +426,11 @@ TEST(ConfigIo, ShippedExampleLoads) {
   EXPECT_TRUE(c.use_rbf);
   EXPECT_TRUE(c.hybrid.enabled);
   EXPECT_EQ(c.nominal.params.n_modes, 2);
+  const fs::ControllerConfig f = fs::load_controller_config(FLEXSPACE_EXAMPLES_DIR "/flight_n2.cfg");
+  EXPECT_EQ(f.structure, fs::ControlStructure::kObserverLqr);
+  EXPECT_EQ(f.observer_lqr.period, 1e-3);
+  EXPECT_GT(f.start_blend.time, 0.0);
+  EXPECT_FALSE(f.use_rbf);
 }
 
 }  // namespace

@@ -92,6 +92,35 @@ inline ControllerConfig hybrid_rbf_config(int n_modes, int nodes = 7) {
   return c;
 }
 
+//! The sampled-data flight structure with a synthetic, mild gain (a PD with integral action on
+//! the joints, a little modal damping) scheduled on a 2 x 2 grid, the hybrid generator on top and
+//! a 0.5 s smooth start: every code path of the flight step, not a tuned design.
+inline ControllerConfig observer_lqr_config(int n_modes, double period = 1e-3, bool hybrid = true) {
+  ControllerConfig c = computed_torque_config(n_modes);
+  c.structure = ControlStructure::kObserverLqr;
+  c.start_blend.time = 0.5;
+  c.observer_lqr.period = period;
+  c.observer_lqr.observer_gain = 0.5;
+  c.observer_lqr.schedule_theta1 = {1.0, 2.0};
+  c.observer_lqr.schedule_theta2 = {-1.0, 0.0};
+  const int m = 2 * n_modes + 3 * kNumRigid;  // x = (xi, e, eta, e', eta')
+  for (int node = 0; node < 4; ++node) {
+    for (int i = 0; i < 3; ++i) {
+      std::vector<double> row(m, 0.0);
+      row[i] = 200.0 * (1.0 + 0.1 * node);                  // xi
+      row[3 + i] = 100.0;                                   // e
+      row[6 + n_modes + i] = 20.0;                          // e'
+      for (int k = 0; k < n_modes; ++k) row[9 + n_modes + k] = 1.0 / (1 + k);  // eta'
+      c.observer_lqr.K.insert(c.observer_lqr.K.end(), row.begin(), row.end());
+    }
+  }
+  if (hybrid) {
+    c.hybrid.enabled = true;
+    c.hybrid.K_F = fixed_K_F(n_modes);
+  }
+  return c;
+}
+
 //! Continuous mode, RK4, dt = 1 ms, exactly `steps` steps, every step recorded.
 inline SimulationConfig short_simulation(int steps, double dt = 1e-3) {
   SimulationConfig s;
