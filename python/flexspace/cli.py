@@ -173,7 +173,9 @@ def _paper_into(args: argparse.Namespace, out: Path) -> int:
 
     paper, _ = load_with_overrides(args.scenario or bundled_scenario("paper"), args.set)
     printed, _ = load_with_overrides(args.as_printed or bundled_scenario("paper_as_printed"), args.set)
-    extra_runs = 0 if args.quick else 9
+    from . import flight_report
+
+    extra_runs = 0 if args.quick else 9 + flight_report.expected_runs()
     progress = Progress(2 * len(PAPER_SCHEMES) + extra_runs, "flexspace paper")
 
     ours = _schemes(paper, out, progress)
@@ -266,6 +268,9 @@ def _paper_into(args: argparse.Namespace, out: Path) -> int:
                 f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {res.status} |"
             )
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", "\n".join(rows)))
+        sections += flight_report.flight_sections(
+            args.scenario or bundled_scenario("paper"), bundled_scenario("flight"), out, progress.step
+        )
         while progress.done < progress.total:
             progress.step("")
 

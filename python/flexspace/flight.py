@@ -82,10 +82,26 @@ def held_torque_map(
     return _integrate(plant, q, qd, D @ u + C, steps, dt, integrator)
 
 
+_LINEARIZATIONS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def linearized_held_torque_map(
     plant: Plant, q0: np.ndarray, period: float, dt: float, integrator: str = "rk4"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of s_{k+1} = A s_k + B u_k about (q0, q' = 0, u = 0), s = (q, q')."""
+    """(A, B) of s_{k+1} = A s_k + B u_k about (q0, q' = 0, u = 0), s = (q, q'). Cached per plant,
+    point, period, step and integrator: a design tried with other weights reuses it."""
+    key = (repr(sorted(plant.params.to_dict().items())), tuple(np.asarray(q0, float)), period, dt, integrator)
+    if key not in _LINEARIZATIONS:
+        if len(_LINEARIZATIONS) > 4096:
+            _LINEARIZATIONS.clear()
+        _LINEARIZATIONS[key] = _linearize_held_torque_map(plant, q0, period, dt, integrator)
+    A, B = _LINEARIZATIONS[key]
+    return A.copy(), B.copy()
+
+
+def _linearize_held_torque_map(
+    plant: Plant, q0: np.ndarray, period: float, dt: float, integrator: str
+) -> tuple[np.ndarray, np.ndarray]:
     nd = plant.n_dof
     s0 = np.concatenate([q0, np.zeros(nd)])
 
