@@ -35,6 +35,14 @@ if(FLEXSPACE_HAVE_CONTROLLER)
   add_test(NAME config_check.example_file
     COMMAND flexspace_config_check ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg)
   set_tests_properties(config_check.example_file PROPERTIES LABELS cpp)
+  # Mutation fuzzer of the controller-file reader (tests/cpp/fuzz_config_io.cpp). ctest runs it
+  # for 5 s; .ci/run runs the sanitizer build's copy for 60 s.
+  add_executable(flexspace_fuzz_config_io fuzz_config_io.cpp)
+  target_link_libraries(flexspace_fuzz_config_io PRIVATE flexspace::core)
+  target_include_directories(flexspace_fuzz_config_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME fuzz.config_io_short COMMAND flexspace_fuzz_config_io --seconds 5
+    ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg)
+  set_tests_properties(fuzz.config_io_short PROPERTIES LABELS cpp TIMEOUT 120)
 else()
   message(STATUS "flexspace tests: controller sources missing, closed-loop tests not built")
 endif()
