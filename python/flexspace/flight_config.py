@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from .outputs import write_text_atomic
+
 FORMAT = "flexspace-controller 2"
 END_PREFIX = "end = fnv1a64 "
 
@@ -307,21 +309,8 @@ def write_controller_config(
     """
     text = controller_config_text(config, trajectory, comment)
     path = Path(path)
-    _write_atomic(path, text)
+    write_text_atomic(path, text)
     return path
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 __all__ = ["FORMAT", "controller_config_text", "end_line", "fnv1a64", "seal", "write_controller_config"]
@@ -344,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError("carriage returns: convert the file to LF line endings first")
             if not text.startswith(f"format = {FORMAT}\n"):
                 raise ValueError(f"the first line is not 'format = {FORMAT}'")
-            _write_atomic(path, seal(text))
+            write_text_atomic(path, seal(text))
         except (OSError, UnicodeDecodeError, ValueError) as e:
             print(f"{path}: {e}", file=sys.stderr)
             return 1

@@ -22,6 +22,29 @@ from pathlib import Path
 MARKER = ".flexspace-results"
 
 
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yields a temporary path beside ``path``; on success it is renamed over ``path`` (a reader
+    sees the old file or the whole new one, never a torn one), on failure removed."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Writes ``text`` (UTF-8, LF line endings) through :func:`atomic_path`, synced to disk."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+
+
 def check_out_folder(out: Path) -> None:
     """Refuse an ``--out`` that is a file, or a folder of files flexspace did not write."""
     if out.exists() and not out.is_dir():

@@ -6,10 +6,8 @@ closed loop in C++ with the GIL released and returns a :class:`Result` with ever
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +15,7 @@ import numpy as np
 
 from . import _core
 from .config import Scenario
+from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
 SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
@@ -67,20 +66,6 @@ class Result:
         with atomic_path(path.with_suffix(".csv")) as tmp:
             write_csv(self.signals, tmp, self.n_modes)
         return npz
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path):
-    """Yields a temporary path beside ``path``; on success it is renamed over ``path`` (a reader
-    sees the old file or the whole new one, never a torn one), on failure removed."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:

@@ -24,11 +24,14 @@ import numpy as np
 
 from . import _core
 from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping
+from .outputs import write_text_atomic
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "grid")
 METRICS = ("tracking_error_after", "deflection_late", "peak_torque", "energy_used", "diverged")
 # Scenario fields a sweep may vary: "section.field" or "section.field[i]" for vector fields.
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+MAX_RUNS = 10_000_000  # drawn points x grid size x schemes: beyond this the table alone is gigabytes
 _TARGET = re.compile(r"^(plant|nominal|controller|rbf|lqr|simulation|initial)\.([A-Za-z_0-9]+)(?:\[(\d+)\])?$")
 
 
@@ -69,6 +72,10 @@ def _parse_parameter(name: str, t: Mapping[str, Any]) -> Parameter:
     unknown = sorted(set(t) - allowed)
     if unknown:
         raise _err(f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
+    if not _NAME.match(name):
+        raise _err(
+            f"parameter name {name!r} is invalid: use letters, digits and _ (it becomes the CSV column param_{name})"
+        )
     target = t.get("target")
     if not isinstance(target, str) or not _TARGET.match(target):
         raise _err(f"[{where}].target = {target!r} must look like 'plant.m1' or 'initial.theta[1]'")
@@ -86,8 +93,10 @@ def _parse_parameter(name: str, t: Mapping[str, Any]) -> Parameter:
         "name": name,
         "target": target,
         "distribution": dist,
-        "relative": bool(t.get("relative", False)),
+        "relative": t.get("relative", False),
     }
+    if not isinstance(p["relative"], bool):
+        raise _err(f"[{where}].relative = {p['relative']!r} must be true or false (a TOML boolean, not a string)")
     if dist in ("uniform", "loguniform"):
         p["low"], p["high"] = num("low"), num("high")
         if not p["low"] < p["high"]:
@@ -102,6 +111,9 @@ def _parse_parameter(name: str, t: Mapping[str, Any]) -> Parameter:
         vals = t.get("values")
         if not isinstance(vals, list) or not vals:
             raise _err(f"[{where}].values must be a non-empty list for grid")
+        for i, v in enumerate(vals):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+                raise _err(f"[{where}].values[{i}] = {v!r} must be a finite number")
         p["values"] = tuple(float(v) for v in vals)
     return Parameter(**p)
 
@@ -134,7 +146,27 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
         v = data.get(key, default)
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise _err(f"{key} = {v!r} must be a positive integer")
+        if v > MAX_RUNS:
+            raise _err(f"{key} = {v!r} is too large (at most {MAX_RUNS})")
         return v
+
+    duration = float(scenario.simulation.duration)
+
+    def time_in_run(key: str, default: float) -> float:
+        v = data.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise _err(f"{key} = {v!r} must be a finite number of seconds")
+        if not 0.0 <= float(v) <= duration:
+            raise _err(f"{key} = {v!r} s must lie in [0, duration = {duration:g} s] of the scenario")
+        return float(v)
+
+    success_error = data.get("success_error", 0.05)
+    if (
+        isinstance(success_error, bool)
+        or not isinstance(success_error, (int, float))
+        or not (math.isfinite(float(success_error)) and success_error > 0)
+    ):
+        raise _err(f"success_error = {success_error!r} must be a positive finite number [rad]")
 
     params_t = data.get("parameters", {})
     if not isinstance(params_t, Mapping) or not params_t:
@@ -150,13 +182,19 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
         runs=posint("runs", 100),
         seed=seed,
         chunk_size=posint("chunk_size", 50),
-        t_settle=float(data.get("t_settle", 4.0)),
-        t_late=float(data.get("t_late", 7.0)),
-        success_error=float(data.get("success_error", 0.05)),
+        t_settle=time_in_run("t_settle", 4.0),
+        t_late=time_in_run("t_late", 7.0),
+        success_error=float(success_error),
         text=text,
     )
     for p in parameters:  # fail early on a target the scenario does not have
         apply_parameters(scenario, {p.target: _base_value(scenario, p.target)})
+    grid = math.prod(len(p.values) for p in parameters if p.distribution == "grid")
+    if sweep.runs * grid * len(sweep.schemes) > MAX_RUNS:
+        raise _err(
+            f"runs = {sweep.runs} x {grid} grid points x {len(sweep.schemes)} schemes = "
+            f"{sweep.runs * grid * len(sweep.schemes)} runs is more than {MAX_RUNS}"
+        )
     return sweep
 
 
@@ -340,16 +378,106 @@ def columns(table: Mapping[str, np.ndarray]) -> tuple[list[str], list[np.ndarray
     return names, cols
 
 
-def write_table_atomic(table: Mapping[str, np.ndarray], path: Path) -> None:
+TRAILER = "# end rows="
+
+
+def table_text(table: Mapping[str, np.ndarray], trailer: bool = True) -> str:
+    """CSV text; with ``trailer`` a last line ``# end rows=N fnv1a64=H`` proves the chunk whole
+    (N data rows, H the FNV-1a 64 of every byte before the trailer)."""
+    from .flight_config import fnv1a64
+
     names, cols = columns(table)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with tmp.open("w") as f:
-        f.write(",".join(names) + "\n")
-        for row in zip(*cols):
-            f.write(",".join(_cell(x) for x in row) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    lines = [",".join(names)] + [",".join(_cell(x) for x in row) for row in zip(*cols)]
+    text = "\n".join(lines) + "\n"
+    if trailer:
+        text += f"{TRAILER}{len(lines) - 1} fnv1a64={fnv1a64(text.encode()):016x}\n"
+    return text
+
+
+def write_table_atomic(table: Mapping[str, np.ndarray], path: Path, trailer: bool = False) -> None:
+    write_text_atomic(path, table_text(table, trailer))
+
+
+def chunk_problem(path: Path, start: int, stop: int, n_schemes: int) -> str:
+    """Empty when the chunk file holds exactly rows [start, stop) and its trailer matches; else
+    what is wrong (for the resume message)."""
+    from .flight_config import fnv1a64
+
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"unreadable ({exc})"
+    body, _, last = text.rstrip("\n").rpartition("\n")
+    if not last.startswith(TRAILER):
+        return "no end line (torn or cut)"
+    body += "\n"
+    m = re.fullmatch(r"# end rows=(\d+) fnv1a64=([0-9a-f]{16})", last)
+    if not m or f"{fnv1a64(body.encode()):016x}" != m.group(2):
+        return "checksum mismatch"
+    if int(m.group(1)) != stop - start or body.count("\n") - 1 != stop - start:
+        return f"{body.count(chr(10)) - 1} rows, expected {stop - start}"
+    try:
+        table = read_table(path)
+    except (ValueError, IndexError, StopIteration) as exc:
+        return f"unreadable table ({exc})"
+    expected = np.array([r // n_schemes for r in range(start, stop)], dtype=np.int64)
+    if not np.array_equal(table.get("run", np.array([])), expected):
+        return "run ids differ from the chunk's rows"
+    return ""
+
+
+def fingerprint(sweep: Sweep) -> dict[str, str]:
+    """What identifies a sweep's results: the resolved sweep (every field but the file text),
+    the resolved scenario and the package version. Each part is kept, to name what differs."""
+    from . import __version__
+
+    fields = {f.name: getattr(sweep, f.name) for f in dataclasses.fields(sweep) if f.name not in ("text", "scenario")}
+    out = {k: repr(v) for k, v in fields.items()}
+    out["scenario"] = repr(sweep.scenario)
+    out["flexspace"] = __version__
+    return out
+
+
+class SweepLock:
+    """An exclusive lock on an output folder (``DIR/.lock`` with the owner's pid), so two sweeps
+    never write into one folder; a lock whose process is gone is taken over."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / ".lock"
+
+    def __enter__(self) -> SweepLock:
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    pid = int(self.path.read_text().strip() or "0")
+                except (OSError, ValueError):
+                    pid = 0
+                if pid and _alive(pid):
+                    raise _err(
+                        f"{self.path.parent}: another sweep (pid {pid}) is writing into this folder; "
+                        f"wait for it or use another --out (lock {self.path})"
+                    ) from None
+                self.path.unlink(missing_ok=True)  # stale: its process is gone
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(str(os.getpid()))
+            return self
+        raise _err(f"{self.path}: cannot take the sweep lock")
+
+    def __exit__(self, *exc: object) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _cell(x) -> str:
@@ -368,7 +496,7 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
     with path.open() as f:
         reader = csv.reader(f)
         header = next(reader)
-        rows = list(reader)
+        rows = [r for r in reader if r and not r[0].startswith("#")]
     out: dict[str, np.ndarray] = {}
     for i, name in enumerate(header):
         col = [r[i] for r in rows]
@@ -409,23 +537,74 @@ def execute(
 ) -> dict[str, np.ndarray]:
     """Runs every chunk not yet on disk, writes it atomically, returns the whole table.
 
-    `stop_after` (chunks) simulates an interruption, for tests of --resume."""
+    One folder belongs to one sweep: a lock refuses a second sweep writing into it, and
+    ``resume`` refuses a sweep whose fingerprint (resolved sweep, scenario, package version)
+    differs from the one the folder was started with, naming what differs. A chunk on disk is
+    kept only if it proves itself whole (its trailer's row count and checksum, its run ids);
+    a damaged chunk is named on stderr and run again. results.csv is written from whole chunks
+    only. `stop_after` (chunks) simulates an interruption, for tests of --resume."""
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with SweepLock(out):
+        return _execute(sweep, out, executor, scheduler, resume, threads, progress, stop_after)
+
+
+def _execute(
+    sweep: Sweep,
+    out: Path,
+    executor: str,
+    scheduler: str | None,
+    resume: bool,
+    threads: int,
+    progress: Callable[[int, int], None] | None,
+    stop_after: int | None,
+) -> dict[str, np.ndarray]:
+    import sys
+
     chunks_dir = out / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
     names, values = draw(sweep)
     bounds = chunk_bounds(sweep, values.shape[0])
-    for torn in chunks_dir.glob("chunk_*.csv.tmp*"):  # left by a process killed mid-write
+    fp = fingerprint(sweep)
+    fp_path = out / "fingerprint.json"
+    if resume and fp_path.exists():
+        try:
+            old = json.loads(fp_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise _err(f"{fp_path}: unreadable ({exc}); cannot tell which sweep this folder holds") from None
+        differ = sorted(k for k in set(fp) | set(old) if fp.get(k) != old.get(k))
+        if differ:
+            raise _err(
+                f"{out}: --resume refused: this folder was started by another sweep (differs in: "
+                f"{', '.join(differ)}); rerun without --resume to start over, or use another --out"
+            )
+    elif resume and any(chunks_dir.glob("chunk_*.csv")):
+        raise _err(f"{out}: --resume refused: the folder has chunks but no fingerprint.json (not this version's sweep)")
+    for torn in chunks_dir.glob(".chunk_*.csv.tmp*"):  # left by a process killed mid-write
         torn.unlink()
     if not resume:
-        for old in chunks_dir.glob("chunk_*.csv"):
-            old.unlink()
-    (out / "sweep.toml").write_text(sweep.text)
+        for old_chunk in chunks_dir.glob("chunk_*.csv"):
+            old_chunk.unlink()
+        (out / "results.csv").unlink(missing_ok=True)
+    write_text_atomic(fp_path, json.dumps(fp, indent=2) + "\n")
+    write_text_atomic(out / "sweep.toml", sweep.text)
     from . import __version__
 
-    (out / "version.json").write_text(
-        json.dumps({"flexspace": __version__, "seed": sweep.seed, "rows": len(bounds)}, indent=2)
+    write_text_atomic(
+        out / "version.json",
+        json.dumps({"flexspace": __version__, "seed": sweep.seed, "rows": len(bounds)}, indent=2),
     )
+    n_schemes = len(sweep.schemes)
+    for i, (a, b) in enumerate(bounds):
+        path = chunks_dir / f"chunk_{i:05d}.csv"
+        if path.exists():
+            problem = chunk_problem(path, a, b, n_schemes)
+            if problem:
+                sys.stderr.write(f"flexspace sweep: {path} is damaged ({problem}): running it again\n")
+                path.unlink()
+    for extra in chunks_dir.glob("chunk_*.csv"):  # chunks beyond this sweep's table
+        if int(extra.stem.split("_")[1]) >= len(bounds):
+            extra.unlink()
     todo = [(i, a, b) for i, (a, b) in enumerate(bounds) if not (chunks_dir / f"chunk_{i:05d}.csv").exists()]
     done = len(bounds) - len(todo)
     if stop_after is not None:
@@ -435,7 +614,7 @@ def execute(
 
     def finish(i: int, table: Mapping[str, np.ndarray]) -> None:
         nonlocal done
-        write_table_atomic(table, chunks_dir / f"chunk_{i:05d}.csv")
+        write_table_atomic(table, chunks_dir / f"chunk_{i:05d}.csv", trailer=True)
         done += 1
         if progress:
             progress(done, len(bounds))
@@ -464,9 +643,14 @@ def execute(
                 cluster.close()
     else:
         raise _err(f"executor = {executor!r} is unknown: use 'local' or 'dask'")
-    files = sorted(chunks_dir.glob("chunk_*.csv"))
-    table = concat([read_table(f) for f in files])
-    if table and len(files) == len(bounds):
+    whole = [
+        chunks_dir / f"chunk_{i:05d}.csv"
+        for i, (a, b) in enumerate(bounds)
+        if (chunks_dir / f"chunk_{i:05d}.csv").exists()
+        and not chunk_problem(chunks_dir / f"chunk_{i:05d}.csv", a, b, n_schemes)
+    ]
+    table = concat([read_table(f) for f in whole])
+    if table and len(whole) == len(bounds):
         write_table_atomic(table, out / "results.csv")
     return table
 
@@ -489,7 +673,22 @@ def summarize(table: Mapping[str, np.ndarray], sweep: Sweep) -> str:
     return "\n".join(lines)
 
 
+UNITS = {
+    "tracking_error_after": "rad",
+    "deflection_late": "m",
+    "peak_torque": "N m",
+    "energy_used": "J",
+}
+
+
+def _unit(key: str) -> str:
+    return UNITS.get(key.rstrip("0123456789"), "")
+
+
 def summary_plots(table: Mapping[str, np.ndarray], sweep: Sweep, out: Path) -> list[Path]:
+    """Histograms (bins shared by every scheme, log10 axis with units) and one scatter per
+    parameter. Runs that did not complete (diverged, invalid) are never dropped silently: the
+    legend counts them and the scatter marks them with an x at the top of the axis."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -498,35 +697,82 @@ def summary_plots(table: Mapping[str, np.ndarray], sweep: Sweep, out: Path) -> l
     out = Path(out)
     paths = []
     metrics = [f"tracking_error_after{i}" for i in range(3)] + ["deflection_late0", "peak_torque0", "energy_used"]
-    fig, axes = plt.subplots(2, 3, figsize=(10, 6))
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6.5))
     for ax, key in zip(axes.flat, metrics):
+        shown = {}
         for scheme in sweep.schemes:
             v = table[key][(table["scheme"] == scheme) & ~table["diverged"]]
-            v = v[np.isfinite(v) & (v > 0)]
-            if v.size:
-                ax.hist(np.log10(v), bins=30, alpha=0.5, label=scheme)
-        ax.set_title(f"log10 {key}", fontsize=9)
-    axes.flat[0].legend(fontsize=7)
+            shown[scheme] = np.log10(v[np.isfinite(v) & (v > 0)])
+        everything = np.concatenate(list(shown.values()))
+        bins = np.histogram_bin_edges(everything, bins=30) if everything.size else 30
+        for scheme, v in shown.items():
+            m = table["scheme"] == scheme
+            left_out = int(m.sum()) - v.size
+            label = scheme + (f" ({left_out} not shown: diverged, invalid or 0)" if left_out else "")
+            ax.hist(v, bins=bins, alpha=0.5, label=label)
+        ax.set_xlabel(f"log10 {key} [{_unit(key)}]", fontsize=8)
+        ax.set_ylabel("runs", fontsize=8)
+        ax.legend(fontsize=6)
     fig.tight_layout()
     paths.append(out / "histograms.png")
     fig.savefig(paths[-1], dpi=80)
     plt.close(fig)
+    late = np.nanmax(np.column_stack([table[f"tracking_error_after{i}"] for i in range(3)]), axis=1)
+    finite = late[np.isfinite(late) & (late > 0)]
+    top = float(finite.max()) * 3.0 if finite.size else 1.0
     for p in sweep.parameters:
-        fig, ax = plt.subplots(figsize=(6, 4))
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        x = table[f"param_{p.name}"]
         for scheme in sweep.schemes:
-            m = table["scheme"] == scheme
+            m = (table["scheme"] == scheme) & ~table["diverged"]
+            ax.semilogy(x[m], late[m], ".", label=scheme, ms=3)
+        bad = table["diverged"]
+        if bad.any():
             ax.semilogy(
-                table[f"param_{p.name}"][m],
-                np.nanmax(np.column_stack([table[f"tracking_error_after{i}"][m] for i in range(3)]), axis=1),
-                ".",
-                label=scheme,
-                ms=3,
+                x[bad],
+                np.full(int(bad.sum()), top),
+                "x",
+                color="red",
+                ms=5,
+                label=f"did not complete ({int(bad.sum())}), drawn at the top",
             )
-        ax.set_xlabel(f"{p.name} ({p.target})")
-        ax.set_ylabel("late max abs e [rad]")
+        ax.axhline(
+            sweep.success_error, color="grey", lw=0.8, ls="--", label=f"success limit {sweep.success_error:g} rad"
+        )
+        unit = _target_unit(p.target)
+        ax.set_xlabel(f"{p.name} ({p.target}){f' [{unit}]' if unit else ''}")
+        ax.set_ylabel("late max abs e, any joint [rad]")
         ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(out / f"scatter_{p.name}.png")
         fig.savefig(paths[-1], dpi=80)
         plt.close(fig)
     return paths
+
+
+_TARGET_UNITS = {
+    "m0": "kg",
+    "m1": "kg",
+    "l0": "m",
+    "l1": "m",
+    "l2": "m",
+    "a1": "m",
+    "J0": "kg m^2",
+    "J1": "kg m^2",
+    "rho": "kg/m",
+    "EI": "N m^2",
+    "theta": "rad",
+    "theta_rate": "rad/s",
+    "eta": "m",
+    "eta_rate": "m/s",
+    "kp": "1/s^2",
+    "kv": "1/s",
+    "dt": "s",
+    "duration": "s",
+    "control_period": "s",
+    "max_abs_torque": "N m",
+}
+
+
+def _target_unit(target: str) -> str:
+    return _TARGET_UNITS.get(_split(target)[1], "")

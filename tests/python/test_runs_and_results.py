@@ -91,17 +91,21 @@ def test_out_folder_of_foreign_files_or_a_file_is_refused_in_one_line(tmp_path, 
     assert err.count("\n") == 1 and str(a_file) in err and "Traceback" not in err
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_parent_gives_one_line_naming_the_path(tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
+def test_unwritable_place_gives_one_line_naming_the_path(tmp_path, capsys):
+    if os.geteuid() == 0:  # root writes into read-only folders; /proc refuses everyone
+        target = Path("/proc/flexspace-out")
+    else:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        target = ro / "out"
     try:
-        assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(ro / "out")]) == 2
+        assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(target)]) == 2
     finally:
-        ro.chmod(0o700)
+        if os.geteuid() != 0:
+            (tmp_path / "ro").chmod(0o700)
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and str(ro) in err
+    assert err.count("\n") == 1 and str(target.parent) in err and "Traceback" not in err
 
 
 def test_save_is_atomic(tmp_path, monkeypatch):

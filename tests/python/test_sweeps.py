@@ -163,3 +163,126 @@ def test_bad_sweep_files_name_the_key(tmp_path, old, new, needle):
 def test_bad_parameters_name_the_problem(table, needle):
     with pytest.raises(ConfigError, match=needle):
         sw.sweep_from_mapping({"scenario": {}, "parameters": {"p": table}})
+
+
+# --------------------------------------------------------------------------------------------
+# One output folder belongs to one sweep
+
+
+def test_resume_with_another_sweep_is_refused_naming_what_differs(tmp_path):
+    out = tmp_path / "o"
+    sw.execute(_sweep(tmp_path, runs=2, chunk=1, duration=0.4), out, threads=1, stop_after=1)
+    with pytest.raises(ConfigError, match=r"--resume refused: .*differs in: runs"):
+        sw.execute(_sweep(tmp_path, runs=3, chunk=1, duration=0.4), out, threads=1, resume=True)
+    other_seed = tmp_path / "seed.toml"
+    other_seed.write_text(SWEEP.format(runs=2, chunk=1, duration=0.4).replace("seed = 11", "seed = 12"))
+    with pytest.raises(ConfigError, match=r"differs in: seed"):
+        sw.execute(sw.load_sweep(other_seed), out, threads=1, resume=True)
+    with pytest.raises(ConfigError, match=r"differs in: scenario"):
+        sw.execute(_sweep(tmp_path, runs=2, chunk=1, duration=0.5), out, threads=1, resume=True)
+    # The same sweep resumes, and the folder's sweep.toml was not overwritten by the refused ones.
+    sw.execute(_sweep(tmp_path, runs=2, chunk=1, duration=0.4), out, threads=1, resume=True)
+    assert "runs = 2" in (out / "sweep.toml").read_text()
+
+
+def test_a_second_sweep_into_a_locked_folder_is_refused(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / ".lock").write_text(str(os.getpid()))  # a live process holds it
+    with pytest.raises(ConfigError, match=r"another sweep \(pid \d+\) is writing into this folder"):
+        sw.execute(_sweep(tmp_path, runs=1, chunk=1, duration=0.4), out, threads=1)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (out / ".lock").write_text(str(dead.pid))  # its process is gone: a stale lock is taken over
+    sw.execute(_sweep(tmp_path, runs=1, chunk=1, duration=0.4), out, threads=1)
+    assert not (out / ".lock").exists()
+
+
+def _damage(kind: str, text: str) -> str:
+    lines = text.splitlines(keepends=True)
+    return {
+        "row_cut": "".join(lines[:-2] + lines[-1:]),  # a whole row gone, trailer kept
+        "row_duplicated": "".join(lines[:2] + lines[1:]),
+        "empty": "",
+        "header_only": lines[0],
+        "torn": text[: len(text) // 2],
+        "no_trailer": "".join(lines[:-1]),
+        "value_changed": text.replace(",0.", ",1.", 1),
+    }[kind]
+
+
+@pytest.mark.parametrize(
+    "kind", ["row_cut", "row_duplicated", "empty", "header_only", "torn", "no_trailer", "value_changed"]
+)
+def test_damaged_chunks_are_named_and_rerun(tmp_path, capsys, kind):
+    s = _sweep(tmp_path, runs=4, chunk=2, duration=0.4)
+    full = sw.execute(s, tmp_path / "full", threads=1)
+    out = tmp_path / "o"
+    sw.execute(s, out, threads=1)
+    chunk = out / "chunks" / "chunk_00001.csv"
+    chunk.write_text(_damage(kind, chunk.read_text()))
+    (out / "results.csv").unlink()
+    resumed = sw.execute(s, out, threads=1, resume=True)
+    assert f"{chunk} is damaged" in capsys.readouterr().err
+    _same(full, resumed)
+    assert (out / "results.csv").read_text() == (tmp_path / "full" / "results.csv").read_text()
+
+
+def test_results_csv_is_written_from_whole_chunks_only(tmp_path):
+    s = _sweep(tmp_path, runs=4, chunk=2, duration=0.4)
+    out = tmp_path / "o"
+    sw.execute(s, out, threads=1, stop_after=1)
+    assert not (out / "results.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "needle"),
+    [
+        ("[parameters.payload]", '[parameters."pay,load"]', r"parameter name 'pay,load' is invalid"),
+        ("[parameters.payload]", '[parameters."pay\\nload"]', r"parameter name .* is invalid"),
+        ("relative = true", 'relative = "false"', r"relative = 'false' must be true or false"),
+        ("t_settle = 0.2", 't_settle = "abc"', r"t_settle = 'abc' must be a finite number"),
+        ("t_settle = 0.2", "t_settle = nan", r"t_settle = nan must be a finite number"),
+        ("t_settle = 0.2", "t_settle = 5.0", r"t_settle = 5.0 s must lie in \[0, duration"),
+        ("runs = 2", "runs = 1e9", r"runs = 1000000000.0 must be a positive integer"),
+        ("runs = 2", "runs = 1000000000", r"runs = 1000000000 is too large"),
+        ("low = 36.0\nhigh = 44.0", 'distribution = "grid"\nvalues = [[1.0, 2.0]]', r"values\[0\] = \[1.0, 2.0\]"),
+        ("seed = 11", "seed = 11\nsuccess_error = -1", "success_error"),
+    ],
+)
+def test_sweep_files_are_validated_up_front(tmp_path, old, new, needle):
+    text = SWEEP.format(runs=2, chunk=1, duration=0.4)
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new).replace('distribution = "loguniform"\ndistribution', "distribution"))
+    with pytest.raises(ConfigError, match=needle):
+        sw.load_sweep(path)
+
+
+def test_figures_show_runs_that_did_not_complete_and_share_bins(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.axes import Axes
+
+    s = _sweep(tmp_path, runs=3, chunk=3, duration=0.4)
+    table = sw.execute(s, tmp_path / "o", threads=1)
+    table["diverged"][0] = True  # as if run 0 (computed torque) had diverged
+    table["status"][0] = "diverged: test"
+    hists, lines, labels = [], [], []
+    real_hist, real_semilogy, real_xlabel = Axes.hist, Axes.semilogy, Axes.set_xlabel
+    monkeypatch.setattr(Axes, "hist", lambda ax, x, **kw: hists.append(kw) or real_hist(ax, x, **kw))
+    monkeypatch.setattr(Axes, "semilogy", lambda ax, *a, **kw: lines.append((a, kw)) or real_semilogy(ax, *a, **kw))
+    monkeypatch.setattr(Axes, "set_xlabel", lambda ax, t, **kw: labels.append(t) or real_xlabel(ax, t, **kw))
+    paths = sw.summary_plots(table, s, tmp_path / "o")
+    assert all(p.exists() for p in paths)
+    # Each histogram panel: one call per scheme, the same bin edges for both.
+    per_panel = [hists[i : i + 2] for i in range(0, len(hists), 2)]
+    assert len(per_panel) == 6
+    for a, b in per_panel:
+        np.testing.assert_array_equal(a["bins"], b["bins"])
+    assert any("1 not shown" in h["label"] for h in hists)
+    # The scatter marks the run that did not complete.
+    assert any(kw.get("label", "").startswith("did not complete (1)") for _, kw in lines)
+    assert "log10 tracking_error_after0 [rad]" in labels and "log10 peak_torque0 [N m]" in labels
+    assert "payload (plant.m1) [kg]" in labels
