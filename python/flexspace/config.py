@@ -409,8 +409,17 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     if isinstance(rec, bool) or not isinstance(rec, int) or rec < 1:
         raise ConfigError(f"[simulation].record_every = {rec!r} must be a positive integer")
     sat = t.get("torque_saturation", math.inf)
+    duration = _number(w, "duration", t.get("duration", d.duration), positive=True)
+    for key, value in (("dt", dt), ("control_period", period)):
+        if value > duration:
+            raise ConfigError(f"[simulation].{key} = {value:g} s is longer than duration = {duration:g} s")
+    if rec * dt > duration / 10:  # the metrics and figures need a signal, not a few points
+        raise ConfigError(
+            f"[simulation].record_every = {rec} records every {rec * dt:g} s of a {duration:g} s run: at most "
+            f"{max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
+        )
     return SimulationSettings(
-        duration=_number(w, "duration", t.get("duration", d.duration), positive=True),
+        duration=duration,
         dt=dt,
         integrator=_choice(w, "integrator", t.get("integrator", "rk4"), ("rk4", "semi_implicit_euler")),
         mode=_choice(w, "mode", t.get("mode", "continuous"), ("continuous", "sampled")),
@@ -460,14 +469,26 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
 
 
 def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:
-    """(text, parsed document) of a TOML file; ConfigError naming the file otherwise."""
+    """(text, parsed document) of a TOML file; ConfigError naming the file otherwise (missing,
+    unreadable, not UTF-8, not TOML, nested too deeply)."""
     try:
-        text = path.read_text()
-        return text, tomllib.loads(text)
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{what} file not found: {path}") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not a UTF-8 text file (byte 0x{raw[exc.start]:02x} at offset {exc.start}): a {what} file is TOML"
+        ) from None
+    try:
+        return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    except RecursionError:
+        raise ConfigError(f"{path}: not a {what} file: arrays or tables nested too deeply") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -475,6 +496,16 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     _, data = read_toml(path, "scenario")
     try:
-        return scenario_from_mapping(data)
+        scenario = scenario_from_mapping(data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from exc
+    except RecursionError:
+        raise ConfigError(f"{path}: values nested too deeply") from None
+    missing = [what for key, what in (("name", "name = ..."), ("plant", "a [plant] table")) if key not in data]
+    if missing:
+        raise ConfigError(
+            f"{path}: {'is empty (or only comments)' if not data else 'lacks ' + ' and '.join(missing)}: a scenario "
+            "file must at least name itself (name = ...) and its plant ([plant]); every other section may be left "
+            "to its defaults"
+        )
+    return scenario

@@ -56,10 +56,20 @@ def lyapunov_matrix(kp, kv, Q) -> np.ndarray:
     """P solving P A + A^T P = -Q (paper Eq. 21), checked symmetric positive definite."""
     A = tracking_error_matrix(kp, kv)
     Q = _spd("Q", Q, 6)
-    P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)
+    if np.max(np.linalg.eigvals(A).real) >= 0:
+        raise ValueError("kp, kv do not make A = [[0, I], [-kp, -kv]] Hurwitz: every gain must be positive")
+    # Solve in the scaled state (sqrt(kp) e, e'), where A is balanced (entries ~ sqrt(kp) and kv
+    # instead of 1 and kp): with kp = 1e12 the unscaled solve loses every digit of P.
+    s = np.concatenate([np.sqrt(np.diag(A[3:, :3]) * -1.0), np.ones(3)])
+    A_s = A * s[:, None] / s[None, :]
+    Q_s = Q / s[:, None] / s[None, :]
+    P = scipy.linalg.solve_continuous_lyapunov(A_s.T, -Q_s) * s[:, None] * s[None, :]
     P = 0.5 * (P + P.T)
-    if np.linalg.eigvalsh(P)[0] <= 0:
-        raise ValueError("Lyapunov solution P is not positive definite (kp, kv do not make A Hurwitz)")
+    if np.linalg.eigvalsh(P)[0] <= 0 or not np.all(np.isfinite(P)):
+        raise ValueError(
+            "the Lyapunov solution P is not positive definite to double precision (A is Hurwitz, but "
+            f"kp = {np.diag(-A[3:, :3]).tolist()}, kv = {np.diag(-A[3:, 3:]).tolist()} are too far apart in scale)"
+        )
     return P
 
 

@@ -138,10 +138,37 @@ def compute_metrics(
     }
 
 
+# Recorded signals of one run: refuse before allocating more than this.
+MAX_RECORDING_BYTES = 4 << 30
+
+
+def recording_bytes(scenario: Scenario) -> int:
+    """Memory the recorded signals of ``scenario`` take (float64): t, q, qd, tau, th_d, th_h,
+    e, f_hat, F, weight_norm per recorded sample."""
+    sim = scenario.simulation
+    samples = int(sim.duration / (sim.dt * sim.record_every)) + 2
+    per_sample = 1 + 2 * (3 + scenario.plant.n_modes) + 6 * 3 + 1
+    return samples * per_sample * 8
+
+
+def check_recording_size(scenario: Scenario) -> None:
+    """ValueError (with the record_every that fits) when the run would record too much."""
+    need = recording_bytes(scenario)
+    if need > MAX_RECORDING_BYTES:
+        sim = scenario.simulation
+        fit = sim.record_every * -(-need // MAX_RECORDING_BYTES)
+        raise ValueError(
+            f"[simulation] duration = {sim.duration:g} s at dt = {sim.dt:g} s, record_every = {sim.record_every} "
+            f"would record {need / 2**30:.1f} GiB (limit {MAX_RECORDING_BYTES / 2**30:.0f} GiB): set "
+            f"record_every >= {fit}, or shorten the run"
+        )
+
+
 def run(scenario: Scenario, scheme: str | None = None) -> Result:
     """Design and run one scenario (optionally with another scheme) in the C++ closed loop."""
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
+    check_recording_size(scenario)
     spec = controller_spec(scenario)
     loop = _core.ClosedLoop(scenario.plant.to_cpp(), core_controller_config(spec), core_simulation_config(scenario))
     q0, qd0 = initial_state(scenario)

@@ -9,6 +9,7 @@ from flexspace.simulation import load_result
 
 SHORT = """
 name = "short"
+[plant]  # the paper's arm (an empty table states it explicitly)
 [controller]
 scheme = "{scheme}"
 [rbf]

@@ -5,6 +5,7 @@ refused instead of cast or returned as garbage, and clear `flexspace animate` er
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -213,3 +214,72 @@ def test_animate_refuses_files_that_are_not_results(tmp_path, capsys):
     np.savez(tmp_path / "noq.npz", t=np.zeros(2))
     assert cli.main(["animate", str(tmp_path / "noq.npz")]) == 2
     assert "has no q signal" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------
+# Scenario files
+
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("", "is empty (or only comments)"),
+        ("# only a comment\n\n", "is empty (or only comments)"),
+        ('name = "x"\n', "lacks a [plant] table"),
+        ("[plant]\nm0 = 40.0\n", "lacks name = ..."),
+    ],
+)
+def test_a_scenario_file_must_name_itself_and_its_plant(tmp_path, text, needle):
+    from flexspace.config import ConfigError, load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=rf"s\.toml: {re.escape(needle)}"):
+        load_scenario(path)
+
+
+def test_deep_nesting_and_non_utf8_name_the_file(tmp_path):
+    from flexspace.config import ConfigError, load_scenario
+
+    deep = tmp_path / "deep.toml"
+    deep.write_text("x = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match=r"deep\.toml: .*nested too deeply"):
+        load_scenario(deep)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b'name = "x"\n\xff\xfe\x00garbage')
+    with pytest.raises(ConfigError, match=r"bin\.toml: not a UTF-8 text file \(byte 0xff at offset 11\)"):
+        load_scenario(binary)
+
+
+@pytest.mark.parametrize(
+    "sim,needle",
+    [
+        ({"duration": 0.01, "dt": 0.02}, "dt = 0.02 s is longer than duration = 0.01 s"),
+        ({"duration": 0.01, "dt": 1e-3, "control_period": 0.02}, "control_period = 0.02 s is longer than duration"),
+        ({"duration": 8.0, "record_every": 1000000000}, "record_every = 1000000000 records every"),
+    ],
+)
+def test_simulation_settings_that_cannot_give_a_signal_are_refused(sim, needle):
+    from flexspace.config import ConfigError, scenario_from_mapping
+
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        scenario_from_mapping({"simulation": sim})
+
+
+def test_huge_durations_are_refused_up_front_suggesting_record_every():
+    from flexspace.config import scenario_from_mapping
+    from flexspace.simulation import run
+
+    with pytest.raises(ValueError, match=r"would record .* GiB .*set record_every >= \d+"):
+        run(scenario_from_mapping({"simulation": {"duration": 900000.0}}))
+
+
+@pytest.mark.parametrize("kp", [1.0, 1e3, 1e6, 1e9, 1e12])
+def test_large_gains_get_a_true_lyapunov_solution(kp):
+    from flexspace.design import lyapunov_matrix, tracking_error_matrix
+
+    P = lyapunov_matrix([kp] * 3, [3.0] * 3, 50.0)
+    A = tracking_error_matrix([kp] * 3, [3.0] * 3)
+    assert np.linalg.eigvalsh(P)[0] > 0
+    residual = P @ A + A.T @ P + 50.0 * np.eye(6)
+    assert np.abs(residual).max() <= 1e-9 * np.abs(P @ A).max()
