@@ -1,5 +1,7 @@
 #include "flexspace/sim/batch.hpp"
 
+#include "flexspace/sim/stop.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -32,6 +34,10 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
         m.status = st;
         break;
       }
+      if ((k + 1) % kStopPollSteps == 0 && stop_requested()) {
+        m.status = Status::kInterrupted;
+        break;
+      }
       const double t = loop.time();
       if (t >= opt.t_settle - 1e-12) {
         if (!settled) m.tracking_error_after.setZero();
@@ -60,7 +66,13 @@ std::vector<BatchMetrics> run_batch(const std::vector<BatchItem>& items, const B
   std::vector<BatchMetrics> results(items.size());
   std::atomic<std::size_t> next{0};
   auto worker = [&]() {
-    for (std::size_t i = next++; i < items.size(); i = next++) results[i] = run_one(items[i], options);
+    for (std::size_t i = next++; i < items.size(); i = next++) {
+      if (stop_requested()) {
+        results[i].status = Status::kInterrupted;  // not started
+        continue;
+      }
+      results[i] = run_one(items[i], options);
+    }
   };
   const int threads = std::max(1, std::min<int>(options.threads, static_cast<int>(items.size())));
   std::vector<std::thread> pool;

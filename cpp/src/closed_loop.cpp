@@ -1,5 +1,7 @@
 #include "flexspace/sim/closed_loop.hpp"
 
+#include "flexspace/sim/stop.hpp"
+
 #include <algorithm>
 #include <climits>
 #include <cmath>
@@ -323,7 +325,13 @@ Status ClosedLoop::step() noexcept {
 }
 
 RunResult ClosedLoop::run() noexcept {
-  while (status_ == Status::kOk && steps_ < total_steps_) step();
+  while (status_ == Status::kOk && steps_ < total_steps_) {
+    step();
+    if (steps_ % kStopPollSteps == 0 && status_ == Status::kOk && steps_ < total_steps_ && stop_requested()) {
+      status_ = Status::kInterrupted;
+      if (steps_ % sim_.record_every != 0) record_row();  // the state reached is kept
+    }
+  }
   RunResult r;
   r.status = status_;
   r.steps_completed = steps_;

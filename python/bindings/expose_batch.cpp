@@ -2,6 +2,7 @@
 #include <pybind11/stl.h>
 
 #include "common.hpp"
+#include "stop_on_sigint.hpp"
 #include "flexspace/sim/batch.hpp"
 
 namespace flexspace::py_bindings {
@@ -33,6 +34,7 @@ void expose_batch(py::module_& m) {
         opt.t_late = t_late;
         std::vector<BatchMetrics> res;
         {
+          const StopOnSigint ctrl_c;  // Ctrl-C: runs not finished get status 'interrupted ...'
           py::gil_scoped_release release;
           res = run_batch(batch, opt);
         }

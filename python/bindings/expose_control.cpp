@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common.hpp"
+#include "stop_on_sigint.hpp"
 #include "flexspace/control/controller.hpp"
 #include "flexspace/sim/closed_loop.hpp"
 
@@ -594,6 +595,7 @@ void expose_control(py::module_& m) {
             const py::ssize_t nd = c.plant().n_dof();
             c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
             {
+              const StopOnSigint ctrl_c;  // Ctrl-C ends the run with status 'interrupted ...'
               py::gil_scoped_release release;
               c.run();
             }

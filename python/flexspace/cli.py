@@ -48,6 +48,13 @@ class Progress:
         self.stream.flush()
 
 
+EXIT_INTERRUPTED = 130  # the shell's code for a run ended by SIGINT
+
+
+def _interrupted(result: Result) -> bool:
+    return result.status.startswith("interrupted")
+
+
 def _run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
     result = run(scenario, scheme)
     result.save(out / f"{scheme}.npz")
@@ -83,13 +90,15 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     print(
         f"{scheme}: status {result.status or 'ok'}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
     )
-    return 0 if result.ok else 3
+    return 0 if result.ok else EXIT_INTERRUPTED if _interrupted(result) else 3
 
 
 def _schemes(scenario: Scenario, out: Path, progress: Progress) -> dict[str, Result]:
     results = {}
     for scheme in PAPER_SCHEMES:
         results[scheme] = _run_and_save(scenario, scheme, out)
+        if _interrupted(results[scheme]):
+            raise KeyboardInterrupt  # saved; the folder is put in place as it is
         progress.step(f"{scenario.name}: {scheme}")
     return results
 
@@ -371,6 +380,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as exc:
         sys.stderr.write(f"flexspace: error: {exc}\n")
         return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("\nflexspace: interrupted; what was computed is saved\n")
+        return EXIT_INTERRUPTED
     except OSError as exc:  # one line naming the path: read-only or full folder, --out a file, ...
         where = f"{exc.filename}: " if exc.filename else ""
         sys.stderr.write(f"flexspace: error: {where}{exc.strerror or exc}\n")

@@ -329,6 +329,8 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         if valid
         else None
     )
+    if valid and any(str(s).startswith("interrupted") for s in batch["status"]):
+        raise KeyboardInterrupt  # a chunk with unfinished runs is never written as a whole one
     n = len(rows)
     out = {
         "run": np.array([r // len(sweep.schemes) for r in rows], dtype=np.int64),

@@ -24,7 +24,7 @@ flexspace_add_gtest(flexspace_test_plant test_plant.cpp)
 flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_ALLOC_COUNTER})
 
 if(FLEXSPACE_HAVE_CONTROLLER)
-  flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp
+  flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp test_stop_request.cpp
     test_controller_contract.cpp)
   target_compile_definitions(flexspace_test_closed_loop PRIVATE
     FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")

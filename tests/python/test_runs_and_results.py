@@ -283,3 +283,39 @@ def test_large_gains_get_a_true_lyapunov_solution(kp):
     assert np.linalg.eigvalsh(P)[0] > 0
     residual = P @ A + A.T @ P + 50.0 * np.eye(6)
     assert np.abs(residual).max() <= 1e-9 * np.abs(P @ A).max()
+
+
+# --------------------------------------------------------------------------------------------
+# Ctrl-C
+
+
+def test_ctrl_c_stops_the_cpp_loop_keeps_the_rows_and_exits_non_zero(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    text = PAPER.read_text().replace("duration = 8.0", "duration = 20000.0\nrecord_every = 1000")
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flexspace.cli", "run", str(scenario), "--out", str(out), "--scheme", "computed_torque"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # The staging folder appears just before the run starts; then the C++ loop holds the process.
+    while not list(tmp_path.glob(".out.new-*")) and proc.poll() is None and time.monotonic() - t0 < 60:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == cli.EXIT_INTERRUPTED, (stdout, stderr)
+    from flexspace.simulation import load_result
+
+    signals, meta = load_result(out / "computed_torque.npz")
+    assert meta["status"].startswith("interrupted")
+    assert 0 < meta["t_stop"] < 20000.0 and signals["t"][-1] == pytest.approx(meta["t_stop"])
+    assert (out / "report.md").exists() and "interrupted" in (out / "report.md").read_text()

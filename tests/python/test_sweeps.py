@@ -286,3 +286,24 @@ def test_figures_show_runs_that_did_not_complete_and_share_bins(tmp_path, monkey
     assert any(kw.get("label", "").startswith("did not complete (1)") for _, kw in lines)
     assert "log10 tracking_error_after0 [rad]" in labels and "log10 peak_torque0 [N m]" in labels
     assert "payload (plant.m1) [kg]" in labels
+
+
+def test_ctrl_c_during_a_sweep_writes_no_partial_chunk(tmp_path):
+    import threading
+
+    s = _sweep(tmp_path, runs=4, chunk=2, duration=200.0)
+    out = tmp_path / "o"
+    timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sw.execute(s, out, threads=2)
+    finally:
+        timer.cancel()
+    bounds = sw.chunk_bounds(s, 4)
+    for chunk in (out / "chunks").glob("chunk_*.csv"):  # a chunk on disk is a whole one
+        a, b = bounds[int(chunk.stem.split("_")[1])]
+        assert sw.chunk_problem(chunk, a, b, 2) == ""
+        assert "interrupted" not in chunk.read_text()
+    assert not (out / ".lock").exists()
+    assert not (out / "results.csv").exists()

@@ -35,6 +35,7 @@ enum class Status : int {
   kNonFiniteState = 3,     // the integrated state became NaN or inf
   kDiverged = 4,           // a configured limit (energy, state norm, torque) was exceeded
   kBadSize = 5,            // an input's length does not match the model
+  kInterrupted = 6,        // a stop request (Ctrl-C) ended the run; what was computed is kept
 };
 
 const char* to_string(Status status) noexcept;

@@ -113,7 +113,9 @@ class ClosedLoop {
   Status status() const noexcept { return status_; }  //!< kOk until a failure
   int steps() const noexcept { return steps_; }
   int steps_per_control() const noexcept { return steps_per_control_; }
-  //! Steps until duration (or failure). Everything up to a failure stays in record().
+  //! Steps until duration (or failure). Everything up to a failure stays in record(). A stop
+  //! request (flexspace/sim/stop.hpp, e.g. Ctrl-C) is polled every kStopPollSteps steps and ends
+  //! the run with Status::kInterrupted, the state reached recorded as the last row.
   RunResult run() noexcept;
 
   double time() const noexcept { return t_; }
