@@ -24,8 +24,8 @@ flexspace_add_gtest(flexspace_test_plant test_plant.cpp)
 flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_ALLOC_COUNTER})
 
 if(FLEXSPACE_HAVE_CONTROLLER)
-  flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp test_stop_request.cpp
-    test_controller_contract.cpp)
+  flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp
+    test_controller_contract.cpp test_observer_lqr.cpp test_stop_request.cpp)
   target_compile_definitions(flexspace_test_closed_loop PRIVATE
     FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   # Loads a controller configuration file and prints a summary (used by the Python
@@ -34,14 +34,16 @@ if(FLEXSPACE_HAVE_CONTROLLER)
   target_link_libraries(flexspace_config_check PRIVATE flexspace::core)
   add_test(NAME config_check.example_file
     COMMAND flexspace_config_check ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg)
-  set_tests_properties(config_check.example_file PROPERTIES LABELS cpp)
+  add_test(NAME config_check.flight_file
+    COMMAND flexspace_config_check ${PROJECT_SOURCE_DIR}/examples/flight_n2.cfg)
+  set_tests_properties(config_check.example_file config_check.flight_file PROPERTIES LABELS cpp)
   # Mutation fuzzer of the controller-file reader (tests/cpp/fuzz_config_io.cpp). ctest runs it
   # for 5 s; .ci/run runs the sanitizer build's copy for 60 s.
   add_executable(flexspace_fuzz_config_io fuzz_config_io.cpp)
   target_link_libraries(flexspace_fuzz_config_io PRIVATE flexspace::core)
   target_include_directories(flexspace_fuzz_config_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   add_test(NAME fuzz.config_io_short COMMAND flexspace_fuzz_config_io --seconds 5
-    ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg)
+    ${PROJECT_SOURCE_DIR}/examples/hybrid_rbf_n2.cfg ${PROJECT_SOURCE_DIR}/examples/flight_n2.cfg)
   set_tests_properties(fuzz.config_io_short PROPERTIES LABELS cpp TIMEOUT 120)
 else()
   message(STATUS "flexspace tests: controller sources missing, closed-loop tests not built")

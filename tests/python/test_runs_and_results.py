@@ -40,11 +40,13 @@ def test_metrics_work_for_any_run_length(n, dt):
     s = _signals(n, dt)
     m = compute_metrics(s)
     t = s["t"]
+    # Vibration counts only samples whose whole 0.1 s averaging window lies inside the run.
+    inside = (t >= t[0] + 0.05) & (t <= t[-1] - 0.05) if n else t >= 0
     for key, mask, width in (
         ("tracking_error_after", t >= 4.0, 3),
         ("deflection_late", t >= 7.0, 2),
-        ("vibration_late", t >= 7.0, 2),
-        ("vibration_early", t <= 1.0, 2),
+        ("vibration_late", (t >= 7.0) & inside, 2),
+        ("vibration_early", (t <= 1.0) & inside, 2),
         ("peak_torque", t >= 0.0, 3),
         ("tracking_error_rms_after", t >= 4.0, 3),
     ):
