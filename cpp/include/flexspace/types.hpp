@@ -36,6 +36,7 @@ enum class Status : int {
   kDiverged = 4,           // a configured limit (energy, state norm, torque) was exceeded
   kBadSize = 5,            // an input's length does not match the model
   kBadPeriod = 6,          // step() called with a period the controller was not designed for
+  kInterrupted = 7,        // a stop request (Ctrl-C) ended the run; what was computed is kept
 };
 
 const char* to_string(Status status) noexcept;
