@@ -125,7 +125,7 @@ void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& 
 
 namespace {
 
-// Block elimination with the flexible coordinates first. D_ff is constant (model-spec section 1:
+// Block elimination with the flexible coordinates first. D_ff is constant (docs/conventions.md, C3:
 // it is the modal block of the effective Gram), so its Cholesky factor L_f is the Model's; per call
 // only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed and factored.
 // Fills data.flexible_solve (Y), data.reduced_mass (D_req) and data.reduced_factor.

@@ -204,7 +204,7 @@ void expose_control(py::module_& m) {
                                 "Desired joint-space trajectory th_d(t) = (th0d, th1d, th2d) with derivatives.")
       .def(py::init<>(), "The paper's trajectory (same as DesiredTrajectory.paper()).")
       .def_static("paper", &DesiredTrajectory::paper,
-                  "th0d = 0, th1d = cos(pi t/3) + pi/3, th2d = sin(pi t/3) - pi/3 (model-spec section 3).")
+                  "th0d = 0, th1d = cos(pi t/3) + pi/3, th2d = sin(pi t/3) - pi/3.")
       .def_static(
           "sinusoid",
           [](const Array& offset, const Array& amplitude, const Array& angular_frequency, const Array& phase) {

@@ -1,5 +1,5 @@
 """Control design in SciPy: the Lyapunov matrix P of the RBF law and the LQR of the hybrid
-trajectory (paper Eq. 21, 35-40; model-spec section 3 and errata 1, 5, 6).
+trajectory (paper Eq. 21, 35-40; docs/conventions.md, E1, E5, E6).
 
 Every check fails with a ``ValueError`` that names the offending input.
 """
@@ -24,7 +24,7 @@ def _diag3(name: str, value) -> np.ndarray:
 
 
 def tracking_error_matrix(kp, kv) -> np.ndarray:
-    """A of x' = A x + B f for x = (e, e'): A = [[0, I], [-kp, -kv]] (erratum 1: the paper swaps
+    """A of x' = A x + B f for x = (e, e'): A = [[0, I], [-kp, -kv]] (E1 of docs/conventions.md: the paper swaps
     the gains)."""
     kp, kv = _diag3("kp", kp), _diag3("kv", kv)
     A = np.zeros((6, 6))
@@ -77,7 +77,7 @@ class HybridDesign:
 
 
 def error_state_matrices(D: np.ndarray, K: np.ndarray, C_ff: np.ndarray, a, b):
-    """c, d of Eq. 35 from the nominal flexible blocks (D_g of the paper is D_ff, erratum 5).
+    """c, d of Eq. 35 from the nominal flexible blocks (D_g of the paper is D_ff, E5).
 
     z = (eta, e, eta', e'), z' = c z + d F + E with E treated as a disturbance.
     """

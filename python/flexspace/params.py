@@ -1,4 +1,4 @@
-"""Physical parameters of the plant (model-spec section 1), validated by the C++ core."""
+"""Physical parameters of the plant (docs/conventions.md, C1), validated by the C++ core."""
 
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ against. Same equations and the same discrete-time choices as ``cpp/src/controll
 
 Continuous mode integrates (q, q', W, e_h, e_h') together by RK4 with the law evaluated at every
 stage; the RBF's th'' input is the plant's rigid acceleration from the first stage of the
-previous step (model-spec erratum 7).
+previous step (docs/conventions.md, E7).
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def _make(backend: str, params: PlantParams):
 
 
 def reduced(D: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(D_req, C_req) of model-spec section 2."""
+    """(D_req, C_req) of docs/conventions.md, C5."""
     X = np.linalg.solve(D[3:, 3:], D[3:, :3])
     return D[:3, :3] - D[:3, 3:] @ X, h[:3] - X.T @ h[3:]
 

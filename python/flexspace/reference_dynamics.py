@@ -1,7 +1,7 @@
 """Pure-NumPy reference dynamics of the plant, derived independently of the C++ core.
 
-This module recomputes D(q), h(q, q') and q'' straight from the kinematics of model-spec
-section 1, without any of the C++ core's algebra (no basis Gram matrices, no factored
+This module recomputes D(q), h(q, q') and q'' straight from the kinematics of
+docs/conventions.md, C2, without any of the C++ core's algebra (no basis Gram matrices, no factored
 Jacobians, no subtraction of the momentum term): every body is a set of mass points whose
 velocity *relative to the system's centre of mass* is written as a Jacobian times q'.
 

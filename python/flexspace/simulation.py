@@ -93,7 +93,7 @@ def compute_metrics(
     tracking_error_after: max |th_i - th_d,i| for t >= t_settle (the paper's "after about 4 s").
     deflection_late: max |eta_i| for t >= t_late (envelope, includes the quasi-static bending).
     vibration_late / vibration_early: max |eta_i - moving average over `window`| for t >= t_late /
-    t <= 1 s: the oscillation about the quasi-static deflection (model-spec section 4).
+    t <= 1 s: the oscillation about the quasi-static deflection (docs/conventions.md, C6).
     """
     t, q, e, tau = signals["t"], signals["q"], signals["e"], signals["tau"]
     eta = q[:, 3:]

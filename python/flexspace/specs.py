@@ -134,7 +134,7 @@ def gain_schedule(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def hybrid_design(scenario: Scenario) -> HybridDesign:
-    """The LQR of the hybrid trajectory at the scenario's design point (model-spec erratum 5)."""
+    """The LQR of the hybrid trajectory at the scenario's design point (docs/conventions.md, E5)."""
     lqr = scenario.lqr
     params = scenario.plant if lqr.flexible_blocks == "plant" else scenario.nominal_params
     plant = Plant(params)

@@ -1,4 +1,4 @@
-"""Monte-Carlo and parameter sweeps over a scenario (issue 5).
+"""Monte-Carlo and parameter sweeps over a scenario.
 
 A sweep file (TOML) names a scenario, the parameters to vary and how, the schemes, the number of
 runs and a seed. Every run's parameters are drawn up front from one seeded generator, so the

@@ -4,7 +4,7 @@
 * The unnormalised eigenfunctions satisfy the clamped-free boundary conditions, phi_i(l2) = +-2
   and int phi_i^2 = l2; int phi_i and int x phi_i have closed forms 2 s_i / b_i and 2 / b_i^2;
   K_ii = EI int phi_i''^2 = EI b_i^4 l2; for the paper's numbers k_1 = 494.4945 N m and
-  k_2 = 19420.75 N m (model-spec section 1), to 1e-6 relative.
+  k_2 = 19420.75 N m (docs/conventions.md, C3), to 1e-6 relative.
 * Base mass and inertia made huge (1e9) and the joints locked: the link is a cantilever on an
   immovable root, so its frequencies are b_i^2 sqrt(EI / rho), to 1e-6 relative. The residual
   coupling to the base is O(m_arm / m0, J_arm / J0) ~ 1e-9, and is checked to shrink as 1/m0.

@@ -227,7 +227,7 @@ def test_hybrid_with_zero_gain_is_computed_torque_and_F_is_minus_KF_z():
 
 
 def test_adaptive_bias_lowers_tracking_error():
-    # Sign check of the whole loop (model-spec erratum 3): one very wide node = an adaptive
+    # Sign check of the whole loop (docs/conventions.md, E3): one very wide node = an adaptive
     # constant compensation. On the paper scenario it must lower every joint's late error
     # relative to computed torque alone (measured: 0.027 -> 0.0008, 0.17 -> 0.015, 9.9 -> 0.47 rad).
     cfg = _core.ControllerConfig()

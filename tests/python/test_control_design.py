@@ -9,7 +9,7 @@ from flexspace.design import error_state_matrices, hybrid_lqr, lyapunov_matrix, 
 
 def test_tracking_error_matrix_uses_the_corrected_gain_order():
     A = tracking_error_matrix([1, 2, 3], [4, 5, 6])
-    # e'' = -kp e - kv e' (model-spec erratum 1: the paper prints the gains swapped)
+    # e'' = -kp e - kv e' (docs/conventions.md, E1: the paper prints the gains swapped)
     np.testing.assert_array_equal(A[3:, :3], -np.diag([1, 2, 3]))
     np.testing.assert_array_equal(A[3:, 3:], -np.diag([4, 5, 6]))
 

@@ -1,7 +1,7 @@
 """1/2 q'^T D q' equals the kinetic energy of the bodies sampled as mass points.
 
-The construction here shares nothing with the C++ core but the model-spec: it writes down the
-*positions* of model-spec section 1 (base centroid, link-1 centroid, the deformed beam
+The construction here shares nothing with the C++ core but the conventions: it writes down the
+*positions* of docs/conventions.md, C2 (base centroid, link-1 centroid, the deformed beam
 x e(phi2) + u(x) n(phi2) sampled at Gauss-Legendre nodes), gets every velocity by complex-step
 differentiation of those positions along q' (exact to rounding, no subtraction), gives the base
 an arbitrary inertial translation velocity v0, and eliminates the translation by Koenig's

@@ -1,4 +1,4 @@
-"""What the reproduction must show (issue 3), measured on scenarios/paper.toml.
+"""What the reproduction must show, measured on scenarios/paper.toml.
 
 Each test runs full 8 s scenarios in C++ (about 0.1-0.5 s each)."""
 

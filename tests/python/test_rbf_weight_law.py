@@ -16,7 +16,7 @@ from flexspace import _core
 N_MODES = 2
 N_FEATURES = 9 + 2 * N_MODES
 KP, KV, GAMMA = np.ones(3), np.full(3, 3.0), 20.0
-A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.diag(KP), -np.diag(KV)]])  # model-spec erratum 1
+A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.diag(KP), -np.diag(KV)]])  # docs/conventions.md, E1
 B = np.vstack([np.zeros((3, 3)), np.eye(3)])
 Q = 50.0 * np.eye(6)
 P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)  # A^T P + P A = -Q

@@ -1,4 +1,4 @@
-"""Reduced rigid dynamics (model-spec section 2): D_req th'' + C_req = tau, exactly.
+"""Reduced rigid dynamics (docs/conventions.md, C5): D_req th'' + C_req = tau, exactly.
 
 D_req = Drr - Drf Dff^-1 Dfr and C_req = h_r - Drf Dff^-1 h_f (K eta inside h_f). The identity
 holds for any motion of the full model, so it is checked (a) at random states and torques with

@@ -74,7 +74,7 @@ class Controller {
   ControllerState initial_state() const noexcept;
 
   //! Pure evaluation at (t, q, qd) for state `s`; `qdd_rigid_estimate` is the th'' fed to the RBF
-  //! (the algebraic loop is broken by the caller: model-spec erratum 7). Writes `out` and the
+  //! (the algebraic loop is broken by the caller: docs/conventions.md, E7). Writes `out` and the
   //! state derivative `ds` (ds.W = W', ds.eh = e_h', ds.ehd = e_h''; zero/empty for disabled
   //! parts). `s.W` must be n_nodes x 3 (0 x 3 without RBF), as initial_state() makes it.
   //! Returns kBadSize / kNonFiniteInput for wrong-size or non-finite q, qd, estimate or t, and

@@ -1,6 +1,6 @@
 // The controller's belief about the plant: D0 = mass_scale * D_req(nominal params),
 // C0 = bias_scale * C_req(nominal params), evaluated at the measured (q, q').
-// The paper's uncertainty is nominal params = plant params, scales 0.9 (model-spec section 3);
+// The paper's uncertainty is nominal params = plant params, scales 0.9 (docs/conventions.md);
 // a different parameter set (e.g. an unmodelled payload) models real parametric uncertainty.
 #pragma once
 

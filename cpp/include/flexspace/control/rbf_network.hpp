@@ -1,5 +1,5 @@
 // Gaussian RBF network f_hat = W^T alpha(X) with the Lyapunov weight law W' = gamma alpha x^T P B
-// (paper Eq. 13-16, 25; model-spec section 3).
+// (paper Eq. 13-16, 25; docs/controllers.md).
 #pragma once
 
 #include <vector>

@@ -1,4 +1,4 @@
-// Rigid-flexible dynamics of the free-floating arm (model-spec sections 1-2).
+// Rigid-flexible dynamics of the free-floating arm (docs/conventions.md, C1-C5).
 //
 // Free functions over (Model, Data), named after what they compute. Inputs are the generalized
 // coordinates q = (th0, th1, th2, eta_1..eta_n) and rates qd; all are noexcept and allocation-free.
@@ -33,7 +33,7 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
 Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
                              const ConstVectorRef& tau) noexcept;
 
-//! Reduced rigid dynamics D_req th'' + C_req = tau (spec section 2). Writes data.reduced_mass
+//! Reduced rigid dynamics D_req th'' + C_req = tau (docs/conventions.md, C5). Writes data.reduced_mass
 //! (3x3) and data.reduced_bias (3). Calls mass_matrix_and_bias.
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                       const ConstVectorRef& qd) noexcept;

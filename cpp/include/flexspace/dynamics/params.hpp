@@ -1,4 +1,4 @@
-// Physical parameters of the planar free-floating manipulator (model-spec section 1).
+// Physical parameters of the planar free-floating manipulator (docs/conventions.md, C1).
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// Many independent closed loops across threads, each with its own workspaces (issue 5).
+// Many independent closed loops across threads, each with its own workspaces.
 //
 // Only summary metrics are kept per run (computed on the fly while stepping), so a sweep of
 // thousands of runs needs no memory for trajectories.

@@ -8,7 +8,7 @@
 // Continuous mode in detail. The augmented state (q, q', W, e_h, e_h') is advanced by classical
 // RK4 with the controller evaluated at each of the 4 stages at the stage time and stage state
 // (Integrator::kSemiImplicitEuler: one evaluation, q' += dt q''; q += dt q'; W += dt W';
-// e_h' += dt e_h''; e_h += dt e_h'). The th'' fed to the RBF (model-spec erratum 7) is held over
+// e_h' += dt e_h''; e_h += dt e_h'). The th'' fed to the RBF (docs/conventions.md, E7) is held over
 // the step: with AccelerationSource::kPreviousComputed it is the plant's rigid acceleration
 // computed at the FIRST stage of the PREVIOUS step (zero at step 0); with kFiniteDifference it
 // is (th'_k - th'_{k-1}) / dt (zero at step 0). Saturation clips each stage's torque. With the
@@ -45,7 +45,7 @@ namespace flexspace {
 
 enum class ControlMode : int { kContinuous = 0, kSampled = 1 };
 
-//! Which th'' the RBF sees (model-spec erratum 7).
+//! Which th'' the RBF sees (docs/conventions.md, E7).
 enum class AccelerationSource : int {
   kPreviousComputed = 0,  //!< plant th'' computed at the start of the previous integration step
   kFiniteDifference = 1,  //!< (th'_k - th'_{k-1}) / control period, what sensors allow
