@@ -17,8 +17,7 @@ import statistics
 import time
 
 import numpy as np
-from flexspace import Plant, _core, reference_control, specs
-from flexspace.cli import bundled_scenario
+from flexspace import Plant, _core, bundled_scenario, reference_control, specs
 from flexspace.config import load_scenario
 from flexspace.simulation import run
 

@@ -1,65 +1,72 @@
-"""The ``flexspace`` command-line tool.
+"""The ``flexspace`` command-line tool (also ``python -m flexspace``).
 
-flexspace run SCENARIO.toml --out DIR [--scheme S]
+flexspace run SCENARIO --out DIR [--scheme S]      SCENARIO: a path, bundled:NAME or a bundled name
 flexspace paper --out DIR [--scenario P] [--as-printed P] [--quick]
+flexspace sweep SWEEP.toml --out DIR [--executor dask] [--resume]
 flexspace animate RESULT.npz [--out FILE.gif] [--exaggerate K]
+flexspace fill-docs DOC.md --from DIR [--check]
+
+Results go to stdout; everything else (progress, "wrote ...", warnings) goes to stderr through
+``logging`` (logger "flexspace"), silenced to warnings by ``--quiet``. The progress bar (tqdm)
+animates only when stderr is a terminal; otherwise each step is logged as one line.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import logging
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__, plotting, report
-from .config import SCHEMES, ConfigError, Scenario, load_scenario
-from .simulation import Result, load_result, run
+from .config import SCHEMES, ConfigError, Scenario, bundled_names, bundled_scenario, load_scenario  # noqa: F401
+from .paper import PAPER_SCHEMES, run_and_save  # noqa: F401  (re-exported: older imports)
+from .simulation import load_result
 
-PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
-
-
-def bundled_scenario(name: str) -> Path:
-    """Path of a scenario shipped with the package (``scenarios/NAME.toml``)."""
-    return Path(str(resources.files("flexspace") / "scenarios" / f"{name}.toml"))
+log = logging.getLogger("flexspace")
 
 
 class Progress:
-    """A minimal progress bar on stderr (no dependency); silent when stderr is not a terminal
-    unless forced, so logs stay clean."""
+    """Progress of a long command: a tqdm bar when stderr is a terminal, one log line per step
+    otherwise (no carriage-return animation in logs), nothing with ``quiet``."""
 
-    def __init__(self, total: int, label: str, stream=sys.stderr) -> None:
-        self.total, self.done, self.label, self.stream = total, 0, label, stream
-        self.t0 = time.perf_counter()
+    def __init__(self, total: int, label: str, quiet: bool = False, initial: int = 0) -> None:
+        self.total, self.done, self.label, self.quiet = total, initial, label, quiet
+        self.bar = None
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
 
-    def step(self, what: str) -> None:
+            self.bar = tqdm(total=total, initial=initial, desc=label, unit="run", file=sys.stderr, leave=True)
+
+    def step(self, what: str = "") -> None:
         self.done += 1
-        width = 30
-        filled = int(width * self.done / max(self.total, 1))
-        bar = "#" * filled + "-" * (width - filled)
-        elapsed = time.perf_counter() - self.t0
-        end = "\n" if self.done >= self.total else ""
-        self.stream.write(f"\r{self.label} [{bar}] {self.done}/{self.total} {elapsed:6.1f} s  {what:<40}{end}")
-        self.stream.flush()
+        if self.bar is not None:
+            self.bar.set_postfix_str(what, refresh=False)
+            self.bar.update(1)
+        elif not self.quiet:
+            log.info("%s: %d/%d %s", self.label, self.done, self.total, what)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
-def _run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
-    result = run(scenario, scheme)
-    result.save(out / f"{scheme}.npz")
-    if not result.ok:
-        sys.stderr.write(f"\nwarning: {scheme} stopped at t = {result.t_stop:.4g} s: {result.status}\n")
-    return result
+def _setup_logging(quiet: bool) -> None:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("flexspace: %(levelname)s: %(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(logging.WARNING if quiet else logging.INFO)
+    log.propagate = False
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     scheme = args.scheme or scenario.controller.scheme
     out = Path(args.out)
-    result = _run_and_save(scenario, scheme, out)
+    result = run_and_save(scenario, scheme, out)
     figures = plotting.run_figures(result.signals, out, scheme)
     m = result.metrics()
     sections = [
@@ -72,175 +79,50 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(
         f"{scheme}: status {result.status or 'ok'}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
     )
-    print(f"wrote {out / (scheme + '.npz')}, {out / (scheme + '.csv')}, {len(figures)} figures, {out / 'report.md'}")
+    log.info(
+        "wrote %s, %s, %d figures, %s", out / f"{scheme}.npz", out / f"{scheme}.csv", len(figures), out / "report.md"
+    )
     return 0 if result.ok else 3
 
 
-def _schemes(scenario: Scenario, out: Path, progress: Progress) -> dict[str, Result]:
-    results = {}
-    for scheme in PAPER_SCHEMES:
-        results[scheme] = _run_and_save(scenario, scheme, out)
-        progress.step(f"{scenario.name}: {scheme}")
-    return results
-
-
-def _variant(scenario: Scenario, **sim_changes) -> Scenario:
-    return dataclasses.replace(scenario, simulation=dataclasses.replace(scenario.simulation, **sim_changes))
-
-
-def _relative_change(a: list[float], b: list[float]) -> float:
-    a, b = np.asarray(a), np.asarray(b)
-    return float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-300)))
-
-
 def cmd_paper(args: argparse.Namespace) -> int:
+    from . import paper as job
+
     out = Path(args.out)
-    paper = load_scenario(args.scenario or bundled_scenario("paper"))
-    printed = load_scenario(args.as_printed or bundled_scenario("paper_as_printed"))
-    extra_runs = 0 if args.quick else 9
-    progress = Progress(2 * len(PAPER_SCHEMES) + extra_runs, "flexspace paper")
-
-    ours = _schemes(paper, out, progress)
-    as_printed = _schemes(printed, out / "as_printed", progress)
-    m_ours = {k: r.metrics() for k, r in ours.items()}
-    m_printed = {k: r.metrics() for k, r in as_printed.items()}
-    figs = plotting.paper_figures(ours["rbf"].signals, ours["hybrid"].signals, out)
-    figs_printed = plotting.paper_figures(as_printed["rbf"].signals, as_printed["hybrid"].signals, out / "as_printed")
-    err_fig = plotting.error_figure(
-        {k: r.signals for k, r in ours.items()}, out / "tracking_errors.png", "tracking error, recommended choices"
-    )
-    err_fig_printed = plotting.error_figure(
-        {k: r.signals for k, r in as_printed.items()},
-        out / "as_printed" / "tracking_errors.png",
-        "tracking error, as printed",
-    )
-
-    sections = [
-        (
-            "",
-            "# Reproduction of the paper's Section 4\n\n"
-            "Generated by `flexspace paper`. Two scenarios: `paper.toml` (the paper's Section 4 with our recommended "
-            "choices for what it leaves open) and `paper_as_printed.toml` (the paper exactly as printed, the open choices "
-            "fixed by flexspace's defaults, docs/conventions.md O1-O9). Metrics (docs/conventions.md, C6): tracking "
-            "error = max |th - th_d| for t >= 4 s; envelope = max |eta| for t >= 7 s; vibration = max |eta - its 0.1 s "
-            "moving average| for t >= 7 s.",
-        ),
-        ("Recommended choices (paper.toml): our numbers beside the paper's", report.paper_comparison(m_ours)),
-        ("Recommended choices: every scheme", report.scheme_table(m_ours, {k: r.status for k, r in ours.items()})),
-        ("As printed (paper_as_printed.toml): our numbers beside the paper's", report.paper_comparison(m_printed)),
-        ("As printed: every scheme", report.scheme_table(m_printed, {k: r.status for k, r in as_printed.items()})),
-        ("Choices of paper.toml", report.choices_table(paper)),
-        ("Choices of paper_as_printed.toml", report.choices_table(printed)),
-    ]
-    if not args.quick:
-        base = ours["hybrid"].metrics()
-        half = run(
-            _variant(paper, dt=paper.simulation.dt / 2, control_period=paper.simulation.control_period / 2), "hybrid"
-        )
-        progress.step("step halving")
-        keys = ("tracking_error_after", "deflection_late", "vibration_late", "peak_torque")
-        rows = ["| figure | dt | dt/2 | relative change |", "|---|---|---|---|"]
-        worst = 0.0
-        for k in keys:
-            c = _relative_change(base[k], half.metrics()[k])
-            worst = max(worst, c)
-            rows.append(f"| {k} | {report._vec(base[k])} | {report._vec(half.metrics()[k])} | {c:.2e} |")
-        rows.append(f"\nLargest relative change: {worst:.2e} (target: below 1e-2).")
-        sections.append((f"Step-size check (hybrid + RBF, dt = {paper.simulation.dt:g} s vs dt/2)", "\n".join(rows)))
-
-        rows = [
-            "| scheme | mode | rate | max abs e after 4 s [rad] | envelope after 7 s [m] | vibration after 7 s [m] "
-            "| max abs (q_sampled - q_continuous), th [rad] | status |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        for scheme in ("computed_torque", "hybrid"):
-            cont = ours[scheme]
-            mc = cont.metrics()
-            rows.append(
-                f"| {scheme} | continuous | - | {report._vec(mc['tracking_error_after'])} | "
-                f"{report._vec(mc['deflection_late'][:2])} | {report._vec(mc['vibration_late'][:2])} | - | {cont.status or 'ok'} |"
-            )
-            for rate in (10000.0, 1000.0, 100.0):
-                dt = min(paper.simulation.dt, 1.0 / rate)
-                sc = _variant(paper, mode="sampled", dt=dt, control_period=1.0 / rate)
-                res = run(sc, scheme)
-                progress.step(f"{scheme} sampled {rate:g} Hz")
-                m = res.metrics()
-                stride = max(1, round(paper.simulation.dt / dt))
-                qs = res["q"][::stride, :3]
-                n = min(qs.shape[0], cont["q"].shape[0])
-                diff = report._vec(np.max(np.abs(qs[:n] - cont["q"][:n, :3]), axis=0))
-                rows.append(
-                    f"| {scheme} | sampled | {rate:g} Hz | {report._vec(m['tracking_error_after'])} | "
-                    f"{report._vec(m['deflection_late'][:2])} | {report._vec(m['vibration_late'][:2])} | {diff} | {res.status or 'ok'} |"
-                )
-        sections.append(("Sampled-data control (torque held between samples, plant sub-stepped)", "\n".join(rows)))
-
-        rows = [
-            "| modes | dt [s] | max abs e after 4 s [rad] | envelope after 7 s, eta1..n [m] | vibration after 7 s [m] | status |",
-            "|---|---|---|---|---|---|",
-        ]
-        for n in (2, 4, 6):
-            sc = ours_hybrid_scenario = paper if n == 2 else _with_modes(paper, n)
-            res = ours["hybrid"] if n == 2 else run(sc, "hybrid")
-            if n != 2:
-                progress.step(f"n = {n} modes")
-            m = res.metrics()
-            rows.append(
-                f"| {n} | {ours_hybrid_scenario.simulation.dt:g} | {report._vec(m['tracking_error_after'])} | "
-                f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {res.status or 'ok'} |"
-            )
-        sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", "\n".join(rows)))
-        while progress.done < progress.total:
-            progress.step("")
-
-    sections.append(
-        (
-            "Figures (recommended choices)",
-            "\n".join(f"![{k}]({p.relative_to(out)})" for k, p in figs.items())
-            + f"\n![errors]({err_fig.relative_to(out)})",
-        )
-    )
-    sections.append(
-        (
-            "Figures (as printed)",
-            "\n".join(f"![{k}]({p.relative_to(out)})" for k, p in figs_printed.items())
-            + f"\n![errors]({err_fig_printed.relative_to(out)})",
-        )
-    )
-    path = report.write_report(out / "report.md", sections)
-    h = m_ours["hybrid"]["tracking_error_after"]
+    paper = load_scenario(args.scenario)
+    printed = load_scenario(args.as_printed)
+    progress = Progress(job.QUICK_RUNS if args.quick else job.FULL_RUNS, "flexspace paper", args.quiet)
+    try:
+        rep = job.reproduce(out, paper, printed, quick=args.quick, step=progress.step)
+    finally:
+        progress.close()
+    path = job.write(rep, out)
+    h = rep.ours["hybrid"].metrics()["tracking_error_after"]
     print(
         f"hybrid + RBF: max |e| after 4 s = {[float(f'{x:.3g}') for x in h]} rad (paper: {list(report.PAPER_TRACKING_ERROR)})"
     )
-    print(f"wrote {path}")
+    log.info("wrote %s and %s", path, out / "tables.json")
     return 0
 
 
-def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
-    """The scenario's dt, shrunk (by halving) until omega_max dt <= courant for the stiffest
-    free flexible mode at the initial configuration: RK4 needs it for accuracy long before its
-    stability limit (omega dt < 2.8)."""
-    from .plant import Plant
-    from .specs import initial_state
+def cmd_fill_docs(args: argparse.Namespace) -> int:
+    from . import docblocks
 
-    omega = float(np.max(Plant(scenario.plant).natural_frequencies(initial_state(scenario)[0], "free")))
-    dt = scenario.simulation.dt
-    while omega * dt > courant:
-        dt /= 2
-    return dt
-
-
-def _with_modes(scenario: Scenario, n: int) -> Scenario:
-    """The same scenario with n assumed modes (initial modal state zero, dt fitted to the
-    stiffer modes, the LQR redesigned by specs.hybrid_design for the larger z)."""
-    plant = scenario.plant.replace(n_modes=n, damping_ratio=())
-    initial = dataclasses.replace(scenario.initial, eta=(0.0,) * n, eta_rate=(0.0,) * n)
-    if isinstance(scenario.lqr.q, tuple):
-        raise ConfigError("the n-modes study needs a scalar [lqr].q")
-    sc = dataclasses.replace(scenario, plant=plant, initial=initial)
-    dt = stable_step(sc)
-    return _variant(sc, dt=dt, control_period=dt)
+    doc = Path(args.doc)
+    tables = docblocks.load_tables(Path(args.source))
+    text = doc.read_text()
+    if args.check:
+        problems = docblocks.differences(text, tables)
+        for line in problems:
+            print(line)
+        if problems:
+            log.error("%s differs from %s in %d place(s)", doc, args.source, len(problems))
+            return 1
+        log.info("%s matches %s", doc, args.source)
+        return 0
+    doc.write_text(docblocks.fill(text, tables))
+    log.info("filled %s from %s", doc, args.source)
+    return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -252,11 +134,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     def progress(done: int, total: int) -> None:
         nonlocal bar
-        if bar is None:
-            bar = Progress(total, "flexspace sweep")
-            bar.done = done - 1
+        if bar is None:  # first call: how many chunks were already on disk
+            bar = Progress(total, "flexspace sweep", args.quiet, initial=done)
             if done:
-                bar.step(f"{done} chunks already on disk")
+                log.info("%d chunks already on disk", done)
             return
         bar.step(f"chunk {done}/{total}")
 
@@ -271,6 +152,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         progress=progress,
     )
     elapsed = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
     plots = sw.summary_plots(table, spec, out)
     summary = sw.summarize(table, spec)
     text = (
@@ -282,7 +165,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
     (out / "summary.md").write_text(text)
     print(summary)
-    print(f"wrote {out / 'results.csv'}, {out / 'summary.md'} and {len(plots)} plots")
+    log.info("wrote %s, %s and %d plots", out / "results.csv", out / "summary.md", len(plots))
     return 0
 
 
@@ -292,52 +175,88 @@ def cmd_animate(args: argparse.Namespace) -> int:
     signals, meta = load_result(args.result)
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".gif")
     animate(signals, meta, out, exaggerate=args.exaggerate, fps=args.fps, duration=args.duration)
-    print(f"wrote {out}")
+    log.info("wrote %s", out)
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+SCENARIO_HELP = "a scenario TOML path, bundled:NAME or a bundled NAME (bundled: {})"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    fmt = argparse.ArgumentDefaultsHelpFormatter
     parser = argparse.ArgumentParser(
-        prog="flexspace", description="Free-floating flexible space manipulator: simulate and control."
+        prog="flexspace",
+        description="Free-floating flexible space manipulator: simulate and control.",
+        formatter_class=fmt,
     )
     parser.add_argument("--version", action="version", version=f"flexspace {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    scen = SCENARIO_HELP.format(", ".join(bundled_names()))
 
-    p = sub.add_parser("run", help="run one scenario TOML file")
-    p.add_argument("scenario")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--scheme", choices=SCHEMES, help="override [controller].scheme")
+    def quiet(p: argparse.ArgumentParser) -> None:
+        p.add_argument("-q", "--quiet", action="store_true", help="no progress and no messages but warnings and errors")
+
+    p = sub.add_parser("run", help="run one scenario", formatter_class=fmt, description="Run one scenario.")
+    p.add_argument("scenario", help=scen)
+    p.add_argument("--out", required=True, help="output directory (created)")
+    p.add_argument("--scheme", choices=SCHEMES, default=None, help="override [controller].scheme of the scenario")
+    quiet(p)
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("paper", help="reproduce the paper's Section 4 (four schemes, figures, report)")
-    p.add_argument("--out", required=True)
-    p.add_argument("--scenario", help="default: the bundled scenarios/paper.toml")
-    p.add_argument("--as-printed", help="default: the bundled scenarios/paper_as_printed.toml")
+    p = sub.add_parser(
+        "paper",
+        help="reproduce the paper's Section 4 (four schemes, figures, report)",
+        formatter_class=fmt,
+        description="Reproduce the paper's Section 4: report.md, tables.json, figures and every run.",
+    )
+    p.add_argument("--out", required=True, help="output directory (created)")
+    p.add_argument("--scenario", default="bundled:paper", help="scenario with the recommended choices; " + scen)
+    p.add_argument("--as-printed", default="bundled:paper_as_printed", help="scenario of the paper as printed")
     p.add_argument("--quick", action="store_true", help="skip the step-halving, sampled-data and n-modes studies")
+    quiet(p)
     p.set_defaults(func=cmd_paper)
 
-    p = sub.add_parser("sweep", help="Monte-Carlo / parameter sweep over a scenario")
+    p = sub.add_parser("sweep", help="Monte-Carlo / parameter sweep over a scenario", formatter_class=fmt)
     p.add_argument("sweep", help="sweep TOML file")
-    p.add_argument("--out", required=True)
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--out", required=True, help="output directory (chunks, results.csv, summary.md, plots)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local", help="where the chunks run")
     p.add_argument(
-        "--scheduler", help="address of an existing Dask scheduler (tcp://host:port); default: a LocalCluster"
+        "--scheduler",
+        default=None,
+        help="address of an existing Dask scheduler (tcp://host:port); none: a LocalCluster",
     )
     p.add_argument("--resume", action="store_true", help="keep chunks already on disk and run only the rest")
-    p.add_argument(
-        "--threads", type=int, default=0, help="C++ threads per chunk for the local executor (default: all cores)"
-    )
+    p.add_argument("--threads", type=int, default=0, help="C++ threads per chunk for the local executor (0: all cores)")
+    quiet(p)
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("animate", help="animate a saved run (GIF)")
+    p = sub.add_parser("animate", help="animate a saved run (GIF)", formatter_class=fmt)
     p.add_argument("result", help="a .npz written by run or paper")
-    p.add_argument("--out", help="output .gif (default: beside the .npz)")
+    p.add_argument("--out", default=None, help="output .gif (none: beside the .npz)")
     p.add_argument("--exaggerate", type=float, default=20.0, help="deflection magnification")
-    p.add_argument("--fps", type=int, default=20)
-    p.add_argument("--duration", type=float, default=None, help="seconds of simulation to show (default: all)")
+    p.add_argument("--fps", type=int, default=20, help="frames per second of the GIF")
+    p.add_argument("--duration", type=float, default=None, help="seconds of simulation to show (none: all)")
+    quiet(p)
     p.set_defaults(func=cmd_animate)
 
-    args = parser.parse_args(argv)
+    p = sub.add_parser(
+        "fill-docs",
+        help="fill (or --check) the generated blocks of a docs page from a paper run",
+        formatter_class=fmt,
+        description="Replace each '<!-- begin generated: NAME -->' ... '<!-- end generated -->' block of DOC "
+        "by table NAME of DIR/tables.json (written by flexspace paper).",
+    )
+    p.add_argument("doc", help="markdown page with generated blocks, e.g. docs/reproduction.md")
+    p.add_argument("--from", dest="source", required=True, help="output directory of flexspace paper")
+    p.add_argument("--check", action="store_true", help="change nothing; exit 1 if a block differs")
+    quiet(p)
+    p.set_defaults(func=cmd_fill_docs)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    _setup_logging(args.quiet)
     try:
         return args.func(args)
     except (ConfigError, ValueError) as exc:

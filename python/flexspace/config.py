@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -197,6 +198,71 @@ class Scenario:
     rbf: RbfSettings = dataclasses.field(default_factory=RbfSettings)
     lqr: LqrSettings = dataclasses.field(default_factory=LqrSettings)
     simulation: SimulationSettings = dataclasses.field(default_factory=SimulationSettings)
+
+    def __post_init__(self) -> None:
+        # The sections sized by n_modes must agree with the plant; dataclasses.replace(plant=...)
+        # alone would otherwise fail deep in the LQR design.
+        n = self.plant.n_modes
+        checks = [
+            ("[initial].eta", len(self.initial.eta), (0, n)),
+            ("[initial].eta_rate", len(self.initial.eta_rate), (0, n)),
+        ]
+        if not isinstance(self.lqr.q, (int, float)):
+            checks.append(("[lqr].q", len(self.lqr.q), (2 * (3 + n),)))
+        if not isinstance(self.lqr.design_point, str):
+            checks.append(("[lqr].design_point", len(self.lqr.design_point), (3 + n,)))
+        for key, size, allowed in checks:
+            if size not in allowed:
+                raise ConfigError(
+                    f"{key} has {size} entries but [plant].n_modes = {n} needs {allowed[-1]}: change the number of "
+                    "modes with scenario.with_modes(n), which resizes every section that depends on it, instead "
+                    "of replacing the plant alone"
+                )
+
+    def __repr__(self) -> str:
+        sim = self.simulation
+        return (
+            f"<Scenario {self.name!r}: {self.controller.scheme}, {self.plant.n_modes} modes, "
+            f"{sim.duration:g} s at dt = {sim.dt:g} s ({sim.mode}, {sim.integrator})>"
+        )
+
+    def with_modes(self, n: int) -> Scenario:
+        """The same scenario with ``n`` assumed modes, validated.
+
+        Resizes what depends on n: [initial].eta and eta_rate (kept for the first modes, zero for
+        added ones), [plant].damping_ratio (likewise), an explicit [lqr].design_point (eta part
+        kept or zero-padded) and [nominal.params].n_modes. Refused with a ``ConfigError`` saying
+        what to set when a choice cannot be resized without guessing: a per-entry [lqr].q list
+        and explicit RBF centres that include modal inputs. dt is not changed: stiffer modes may
+        need a smaller one (``specs.stable_step``).
+        """
+        try:
+            self.plant.replace(n_modes=n, damping_ratio=())
+        except ValueError as exc:
+            raise ConfigError(f"with_modes({n!r}): {exc}") from None
+
+        def fit(values: tuple[float, ...]) -> tuple[float, ...]:
+            return tuple(values[:n]) + (0.0,) * max(0, n - len(values)) if values else ()
+
+        if not isinstance(self.lqr.q, (int, float)):
+            raise ConfigError(
+                f"with_modes({n}): [lqr].q is a list of {len(self.lqr.q)} weights for {self.plant.n_modes} modes; "
+                f"set a scalar q or give {2 * (3 + n)} weights, e.g. scenario.replace('lqr', q=1.0).with_modes({n})"
+            )
+        if self.rbf.centres == "explicit" and {"eta", "eta_rate"} & set(self.rbf.inputs):
+            raise ConfigError(
+                f"with_modes({n}): [rbf].centre_values are explicit and include the modal inputs; "
+                "give centres for the new input size or use centres = 'line' or 'random'"
+            )
+        plant = self.plant.replace(n_modes=n, damping_ratio=fit(self.plant.damping_ratio))
+        initial = dataclasses.replace(self.initial, eta=fit(self.initial.eta), eta_rate=fit(self.initial.eta_rate))
+        lqr = self.lqr
+        if not isinstance(lqr.design_point, str):
+            lqr = dataclasses.replace(lqr, design_point=tuple(lqr.design_point[:3]) + fit(lqr.design_point[3:]))
+        nominal = self.nominal
+        if "n_modes" in nominal.params:
+            nominal = dataclasses.replace(nominal, params={**nominal.params, "n_modes": n})
+        return dataclasses.replace(self, plant=plant, initial=initial, lqr=lqr, nominal=nominal)
 
     def with_scheme(self, scheme: str) -> Scenario:
         _choice("controller", "scheme", scheme, SCHEMES)
@@ -470,9 +536,43 @@ def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
 
 
+BUNDLED_PREFIX = "bundled:"
+
+
+def bundled_names() -> list[str]:
+    """Names of the scenarios shipped with the package (``flexspace/scenarios/NAME.toml``)."""
+    folder = resources.files("flexspace") / "scenarios"
+    return sorted(f.name[: -len(".toml")] for f in folder.iterdir() if f.name.endswith(".toml"))
+
+
+def bundled_scenario(name: str) -> Path:
+    """Path of a scenario shipped with the package; ``ConfigError`` listing the bundled names
+    when there is none called ``name``."""
+    name = name[len(BUNDLED_PREFIX) :] if name.startswith(BUNDLED_PREFIX) else name
+    names = bundled_names()
+    if name not in names:
+        raise ConfigError(f"no bundled scenario {name!r}; bundled: {', '.join(names)}")
+    return Path(str(resources.files("flexspace") / "scenarios" / f"{name}.toml"))
+
+
+def scenario_path(ref: str | Path, base_dir: Path | None = None) -> Path:
+    """Where a scenario reference points: ``bundled:NAME``, a bare bundled name (``paper``) when
+    no such file exists, or a path (relative ones from ``base_dir`` when given)."""
+    text = str(ref)
+    if text.startswith(BUNDLED_PREFIX):
+        return bundled_scenario(text)
+    path = Path(text)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if not path.exists() and path.suffix == "" and path.parent == Path(".") and text in bundled_names():
+        return bundled_scenario(text)
+    return path
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
-    path = Path(path)
+    """Read and validate a scenario: a TOML file path, ``bundled:NAME`` or a bundled name
+    (``load_scenario("paper")``; ``bundled_names()`` lists them)."""
+    path = scenario_path(path)
     _, data = read_toml(path, "scenario")
     try:
         return scenario_from_mapping(data)

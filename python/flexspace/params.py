@@ -71,6 +71,15 @@ class PlantParams:
         if message:
             raise ValueError(message)
 
+    def __repr__(self) -> str:
+        # Only what differs from the paper's set, so the repr is short and evaluates back.
+        changed = [
+            f"{f.name}={getattr(self, f.name)!r}"
+            for f in dataclasses.fields(self)
+            if getattr(self, f.name) != f.default
+        ]
+        return f"PlantParams({', '.join(changed)})"
+
     @classmethod
     def paper(cls, **overrides: Any) -> PlantParams:
         """The paper's Section 4 parameter set, optionally with some fields replaced."""

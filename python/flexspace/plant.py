@@ -11,9 +11,12 @@ from . import _core
 from .params import PlantParams
 
 
-@dataclasses.dataclass
-class Trajectory:
-    """Result of :meth:`Plant.rollout`. On failure it holds every step computed before it."""
+@dataclasses.dataclass(repr=False)
+class Rollout:
+    """Result of :meth:`Plant.rollout` (an open-loop integration; the desired trajectory of a
+    scenario is its ``[trajectory]`` section). On failure it holds every step computed before it.
+
+    Named ``Trajectory`` before version 0.2; that name is gone, to keep it for the desired one."""
 
     t: np.ndarray  # (N+1,) [s]
     q: np.ndarray  # (N+1, n_dof)
@@ -24,6 +27,10 @@ class Trajectory:
     @property
     def ok(self) -> bool:
         return self.status == ""
+
+    def __repr__(self) -> str:
+        span = f"t = {self.t[0]:g}..{self.t[-1]:g} s" if self.t.size else "empty"
+        return f"<Rollout: {self.steps_completed} steps, {span}, {self.q.shape[1]} coordinates, {self.status or 'ok'}>"
 
 
 class Plant(_core.PlantCore):
@@ -39,6 +46,9 @@ class Plant(_core.PlantCore):
         if not isinstance(self.params, PlantParams):
             raise TypeError(f"params must be a PlantParams, got {type(self.params).__name__}")
         super().__init__(self.params.to_cpp())
+
+    def __repr__(self) -> str:
+        return f"Plant({self.params!r})"
 
     def natural_frequencies(self, q: np.ndarray, joints: str = "free") -> np.ndarray:
         """Flexible natural frequencies [rad/s] about q at rest.
@@ -56,16 +66,16 @@ class Plant(_core.PlantCore):
         steps: int,
         dt: float,
         integrator: str = "rk4",
-    ) -> Trajectory:
+    ) -> Rollout:
         """Integrate ``steps`` fixed steps in C++ (GIL released) with tau of shape (3,) held
         throughout or (steps, 3) per step. A failure (non-finite state) ends the run early and
-        is reported in ``Trajectory.status``; what was computed up to then is kept."""
+        is reported in ``Rollout.status``; what was computed up to then is kept."""
         if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, numbers.Integral):
             raise ValueError(f"steps = {steps!r} is invalid: must be a non-negative integer")
         tau = np.asarray(tau, dtype=float)
         q, qd, done, status = self._rollout(q0, qd0, tau, int(steps), float(dt), integrator)
         t = dt * np.arange(q.shape[0])
-        return Trajectory(t=t, q=q, qd=qd, status=status, steps_completed=done)
+        return Rollout(t=t, q=q, qd=qd, status=status, steps_completed=done)
 
     def link_shape(self, q: np.ndarray, points: int = 41) -> np.ndarray:
         """The whole arm as a polyline for drawing: base, O1, O2, then the deformed link."""

@@ -6,6 +6,7 @@ set for one run. Every function writes PNG files and returns their paths.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -15,24 +16,46 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+# The paper's stated figures, drawn as labelled reference lines (docs/conventions.md, E9).
+from .report import PAPER_TABLE1, PAPER_TRACKING_ERROR  # noqa: E402
+
 DPI = 100
 SIZE = (8.0, 4.5)  # inches -> 800 x 450 pixels
 
 
+STYLES = {  # computed torque and hybrid-without-RBF nearly coincide: different dashes and widths
+    "computed_torque": {"color": "tab:blue", "ls": "-", "lw": 2.2},
+    "rbf": {"color": "tab:orange", "ls": "-", "lw": 0.9},
+    "hybrid": {"color": "tab:green", "ls": "-", "lw": 0.9},
+    "hybrid_without_rbf": {"color": "tab:red", "ls": (0, (4, 3)), "lw": 1.3},
+}
+BINS = 400  # min/max bins across the plot: about two pixels each at SIZE and DPI
+
+
 def _save(fig, path: Path) -> Path:
+    """Write the PNG with the title and the axes limits in its text chunks (read back by tests)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    title = fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
+    info = {"ylim": [list(ax.get_ylim()) for ax in fig.axes], "legend": _legend_labels(fig)}
+    fig.savefig(path, dpi=DPI, metadata={"Title": title, "Description": json.dumps(info)})
     plt.close(fig)
     return path
+
+
+def _legend_labels(fig) -> list[str]:
+    return [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
 
 
 def tracking_figure(signals: Mapping[str, np.ndarray], joints: tuple[int, ...], path: Path, title: str) -> Path:
     fig, axes = plt.subplots(len(joints), 1, figsize=SIZE, sharex=True, squeeze=False)
     t = signals["t"]
     names = ["base attitude th0", "joint 1 th1", "joint 2 th2"]
+    hybrid = "th_h" in signals and not np.allclose(signals["th_h"], signals["th_d"])
     for ax, j in zip(axes[:, 0], joints):
-        ax.plot(t, signals["q"][:, j], "-", label="actual")
-        ax.plot(t, signals["th_d"][:, j], ":", label="desired")
+        ax.plot(t, signals["q"][:, j], "-", label="actual th")
+        ax.plot(t, signals["th_d"][:, j], ":", color="k", label="desired th_d")
+        if hybrid:  # the trajectory the hybrid scheme actually tracks (Eq. 28-30)
+            ax.plot(t, signals["th_h"][:, j], "--", color="tab:purple", lw=1, label="hybrid th_h = th_d + e_h")
         ax.set_ylabel(f"{names[j]} [rad]")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
@@ -42,27 +65,87 @@ def tracking_figure(signals: Mapping[str, np.ndarray], joints: tuple[int, ...], 
     return _save(fig, path)
 
 
-def modal_figure(signals: Mapping[str, np.ndarray], mode: int, path: Path, title: str) -> Path:
+def _minmax_bins(t: np.ndarray, x: np.ndarray, bins: int = BINS) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(bin centre times, min, max) of x in `bins` equal bins, or None when x is sampled coarser
+    than the bins (then a plain line shows every oscillation)."""
+    per = x.size // bins
+    if per < 4:
+        return None
+    k = per * bins
+    xs = x[:k].reshape(bins, per)
+    return t[:k].reshape(bins, per).mean(axis=1), xs.min(axis=1), xs.max(axis=1)
+
+
+def modal_limit(signals: Mapping[str, np.ndarray], mode: int, levels: tuple[float, ...] = ()) -> float:
+    """Half-height of a modal plot showing the signal and the reference levels."""
+    return 1.1 * max([float(np.max(np.abs(signals["q"][:, 3 + mode])))] + [abs(v) for v in levels] + [1e-12])
+
+
+def modal_figure(
+    signals: Mapping[str, np.ndarray],
+    mode: int,
+    path: Path,
+    title: str,
+    reference: tuple[float, str] | None = None,
+    limit: float | None = None,
+) -> Path:
+    """eta_mode(t). Sampled finer than the plot resolves, the oscillation is drawn as its min/max
+    band with the 0.1 s moving average (the quasi-static deflection) on top, not as a solid block
+    of line. `reference` = (level [m], label) draws +-level dashed; `limit` fixes the y-range
+    (figures meant to be compared share it)."""
+    from .simulation import moving_average
+
     fig, ax = plt.subplots(figsize=SIZE)
-    ax.plot(signals["t"], signals["q"][:, 3 + mode])
+    t, x = signals["t"], signals["q"][:, 3 + mode]
+    band = _minmax_bins(t, x)
+    if band is None:
+        ax.plot(t, x, lw=1, label=f"eta_{mode + 1}")
+    else:
+        tb, lo, hi = band
+        ax.fill_between(tb, lo, hi, color="tab:blue", alpha=0.35, lw=0, label=f"eta_{mode + 1}: oscillation (min/max)")
+        dt = float(t[1] - t[0])
+        ax.plot(
+            t, moving_average(x[:, None], round(0.1 / dt))[:, 0], color="tab:blue", lw=1.2, label="0.1 s moving average"
+        )
+    if reference is not None:
+        level, label = reference
+        ax.axhline(level, color="tab:red", ls="--", lw=1, label=label)
+        ax.axhline(-level, color="tab:red", ls="--", lw=1)
+        ax.axvspan(7.0, float(t[-1]), color="0.5", alpha=0.08, label="t >= 7 s (Table 1 window)")
+    if limit is not None:
+        ax.set_ylim(-limit, limit)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"eta_{mode + 1} [m]")
     ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
     return _save(fig, path)
 
 
-def error_figure(results: Mapping[str, Mapping[str, np.ndarray]], path: Path, title: str) -> Path:
-    """|e_i(t)| of several runs on a log scale, one panel per coordinate."""
+def error_figure(results: Mapping[str, Mapping[str, np.ndarray]], path: Path, title: str, paper: bool = False) -> Path:
+    """|e_i(t)| of several runs on a log scale, one panel per coordinate; with ``paper`` the
+    paper's tracking errors after 4 s as labelled reference lines."""
     fig, axes = plt.subplots(3, 1, figsize=(8.0, 6.0), sharex=True)
     for label, s in results.items():
+        style = STYLES.get(label, {"lw": 1})
         for j, ax in enumerate(axes):
-            ax.semilogy(s["t"], np.maximum(np.abs(s["e"][:, j]), 1e-12), label=label, lw=1)
+            ax.semilogy(s["t"], np.maximum(np.abs(s["e"][:, j]), 1e-12), label=label, **style)
     for j, ax in enumerate(axes):
+        if paper:
+            t_end = max(float(s["t"][-1]) for s in results.values())
+            ax.hlines(
+                PAPER_TRACKING_ERROR[j],
+                4.0,
+                t_end,
+                colors="k",
+                linestyles="--",
+                lw=1.5,
+                label=f"paper: {PAPER_TRACKING_ERROR[j]:g} rad after 4 s (hybrid + RBF)",
+            )
         ax.set_ylabel(f"|e{j}| [rad]")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7, loc="best")
+        ax.legend(fontsize=6, loc="lower left", ncol=2)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
@@ -82,6 +165,24 @@ def torque_figure(signals: Mapping[str, np.ndarray], path: Path, title: str) -> 
     return _save(fig, path)
 
 
+def torque_comparison_figure(results: Mapping[str, Mapping[str, np.ndarray]], path: Path, title: str) -> Path:
+    """tau_j(t) of several runs, one panel per input, the peak |tau_j| of each run in its label."""
+    fig, axes = plt.subplots(3, 1, figsize=(8.0, 6.0), sharex=True)
+    for label, s in results.items():
+        style = STYLES.get(label, {"lw": 1})
+        for j, ax in enumerate(axes):
+            peak = float(np.max(np.abs(s["tau"][:, j])))
+            ax.plot(s["t"], s["tau"][:, j], label=f"{label} (peak {peak:.3g} N m)", **style)
+    for j, ax in enumerate(axes):
+        ax.set_ylabel(f"tau{j} [N m]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6, loc="upper right", ncol=2)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def run_figures(signals: Mapping[str, np.ndarray], out_dir: Path, label: str) -> list[Path]:
     out_dir = Path(out_dir)
     n_modes = signals["q"].shape[1] - 3
@@ -91,24 +192,53 @@ def run_figures(signals: Mapping[str, np.ndarray], out_dir: Path, label: str) ->
         torque_figure(signals, out_dir / f"{label}_torques.png", f"{label}: torques"),
         error_figure({label: signals}, out_dir / f"{label}_errors.png", f"{label}: tracking error"),
     ]
-    for i in range(min(n_modes, 4)):
+    for i in range(n_modes):
         paths.append(
             modal_figure(signals, i, out_dir / f"{label}_eta{i + 1}.png", f"{label}: modal coordinate {i + 1}")
         )
     return paths
 
 
-def paper_figures(rbf: Mapping[str, np.ndarray], hybrid: Mapping[str, np.ndarray], out_dir: Path) -> dict[str, Path]:
+def paper_figures(
+    rbf: Mapping[str, np.ndarray], hybrid: Mapping[str, np.ndarray], out_dir: Path, label: str = ""
+) -> dict[str, Path]:
     """The paper's Figs. 2-7 redrawn: 2-3 tracking (hybrid scheme, the one the paper simulates),
-    4 and 6 eta under RBF compensation only, 5 and 7 eta under the hybrid trajectory."""
+    4 and 6 eta under RBF compensation only, 5 and 7 eta under the hybrid trajectory. Each pair
+    (4, 5) and (6, 7) shares its y-range, and carries the paper's Table 1 level as a reference.
+    ``label`` tells sets apart in the titles (e.g. "as printed")."""
     out_dir = Path(out_dir)
-    return {
+    tag = f" [{label}]" if label else ""
+    figs = {
         "fig2": tracking_figure(
-            hybrid, (0,), out_dir / "fig2_base_attitude.png", "Fig. 2: base attitude (hybrid + RBF)"
+            hybrid, (0,), out_dir / "fig2_base_attitude.png", f"Fig. 2: base attitude (hybrid + RBF){tag}"
         ),
-        "fig3": tracking_figure(hybrid, (1, 2), out_dir / "fig3_joints.png", "Fig. 3: joint angles (hybrid + RBF)"),
-        "fig4": modal_figure(rbf, 0, out_dir / "fig4_eta1_rbf.png", "Fig. 4: eta_1, RBF compensation control"),
-        "fig5": modal_figure(hybrid, 0, out_dir / "fig5_eta1_hybrid.png", "Fig. 5: eta_1, hybrid trajectory control"),
-        "fig6": modal_figure(rbf, 1, out_dir / "fig6_eta2_rbf.png", "Fig. 6: eta_2, RBF compensation control"),
-        "fig7": modal_figure(hybrid, 1, out_dir / "fig7_eta2_hybrid.png", "Fig. 7: eta_2, hybrid trajectory control"),
+        "fig3": tracking_figure(
+            hybrid, (1, 2), out_dir / "fig3_joints.png", f"Fig. 3: joint angles (hybrid + RBF){tag}"
+        ),
     }
+    names = {"rbf": "RBF compensation control", "hybrid": "hybrid trajectory control"}
+    for mode, (k_rbf, k_hyb) in enumerate(((4, 5), (6, 7))):
+        levels = (PAPER_TABLE1["rbf"][mode], PAPER_TABLE1["hybrid"][mode])
+        limit = max(modal_limit(rbf, mode, levels), modal_limit(hybrid, mode, levels))
+        for k, key, signals in ((k_rbf, "rbf", rbf), (k_hyb, "hybrid", hybrid)):
+            level = PAPER_TABLE1[key][mode]
+            figs[f"fig{k}"] = modal_figure(
+                signals,
+                mode,
+                out_dir / f"fig{k}_eta{mode + 1}_{key}.png",
+                f"Fig. {k}: eta_{mode + 1}, {names[key]}{tag}",
+                reference=(level, f"paper, Table 1: +-{level:g} m"),
+                limit=limit,
+            )
+    return figs
+
+
+def report_figures(results: Mapping, out_dir: Path, label: str, paper: bool = True) -> dict[str, Path]:
+    """The report's figures of a set of runs (``Result`` per scheme): the paper's Figs. 2-7, the
+    tracking errors (with the paper's figures) and the torques of every scheme."""
+    out_dir = Path(out_dir)
+    signals = {k: r.signals for k, r in results.items()}
+    figs = paper_figures(signals["rbf"], signals["hybrid"], out_dir, label) if paper else {}
+    figs["errors"] = error_figure(signals, out_dir / "tracking_errors.png", f"tracking error, {label}", paper=paper)
+    figs["torques"] = torque_comparison_figure(signals, out_dir / "torques.png", f"torques, {label}")
+    return figs

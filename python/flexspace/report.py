@@ -64,14 +64,16 @@ def choices_table(s: Scenario) -> str:
 
 
 def scheme_table(metrics: Mapping[str, Mapping[str, Any]], statuses: Mapping[str, str]) -> str:
+    n = max((len(m["deflection_late"]) for m in metrics.values()), default=2)
+    modes = "eta1, eta2" if n == 2 else f"eta1..{n}"
     out = [
-        "| scheme | max abs e after 4 s (th0, th1, th2) [rad] | max abs eta after 7 s (eta1, eta2) [m] | vibration after 7 s [m] | vibration t <= 1 s [m] | peak abs tau [N m] | status |",
+        f"| scheme | max abs e after 4 s (th0, th1, th2) [rad] | max abs eta after 7 s ({modes}) [m] | vibration after 7 s [m] | vibration t <= 1 s [m] | peak abs tau [N m] | status |",
         "|---|---|---|---|---|---|---|",
     ]
-    for scheme, m in metrics.items():
+    for scheme, m in metrics.items():  # every mode: with n = 3..6 the higher ones matter too
         out.append(
-            f"| {SCHEME_TITLES.get(scheme, scheme)} | {_vec(m['tracking_error_after'])} | {_vec(m['deflection_late'][:2])} | "
-            f"{_vec(m['vibration_late'][:2])} | {_vec(m['vibration_early'][:2])} | {_vec(m['peak_torque'])} | {statuses.get(scheme) or 'ok'} |"
+            f"| {SCHEME_TITLES.get(scheme, scheme)} | {_vec(m['tracking_error_after'])} | {_vec(m['deflection_late'])} | "
+            f"{_vec(m['vibration_late'])} | {_vec(m['vibration_early'])} | {_vec(m['peak_torque'])} | {statuses.get(scheme) or 'ok'} |"
         )
     return "\n".join(out)
 

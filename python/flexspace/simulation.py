@@ -34,6 +34,13 @@ class Result:
     def ok(self) -> bool:
         return self.status == ""
 
+    def __repr__(self) -> str:
+        t = self.signals.get("t", ())
+        return (
+            f"<Result {self.scenario.name!r}/{self.scenario.controller.scheme}: {self.status or 'ok'}, "
+            f"t = 0..{self.t_stop:g} s, {len(t)} samples, {self.n_modes} modes, signals {', '.join(self.signals)}>"
+        )
+
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
 

@@ -263,3 +263,22 @@ __all__ = [
     "initial_state",
     "rbf_spec",
 ]
+
+
+def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
+    """The scenario's dt, halved until omega_max dt <= courant for the stiffest free flexible
+    mode at the initial configuration: RK4 needs that for accuracy long before its stability
+    limit (omega dt < 2.8)."""
+    omega = float(np.max(Plant(scenario.plant).natural_frequencies(initial_state(scenario)[0], "free")))
+    dt = scenario.simulation.dt
+    while omega * dt > courant:
+        dt /= 2
+    return dt
+
+
+def with_modes_and_step(scenario: Scenario, n: int) -> Scenario:
+    """``scenario.with_modes(n)`` with dt (and the control period, continuous mode) fitted to the
+    stiffer modes by :func:`stable_step`; the LQR is redesigned for the larger z by the run."""
+    sc = scenario.with_modes(n)
+    dt = stable_step(sc)
+    return sc.replace("simulation", dt=dt, control_period=dt)

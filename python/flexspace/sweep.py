@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping
+from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping, scenario_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "grid")
@@ -113,15 +113,7 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
         raise _err(f"unknown key(s) in the sweep file: {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
     ref = data.get("scenario", "bundled:paper")
     if isinstance(ref, str):
-        if ref.startswith("bundled:"):
-            from .cli import bundled_scenario
-
-            scenario = load_scenario(bundled_scenario(ref.split(":", 1)[1]))
-        else:
-            path = Path(ref)
-            if not path.is_absolute() and base_dir is not None:
-                path = base_dir / path
-            scenario = load_scenario(path)
+        scenario = load_scenario(scenario_path(ref, base_dir))
     elif isinstance(ref, Mapping):
         scenario = scenario_from_mapping(ref)
     else:

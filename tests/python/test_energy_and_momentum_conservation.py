@@ -36,7 +36,7 @@ def plant() -> flexspace.Plant:
     return flexspace.Plant(flexspace.PlantParams.paper())
 
 
-def energies(plant: flexspace.Plant, traj: flexspace.Trajectory) -> np.ndarray:
+def energies(plant: flexspace.Plant, traj: flexspace.Rollout) -> np.ndarray:
     return np.array([plant.energy(q, qd) for q, qd in zip(traj.q, traj.qd)])
 
 

@@ -5,8 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from flexspace import _core, reference_control, specs
-from flexspace.cli import bundled_scenario
+from flexspace import _core, bundled_scenario, reference_control, specs
 from flexspace.config import ConfigError, load_scenario, scenario_from_mapping
 from flexspace.simulation import run
 

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from flexspace.cli import bundled_scenario
+from flexspace import bundled_scenario
 from flexspace.config import load_scenario
 from flexspace.simulation import run
 

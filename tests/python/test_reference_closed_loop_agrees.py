@@ -8,8 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from flexspace import reference_control, specs
-from flexspace.cli import bundled_scenario
+from flexspace import bundled_scenario, reference_control, specs
 from flexspace.config import load_scenario
 from flexspace.simulation import run
 

@@ -33,7 +33,7 @@ def torques(steps: int, dt: float) -> np.ndarray:
 def test_rollout_shapes_and_first_sample(plant: flexspace.Plant, integrator: str) -> None:
     steps, dt = 25, 2e-3
     traj = plant.rollout(Q0, QD0, np.zeros(3), steps, dt, integrator=integrator)
-    assert isinstance(traj, flexspace.Trajectory)
+    assert isinstance(traj, flexspace.Rollout)
     assert traj.t.shape == (steps + 1,) and traj.q.shape == (steps + 1, 5) and traj.qd.shape == (steps + 1, 5)
     np.testing.assert_allclose(traj.t, dt * np.arange(steps + 1), rtol=0, atol=1e-15)
     np.testing.assert_array_equal(traj.q[0], Q0)

@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from flexspace.cli import bundled_scenario
+from flexspace import bundled_scenario
 from flexspace.config import ConfigError, load_scenario, scenario_from_mapping
 
 

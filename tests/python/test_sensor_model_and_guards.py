@@ -4,7 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from flexspace.cli import bundled_scenario
+from flexspace import bundled_scenario
 from flexspace.config import SENSOR_FIELDS, ConfigError, load_scenario, scenario_from_mapping
 from flexspace.simulation import run
 

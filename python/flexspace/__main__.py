@@ -1,0 +1,5 @@
+"""``python -m flexspace``: the command-line tool."""
+
+from .cli import main
+
+raise SystemExit(main())
