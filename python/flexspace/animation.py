@@ -28,6 +28,15 @@ def arm_polylines(plant: Plant, q: np.ndarray, exaggerate: float, points: int = 
     return rigid, link
 
 
+def base_outline(centre: np.ndarray, th0: float, half: float) -> np.ndarray:
+    """Closed outline of the base drawn as a square of half-side `half` about its centroid,
+    turned by the attitude th0, with a notch on its +x0 face so that a rotation by 90 degrees is
+    visible too."""
+    corners = np.array([[1, -1], [1, -0.25], [0.75, 0], [1, 0.25], [1, 1], [-1, 1], [-1, -1], [1, -1]]) * half
+    c, s = np.cos(th0), np.sin(th0)
+    return np.asarray(centre) + corners @ np.array([[c, s], [-s, c]])
+
+
 def animate(
     signals: Mapping[str, np.ndarray],
     meta: Mapping[str, Any],
@@ -48,12 +57,16 @@ def animate(
     frames = range(0, t.size, stride)
     reach = plant.params.l0 + plant.params.l1 + plant.params.l2 + 0.5
 
-    fig, ax = plt.subplots(figsize=(5, 5), dpi=80)
+    fig, ax = plt.subplots(figsize=(5, 5), dpi=80, layout="tight")
     ax.set_xlim(-reach, reach)
     ax.set_ylim(-reach, reach)
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
+    ax.set_xlabel("x [m] (inertial, centre of mass at 0)")
+    ax.set_ylabel("y [m]")
     ax.plot([0], [0], "k+", ms=10)
+    half = 0.4 * plant.params.l0  # drawing size only: the model's base is a rigid body (m0, J0)
+    (base_line,) = ax.plot([], [], "-", color="0.3", lw=2)
     (rigid_line,) = ax.plot([], [], "o-", color="tab:blue", lw=3)
     (link_line,) = ax.plot([], [], "-", color="tab:orange", lw=2)
     title = ax.set_title("")
@@ -63,8 +76,10 @@ def animate(
         rigid, link = arm_polylines(plant, q[k], exaggerate)
         rigid_line.set_data(rigid[:, 0], rigid[:, 1])
         link_line.set_data(link[:, 0], link[:, 1])
-        title.set_text(f"{scheme}  t = {t[k]:.2f} s  (deflection x{exaggerate:g})")
-        return rigid_line, link_line, title
+        outline = base_outline(rigid[0], float(q[k, 0]), half)
+        base_line.set_data(outline[:, 0], outline[:, 1])
+        title.set_text(f"{scheme}  t = {t[k]:.2f} s  th0 = {q[k, 0]:+.3f} rad  (deflection x{exaggerate:g})")
+        return base_line, rigid_line, link_line, title
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     out = Path(out)

@@ -86,3 +86,15 @@ def test_metadata_is_json(tmp_path):
     with np.load(tmp_path / "o" / "hybrid.npz") as data:
         meta = json.loads(str(data["metadata"]))
     assert meta["design"]["mu"] > 0 and len(meta["design"]["K_F"]) == 3
+
+
+@pytest.mark.parametrize("th0", [0.0, 0.3, np.pi / 2, -2.0])
+def test_animation_draws_the_base_as_a_body_turned_by_th0(th0):
+    from flexspace.animation import base_outline
+
+    centre = np.array([0.2, -0.1])
+    outline = base_outline(centre, th0, 0.5)
+    notch = outline[2] - centre  # the notch sits on the +x0 face, so it points along e(th0)
+    np.testing.assert_allclose(notch / np.linalg.norm(notch), [np.cos(th0), np.sin(th0)], atol=1e-12)
+    np.testing.assert_allclose(outline[0], outline[-1])  # closed
+    assert np.ptp(outline, axis=0).min() > 0.5  # a body, not a point
