@@ -10,12 +10,25 @@ set(FLEXSPACE_HAVE_CONTROLLER ${FLEXSPACE_HAVE_CONTROLLER} PARENT_SCOPE)
 message(STATUS "flexspace: controller layer sources present: ${FLEXSPACE_HAVE_CONTROLLER}")
 
 file(GLOB FLEXSPACE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(flexspace_core STATIC ${FLEXSPACE_SOURCES})
+# Static or shared as BUILD_SHARED_LIBS says (default static), except that the Python extension
+# always embeds a static core: the wheel ships one module, not a library beside it.
+if(FLEXSPACE_BUILD_PYTHON)
+  set(FLEXSPACE_LIBRARY_TYPE STATIC)
+else()
+  set(FLEXSPACE_LIBRARY_TYPE "")
+endif()
+add_library(flexspace_core ${FLEXSPACE_LIBRARY_TYPE} ${FLEXSPACE_SOURCES})
 add_library(flexspace::core ALIAS flexspace_core)
-set_target_properties(flexspace_core PROPERTIES OUTPUT_NAME flexspace POSITION_INDEPENDENT_CODE ON EXPORT_NAME core)
+set_target_properties(flexspace_core PROPERTIES OUTPUT_NAME flexspace POSITION_INDEPENDENT_CODE ON EXPORT_NAME core
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_compile_features(flexspace_core PUBLIC cxx_std_17)
+
+# flexspace/version.hpp from the project version, in the build tree and installed with the headers.
+set(FLEXSPACE_GENERATED_INCLUDE ${CMAKE_CURRENT_BINARY_DIR}/include)
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${FLEXSPACE_GENERATED_INCLUDE}/flexspace/version.hpp @ONLY)
 target_include_directories(flexspace_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${FLEXSPACE_GENERATED_INCLUDE}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(flexspace_core PUBLIC Eigen3::Eigen)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
@@ -27,7 +40,11 @@ endif()
 install(TARGETS flexspace_core EXPORT flexspaceTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT devel
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT devel
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT devel
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/flexspace
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT devel
   FILES_MATCHING PATTERN "*.hpp")
+install(FILES ${FLEXSPACE_GENERATED_INCLUDE}/flexspace/version.hpp
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexspace COMPONENT devel)
+install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT devel)

@@ -5,7 +5,7 @@
 //   sense    read the plant's (q, q') as a sensor would (a copy; the controller never sees the
 //            plant object) and estimate th'' by finite differences of the measured rates;
 //   control  Controller::step(t, q, q', th''_est, period) -> tau (noexcept, allocation-free);
-//   actuate  hold tau over the period and advance the simulated plant (integrator_step).
+//   actuate  hold tau over the period and advance the simulated plant (flexspace::Plant::step).
 // A cycle whose work ends after its deadline is a deadline miss. The loop does not try to
 // catch up lost time with bursts: after a miss the next deadline is the first one still ahead.
 // At the end one line summarises steps, misses, the worst cycle time and the tracking error.
@@ -29,7 +29,7 @@
 
 #include "flexspace/control/config_io.hpp"
 #include "flexspace/control/controller.hpp"
-#include "flexspace/integrators/integrators.hpp"
+#include "flexspace/sim/plant.hpp"
 
 namespace {
 
@@ -146,17 +146,16 @@ int main(int argc, char** argv) {
   const int n = config.nominal.params.n_modes;
   PlantParams plant_params = PlantParams::paper();  // the "true" plant: the paper's arm
   plant_params.n_modes = n;
-  const Model plant(plant_params);
-  Data data(plant);
-  IntegratorWorkspace ws(plant);
+  Plant plant(plant_params);  // the simulated plant (the environment): model, workspaces, state
   Controller controller(config, n);
   controller.reset();
 
   const int nd = plant.n_dof();
-  VectorX q = VectorX::Zero(nd), qd = VectorX::Zero(nd);  // plant state (the environment)
-  q.head<3>() << 0.1, 1.5, -0.5;                           // the paper's initial attitude/joints
-  VectorX q_meas = q, qd_meas = qd;                        // what the sensors deliver
-  Vector3 thd_prev = qd.head<3>(), qdd_est = Vector3::Zero();
+  VectorX q0 = VectorX::Zero(nd);
+  q0.head<3>() << 0.1, 1.5, -0.5;  // the paper's initial attitude/joints, at rest
+  plant.set_state(q0, VectorX::Zero(nd));
+  VectorX q_meas = plant.q(), qd_meas = plant.qd();  // what the sensors deliver
+  Vector3 thd_prev = qd_meas.head<3>(), qdd_est = Vector3::Zero();
   ControllerOutput out;
 
   const double period = 1.0 / opt.rate;
@@ -178,8 +177,8 @@ int main(int argc, char** argv) {
     const double t = k * period;
 
     // sense
-    q_meas = q;
-    qd_meas = qd;
+    q_meas = plant.q();
+    qd_meas = plant.qd();
     if (k > 0) qdd_est = (qd_meas.head<3>() - thd_prev) / period;
     thd_prev = qd_meas.head<3>();
 
@@ -192,7 +191,7 @@ int main(int argc, char** argv) {
 
     // actuate (the simulated plant stands in for the actuators and the dynamics)
     for (int i = 0; i < opt.substeps && status == Status::kOk; ++i) {
-      status = integrator_step(plant, data, ws, Integrator::kRK4, q, qd, out.tau, plant_dt);
+      status = plant.step(out.tau, plant_dt);
     }
     if (status != Status::kOk) {
       failed_in = "plant";
@@ -222,7 +221,7 @@ int main(int argc, char** argv) {
   // Tracking error at the final state: th - th_d(t_end).
   TrajectorySample desired;
   config.trajectory.evaluate(k * period, desired);
-  const Vector3 e_final = q.head<3>() - desired.position;
+  const Vector3 e_final = plant.q().head<3>() - desired.position;
   std::printf(
       "flight_loop: status=%s%s%s steps=%lld rate_hz=%g wall_s=%.3f misses=%lld max_late_us=%.1f "
       "max_step_us=%.2f mean_step_us=%.2f final_tracking_error_rad=(%.3e,%.3e,%.3e) max_abs_error_rad=%.3e "

@@ -20,6 +20,10 @@ function(flexspace_add_gtest name)
 endfunction()
 
 flexspace_add_gtest(flexspace_test_plant test_plant.cpp)
+if(FLEXSPACE_HAVE_CONTROLLER)  # the umbrella header includes the controller layer
+  flexspace_add_gtest(flexspace_test_sim_plant test_sim_plant.cpp)
+  target_compile_definitions(flexspace_test_sim_plant PRIVATE FLEXSPACE_PROJECT_VERSION="${PROJECT_VERSION}")
+endif()
 # The allocation test replaces the global allocation functions: its own executable.
 flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_ALLOC_COUNTER})
 

@@ -11,6 +11,7 @@
 
 #include "flexspace/dynamics/dynamics.hpp"
 #include "flexspace/integrators/integrators.hpp"
+#include "flexspace/sim/plant.hpp"
 #include "support/alloc_counter.hpp"
 #ifdef FLEXSPACE_HAVE_CONTROLLER
 #include "flexspace/sim/closed_loop.hpp"
@@ -104,6 +105,26 @@ TEST_P(PlantAllocations, Rk4StepsAllocateNothing) {
   EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " RK4 steps, n_modes = " << GetParam();
   EXPECT_EQ(news, 0);
   EXPECT_TRUE(q.allFinite());
+}
+
+TEST_P(PlantAllocations, PlantConvenienceStepAllocatesNothing) {
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  fs::Plant plant(params);
+  fs::VectorX q0 = fs::VectorX::Zero(plant.n_dof());
+  q0.head<3>() << 0.1, 1.5, -0.5;
+  fs::Status status = plant.set_state(q0, fs::VectorX::Zero(plant.n_dof()));
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      status = plant.step(fs::Vector3(0.0, 0.1 * std::sin(kPlantDt * k), 0.0), kPlantDt);
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " Plant::step, n_modes = " << GetParam();
 }
 
 TEST_P(PlantAllocations, SemiImplicitEulerAndRolloutAllocateNothing) {

@@ -1,6 +1,8 @@
-// Consumer of the installed flexspace package: builds the paper's plant, evaluates the mass
-// matrix, takes one forward-dynamics step and one RK4 step, then one controller step from a
-// configuration file written and read back by the library; exits non-zero if anything is off.
+// Consumer of the installed flexspace package, through the umbrella header: checks the version
+// header against the CMake package's version, builds the paper's plant, evaluates the mass
+// matrix, takes one forward-dynamics step and one RK4 step, then closes the loop for 0.1 s:
+// a controller configured from a file written and read back by the library, around a
+// flexspace::Plant (the simulated plant in three lines). Exits non-zero if anything is off.
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -8,13 +10,15 @@
 
 #include <Eigen/Cholesky>
 
-#include <flexspace/control/config_io.hpp>
-#include <flexspace/control/controller.hpp>
-#include <flexspace/dynamics/dynamics.hpp>
-#include <flexspace/integrators/integrators.hpp>
+#include <flexspace/flexspace.hpp>
 
 int main() {
   using namespace flexspace;
+  if (std::string(FLEXSPACE_VERSION_STRING) != FLEXSPACE_EXPECTED_VERSION || kVersionMajor != FLEXSPACE_VERSION_MAJOR) {
+    std::fprintf(stderr, "version header says %s, the CMake package %s\n", FLEXSPACE_VERSION_STRING,
+                 FLEXSPACE_EXPECTED_VERSION);
+    return 1;
+  }
   const Model model(PlantParams::paper());
   Data data(model);
   IntegratorWorkspace ws(model);
@@ -55,13 +59,20 @@ int main() {
     const ControllerConfig loaded = load_controller_config(path);
     Controller controller(loaded, model.n_modes());
     ControllerOutput out;
-    s = controller.step(1e-3, q, qd, qdd, 1e-3, out);
-    if (s != Status::kOk || !out.tau.allFinite() || loaded.kp != config.kp) {
-      std::fprintf(stderr, "controller step: %s\n", to_string(s));
+
+    Plant plant(PlantParams::paper());  // the simulated plant: three lines
+    s = plant.set_state(q, qd);
+    for (int k = 0; k < 100 && s == Status::kOk; ++k) {
+      s = controller.step(plant.time(), plant.q(), plant.qd(), qdd, 1e-3, out);
+      if (s == Status::kOk) s = plant.step(out.tau, 1e-3);
+    }
+    if (s != Status::kOk || !out.tau.allFinite() || loaded.kp != config.kp || !(plant.time() > 0.0999)) {
+      std::fprintf(stderr, "closed loop: %s at t = %g\n", to_string(s), plant.time());
       return 1;
     }
-    std::printf("flexspace consumer: controller %s -> tau = (%.6g, %.6g, %.6g)\n",
-                summarize_controller_config(loaded).c_str(), out.tau(0), out.tau(1), out.tau(2));
+    std::printf("flexspace %s consumer: controller %s, t = %.3f s -> tau = (%.6g, %.6g, %.6g), th = (%.6g, %.6g, %.6g)\n",
+                kVersionString, summarize_controller_config(loaded).c_str(), plant.time(), out.tau(0), out.tau(1),
+                out.tau(2), plant.q()(0), plant.q()(1), plant.q()(2));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "controller: %s\n", e.what());
     return 1;
