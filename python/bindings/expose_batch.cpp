@@ -59,7 +59,10 @@ void expose_batch(py::module_& m) {
         return out;
       },
       py::arg("items"), py::arg("threads") = 1, py::arg("t_settle") = 4.0, py::arg("t_late") = 7.0,
-      "Run closed loops on C++ threads (GIL released); returns per-run summary metrics.");
+      "Run closed loops on C++ threads (GIL released). items: list of (PlantParamsCpp, ControllerConfig,\n"
+      "SimulationConfig, q0 (n_dof,), qd0 (n_dof,)). Returns a dict of per-run arrays: status (list of str),\n"
+      "t_stop (N,) [s], tracking_error_after (N, 3) [rad] (max |e| for t >= t_settle [s]), peak_torque (N, 3)\n"
+      "[N m], deflection_late (N, MAX_MODES) [m] (max |eta| for t >= t_late [s]), energy_used (N,) [J].");
 }
 
 }  // namespace flexspace::py_bindings

@@ -276,7 +276,7 @@ void expose_control(py::module_& m) {
             return py::make_tuple(P, V, A);
           },
           py::arg("t"), "(position, velocity, acceleration), each (len(t), 3), at the times t.")
-      .def_property_readonly("kind", [](const DesiredTrajectory& d) { return std::string(d.kind_name()); })
+      .def_property_readonly("kind", [](const DesiredTrajectory& d) { return std::string(d.kind_name()); }, "'sinusoid', 'constant', 'quintic' or 'table' (the paper's is a sinusoid)")
       .def_property_readonly("sinusoid_spec",
                              [](const DesiredTrajectory& d) {
                                const SinusoidSpec& s = d.sinusoid_spec();
@@ -320,15 +320,15 @@ void expose_control(py::module_& m) {
   // ---- nominal model
   py::class_<NominalModelConfig>(m, "NominalModelConfig",
                                  "Controller's model: D0 = mass_scale D_req(params), C0 = bias_scale C_req(params).")
-      .def(py::init<>())
-      .def_readwrite("params", &NominalModelConfig::params)
-      .def_readwrite("mass_scale", &NominalModelConfig::mass_scale)
-      .def_readwrite("bias_scale", &NominalModelConfig::bias_scale);
+      .def(py::init<>(), "The paper's uncertainty: the plant's parameters, scales 0.9.")
+      .def_readwrite("params", &NominalModelConfig::params, "PlantParamsCpp the controller believes")
+      .def_readwrite("mass_scale", &NominalModelConfig::mass_scale, "s_D in D0 = s_D D_req")
+      .def_readwrite("bias_scale", &NominalModelConfig::bias_scale, "s_C in C0 = s_C C_req");
 
   // ---- RBF
   py::class_<RbfConfig>(m, "RbfConfig", "Gaussian RBF network and its weight law (see rbf_network.hpp).")
-      .def(py::init<>())
-      .def_readwrite("n_nodes", &RbfConfig::n_nodes)
+      .def(py::init<>(), "Defaults of rbf_network.hpp (no nodes until configured).")
+      .def_readwrite("n_nodes", &RbfConfig::n_nodes, "hidden nodes")
       .def_readwrite("input_indices", &RbfConfig::input_indices,
                      "Indices into X = (th, th', th'', eta, eta') (length 9 + 2n), in order.")
       .def_property(
@@ -352,7 +352,7 @@ void expose_control(py::module_& m) {
           },
           [](RbfConfig& c, const Array& a) { c.centres = to_vector_2d(a, "RbfConfig.centres", -1, true); },
           "(n_nodes, n_inputs) centres in scaled input units.")
-      .def_readwrite("gamma", &RbfConfig::gamma)
+      .def_readwrite("gamma", &RbfConfig::gamma, "adaptation gain of W' = gamma alpha x^T P B")
       .def_property(
           "P", [](const RbfConfig& c) { return as_matrix(c.P, 6); },
           [](RbfConfig& c, const Array& a) {
@@ -363,8 +363,8 @@ void expose_control(py::module_& m) {
       .def_property(
           "bound", [](const RbfConfig& c) { return std::string(bound_name(c.bound)); },
           [](RbfConfig& c, const std::string& s) { c.bound = parse_bound(s); }, "'none', 'projection' or 'sigma'.")
-      .def_readwrite("max_weight_norm", &RbfConfig::max_weight_norm)
-      .def_readwrite("sigma", &RbfConfig::sigma)
+      .def_readwrite("max_weight_norm", &RbfConfig::max_weight_norm, "||W||_F bound of the projection (bound = 'projection')")
+      .def_readwrite("sigma", &RbfConfig::sigma, "sigma-modification gain (bound = 'sigma')")
       .def_property(
           "initial_weights",
           [](const RbfConfig& c) { return c.initial_weights.empty() ? RowMatrix(0, 3) : as_matrix(c.initial_weights, 3); },
@@ -374,11 +374,12 @@ void expose_control(py::module_& m) {
           "(n_nodes, 3) or empty (zero).");
 
   py::class_<RbfHandle>(m, "RbfNetwork", "The RBF network on its own (for tests and analysis).")
-      .def(py::init<const RbfConfig&, int>(), py::arg("config"), py::arg("n_modes"))
-      .def_property_readonly("n_nodes", [](const RbfHandle& h) { return h.net.n_nodes(); })
-      .def_property_readonly("n_inputs", [](const RbfHandle& h) { return h.net.n_inputs(); })
-      .def_property_readonly("n_features", [](const RbfHandle& h) { return h.net.n_features(); })
-      .def_property_readonly("initial_weights", [](const RbfHandle& h) { return RowMatrix(h.net.initial_weights()); })
+      .def(py::init<const RbfConfig&, int>(), py::arg("config"), py::arg("n_modes"),
+           "ValueError naming the field when config does not fit n_modes.")
+      .def_property_readonly("n_nodes", [](const RbfHandle& h) { return h.net.n_nodes(); }, "hidden nodes")
+      .def_property_readonly("n_inputs", [](const RbfHandle& h) { return h.net.n_inputs(); }, "selected inputs")
+      .def_property_readonly("n_features", [](const RbfHandle& h) { return h.net.n_features(); }, "length of X = 9 + 2n")
+      .def_property_readonly("initial_weights", [](const RbfHandle& h) { return RowMatrix(h.net.initial_weights()); }, "(n_nodes, 3) W at reset")
       .def(
           "activations",
           [](RbfHandle& h, const Array& X) {
@@ -393,7 +394,7 @@ void expose_control(py::module_& m) {
             h.activate(X);
             return Eigen::Vector3d(h.net.output(w));
           },
-          py::arg("W"), py::arg("X"), "f_hat = W^T alpha(X), (3,).")
+          py::arg("W"), py::arg("X"), "f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (9 + 2n,).")
       .def(
           "weight_derivative",
           [](RbfHandle& h, const Array& x6, const Array& W, const Array& X) {
@@ -404,12 +405,13 @@ void expose_control(py::module_& m) {
             h.net.weight_derivative(x, w, dW);
             return RowMatrix(dW);
           },
-          py::arg("x"), py::arg("W"), py::arg("X"), "W' (n_nodes, 3) for x = (e_r, e_r') (6,).");
+          py::arg("x"), py::arg("W"), py::arg("X"),
+          "W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (9 + 2n,).");
 
   // ---- hybrid and controller config
   py::class_<HybridConfig>(m, "HybridConfig", "Hybrid trajectory: e_h'' + a e_h' + b e_h = F, F = -K_F z.")
-      .def(py::init<>())
-      .def_readwrite("enabled", &HybridConfig::enabled)
+      .def(py::init<>(), "Disabled, a = 1, b = 50 (the paper's).")
+      .def_readwrite("enabled", &HybridConfig::enabled, "hybrid trajectory on/off")
       .def_property(
           "a", [](const HybridConfig& c) { return Eigen::Vector3d(c.a); },
           [](HybridConfig& c, const Array& v) { c.a = vec3(v, "HybridConfig.a"); })
@@ -451,24 +453,25 @@ void expose_control(py::module_& m) {
           "K_F per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
 
   py::class_<ControllerConfig>(m, "ControllerConfig", "Computed torque + optional RBF compensation + optional hybrid.")
-      .def(py::init<>())
-      .def_readwrite("nominal", &ControllerConfig::nominal)
-      .def_readwrite("trajectory", &ControllerConfig::trajectory)
+      .def(py::init<>(), "Computed torque on the paper's nominal model, kp = 1, kv = 3.")
+      .def_readwrite("nominal", &ControllerConfig::nominal, "NominalModelConfig")
+      .def_readwrite("trajectory", &ControllerConfig::trajectory, "DesiredTrajectory")
       .def_property(
           "kp", [](const ControllerConfig& c) { return Eigen::Vector3d(c.kp); },
           [](ControllerConfig& c, const Array& v) { c.kp = vec3(v, "ControllerConfig.kp"); })
       .def_property(
           "kv", [](const ControllerConfig& c) { return Eigen::Vector3d(c.kv); },
           [](ControllerConfig& c, const Array& v) { c.kv = vec3(v, "ControllerConfig.kv"); })
-      .def_readwrite("use_rbf", &ControllerConfig::use_rbf)
-      .def_readwrite("rbf", &ControllerConfig::rbf)
-      .def_readwrite("hybrid", &ControllerConfig::hybrid);
+      .def_readwrite("use_rbf", &ControllerConfig::use_rbf, "RBF compensation on/off")
+      .def_readwrite("rbf", &ControllerConfig::rbf, "RbfConfig")
+      .def_readwrite("hybrid", &ControllerConfig::hybrid, "HybridConfig");
 
   // ---- controller
   py::class_<ControllerHandle>(m, "Controller", "The control law on measured (q, q'); holds W, e_h, e_h'.")
-      .def(py::init<const ControllerConfig&, int>(), py::arg("config"), py::arg("n_modes"))
-      .def_property_readonly("n_modes", [](const ControllerHandle& h) { return h.ctl.n_modes(); })
-      .def_property_readonly("n_dof", [](const ControllerHandle& h) { return h.ctl.n_dof(); })
+      .def(py::init<const ControllerConfig&, int>(), py::arg("config"), py::arg("n_modes"),
+           "Sizes every workspace (the only allocation); ValueError naming the field when config is invalid.")
+      .def_property_readonly("n_modes", [](const ControllerHandle& h) { return h.ctl.n_modes(); }, "assumed modes n of the nominal model")
+      .def_property_readonly("n_dof", [](const ControllerHandle& h) { return h.ctl.n_dof(); }, "3 + n")
       .def(
           "evaluate",
           [](ControllerHandle& h, double t, const Array& q, const Array& qd, const Array& qdd_estimate) {
@@ -538,27 +541,29 @@ void expose_control(py::module_& m) {
           "RBF weights (n_nodes, 3); (0, 3) without RBF.")
       .def_property(
           "eh", [](const ControllerHandle& h) { return Eigen::Vector3d(h.ctl.state().eh); },
-          [](ControllerHandle& h, const Array& v) { h.ctl.state().eh = vec3(v, "eh"); })
+          [](ControllerHandle& h, const Array& v) { h.ctl.state().eh = vec3(v, "eh"); },
+          "(3,) [rad] command-generator state e_h (th_h = th_d + e_h)")
       .def_property(
           "ehd", [](const ControllerHandle& h) { return Eigen::Vector3d(h.ctl.state().ehd); },
-          [](ControllerHandle& h, const Array& v) { h.ctl.state().ehd = vec3(v, "ehd"); });
+          [](ControllerHandle& h, const Array& v) { h.ctl.state().ehd = vec3(v, "ehd"); },
+          "(3,) [rad/s] e_h'");
 
   // ---- simulation
   py::class_<SimulationConfig>(m, "SimulationConfig", "Closed-loop run settings (see closed_loop.hpp).")
-      .def(py::init<>())
-      .def_readwrite("duration", &SimulationConfig::duration)
-      .def_readwrite("dt", &SimulationConfig::dt)
+      .def(py::init<>(), "Defaults of closed_loop.hpp: 8 s at dt = 1 ms, RK4, continuous mode.")
+      .def_readwrite("duration", &SimulationConfig::duration, "[s] simulated time")
+      .def_readwrite("dt", &SimulationConfig::dt, "[s] plant step")
       .def_property(
           "integrator", [](const SimulationConfig& c) { return std::string(integrator_name(c.integrator)); },
           [](SimulationConfig& c, const std::string& s) { c.integrator = parse_sim_integrator(s); })
       .def_property(
           "mode", [](const SimulationConfig& c) { return std::string(mode_name(c.mode)); },
           [](SimulationConfig& c, const std::string& s) { c.mode = parse_mode(s); })
-      .def_readwrite("control_period", &SimulationConfig::control_period)
+      .def_readwrite("control_period", &SimulationConfig::control_period, "[s] controller period (sampled mode), a multiple of dt")
       .def_property(
           "acceleration_source", [](const SimulationConfig& c) { return std::string(source_name(c.acceleration_source)); },
           [](SimulationConfig& c, const std::string& s) { c.acceleration_source = parse_source(s); })
-      .def_readwrite("record_every", &SimulationConfig::record_every)
+      .def_readwrite("record_every", &SimulationConfig::record_every, "record one sample every N plant steps")
       .def_property(
           "torque_saturation", [](const SimulationConfig& c) { return Eigen::Vector3d(c.torque_saturation); },
           [](SimulationConfig& c, const Array& v) {
@@ -571,23 +576,24 @@ void expose_control(py::module_& m) {
             c.torque_saturation = Eigen::Map<const Vector3>(v.data());
           },
           "[N m] per-axis limit (inf = none).")
-      .def_readwrite("max_abs_state", &SimulationConfig::max_abs_state)
-      .def_readwrite("max_abs_torque", &SimulationConfig::max_abs_torque)
-      .def_readwrite("max_energy", &SimulationConfig::max_energy)
-      .def_readwrite("noise_angle_std", &SimulationConfig::noise_angle_std)
-      .def_readwrite("noise_rate_std", &SimulationConfig::noise_rate_std)
-      .def_readwrite("noise_modal_std", &SimulationConfig::noise_modal_std)
-      .def_readwrite("noise_modal_rate_std", &SimulationConfig::noise_modal_rate_std)
-      .def_readwrite("quantization_angle", &SimulationConfig::quantization_angle)
-      .def_readwrite("quantization_rate", &SimulationConfig::quantization_rate)
-      .def_readwrite("noise_seed", &SimulationConfig::noise_seed);
+      .def_readwrite("max_abs_state", &SimulationConfig::max_abs_state, "divergence guard on max |q|, |q'|")
+      .def_readwrite("max_abs_torque", &SimulationConfig::max_abs_torque, "[N m] divergence guard on max |tau|")
+      .def_readwrite("max_energy", &SimulationConfig::max_energy, "[J] divergence guard on T + U")
+      .def_readwrite("noise_angle_std", &SimulationConfig::noise_angle_std, "[rad] measured angle noise std")
+      .def_readwrite("noise_rate_std", &SimulationConfig::noise_rate_std, "[rad/s] measured rate noise std")
+      .def_readwrite("noise_modal_std", &SimulationConfig::noise_modal_std, "[m] measured eta noise std")
+      .def_readwrite("noise_modal_rate_std", &SimulationConfig::noise_modal_rate_std, "[m/s] measured eta' noise std")
+      .def_readwrite("quantization_angle", &SimulationConfig::quantization_angle, "[rad] encoder resolution (0 = none)")
+      .def_readwrite("quantization_rate", &SimulationConfig::quantization_rate, "[rad/s] rate resolution (0 = none)")
+      .def_readwrite("noise_seed", &SimulationConfig::noise_seed, "seed of the sensor noise");
 
   py::class_<ClosedLoop>(m, "ClosedLoop", "Plant + controller stepped together (continuous or sampled-data).")
       .def(py::init<const PlantParams&, const ControllerConfig&, const SimulationConfig&>(), py::arg("plant_params"),
-           py::arg("controller_config"), py::arg("sim_config"))
-      .def_property_readonly("n_dof", [](const ClosedLoop& c) { return c.plant().n_dof(); })
-      .def_property_readonly("total_steps", &ClosedLoop::total_steps)
-      .def_property_readonly("steps_per_control", &ClosedLoop::steps_per_control)
+           py::arg("controller_config"), py::arg("sim_config"),
+           "Plant, controller and settings; every workspace sized here. ValueError naming a bad field.")
+      .def_property_readonly("n_dof", [](const ClosedLoop& c) { return c.plant().n_dof(); }, "3 + n")
+      .def_property_readonly("total_steps", &ClosedLoop::total_steps, "plant steps of the whole duration")
+      .def_property_readonly("steps_per_control", &ClosedLoop::steps_per_control, "plant steps per control period")
       .def(
           "run",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {
@@ -609,16 +615,16 @@ void expose_control(py::module_& m) {
             const py::ssize_t nd = c.plant().n_dof();
             c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
           },
-          py::arg("q0"), py::arg("qd0"))
+          py::arg("q0"), py::arg("qd0"), "Plant state (q0, qd0) ((n_dof,) each) at t = 0, controller reset, record cleared.")
       .def(
           "step", [](ClosedLoop& c) { raise_on(c.step(), "ClosedLoop.step"); },
           "One plant step of dt; RuntimeError with the status text on failure.")
       .def("record", &record_dict, "The record so far, as run() returns it.")
-      .def_property_readonly("status", [](const ClosedLoop& c) { return status_text(c.status()); })
-      .def_property_readonly("steps", &ClosedLoop::steps)
-      .def_property_readonly("t", &ClosedLoop::time)
-      .def_property_readonly("q", [](const ClosedLoop& c) { return Eigen::VectorXd(c.q()); })
-      .def_property_readonly("qd", [](const ClosedLoop& c) { return Eigen::VectorXd(c.qd()); })
+      .def_property_readonly("status", [](const ClosedLoop& c) { return status_text(c.status()); }, "'' while ok, else why the run stopped")
+      .def_property_readonly("steps", &ClosedLoop::steps, "plant steps done")
+      .def_property_readonly("t", &ClosedLoop::time, "[s] current time")
+      .def_property_readonly("q", [](const ClosedLoop& c) { return Eigen::VectorXd(c.q()); }, "(n_dof,) current state q")
+      .def_property_readonly("qd", [](const ClosedLoop& c) { return Eigen::VectorXd(c.qd()); }, "(n_dof,) current q'")
       .def_property_readonly("tau", [](const ClosedLoop& c) { return Eigen::Vector3d(c.last_output().tau); },
                              "Last commanded torque (before saturation).");
 }

@@ -61,28 +61,28 @@ struct PlantHandle {
 }  // namespace
 
 void expose_dynamics(py::module_& m) {
-  py::enum_<ShapeFamily>(m, "ShapeFamily")
+  py::enum_<ShapeFamily>(m, "ShapeFamily", "Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).")
       .value("cantilever", ShapeFamily::kCantilever)
       .value("polynomial", ShapeFamily::kPolynomial);
 
-  py::class_<PlantParams>(m, "PlantParamsCpp")
-      .def(py::init<>())
-      .def_readwrite("m0", &PlantParams::m0)
-      .def_readwrite("l0", &PlantParams::l0)
-      .def_readwrite("J0", &PlantParams::J0)
-      .def_readwrite("m1", &PlantParams::m1)
-      .def_readwrite("l1", &PlantParams::l1)
-      .def_readwrite("a1", &PlantParams::a1)
-      .def_readwrite("J1", &PlantParams::J1)
-      .def_readwrite("l2", &PlantParams::l2)
-      .def_readwrite("rho", &PlantParams::rho)
-      .def_readwrite("EI", &PlantParams::EI)
-      .def_readwrite("n_modes", &PlantParams::n_modes)
-      .def_readwrite("shapes", &PlantParams::shapes)
-      .def_readwrite("damping_ratio", &PlantParams::damping_ratio);
+  py::class_<PlantParams>(m, "PlantParamsCpp", "C++ PlantParams (use flexspace.PlantParams).")
+      .def(py::init<>(), "The paper's parameter set.")
+      .def_readwrite("m0", &PlantParams::m0, "[kg] base mass")
+      .def_readwrite("l0", &PlantParams::l0, "[m] base centroid to joint 1")
+      .def_readwrite("J0", &PlantParams::J0, "[kg m^2] base inertia about its centroid")
+      .def_readwrite("m1", &PlantParams::m1, "[kg] rigid link mass")
+      .def_readwrite("l1", &PlantParams::l1, "[m] rigid link length")
+      .def_readwrite("a1", &PlantParams::a1, "[m] joint 1 to the rigid link's centroid")
+      .def_readwrite("J1", &PlantParams::J1, "[kg m^2] rigid link inertia about its centroid")
+      .def_readwrite("l2", &PlantParams::l2, "[m] flexible link length")
+      .def_readwrite("rho", &PlantParams::rho, "[kg/m] flexible link linear density")
+      .def_readwrite("EI", &PlantParams::EI, "[N m^2] flexible link bending stiffness")
+      .def_readwrite("n_modes", &PlantParams::n_modes, "assumed modes n, 1..MAX_MODES")
+      .def_readwrite("shapes", &PlantParams::shapes, "ShapeFamily of the assumed modes")
+      .def_readwrite("damping_ratio", &PlantParams::damping_ratio, "modal damping ratio per mode (MAX_MODES entries, first n used)");
 
-  m.def("validation_error", &validation_error, "Empty string if valid, else a message naming the field.");
-  m.def("cantilever_root", &cantilever_root, py::arg("i"), "i-th root of 1 + cos z cosh z = 0.");
+  m.def("validation_error", &validation_error, "validation_error(params) -> str: empty if the PlantParamsCpp is valid, else a message naming the field.");
+  m.def("cantilever_root", &cantilever_root, py::arg("i"), "z_i = b_i l2, the i-th root (i >= 1) of 1 + cos z cosh z = 0 (dimensionless).");
   m.def(
       "shape_function",
       [](ShapeFamily f, int i, double l2, const Array& x, int derivative) {
@@ -90,10 +90,13 @@ void expose_dynamics(py::module_& m) {
         for (py::ssize_t k = 0; k < x.size(); ++k) out.mutable_data()[k] = shape_function(f, i, l2, x.data()[k], derivative);
         return out;
       },
-      py::arg("family"), py::arg("i"), py::arg("l2"), py::arg("x"), py::arg("derivative") = 0);
+      py::arg("family"), py::arg("i"), py::arg("l2"), py::arg("x"), py::arg("derivative") = 0,
+      "phi_i(x) or its derivative (0..4) for shape family `family` on a link of length l2 [m], at the\n"
+      "abscissae x [m] (array of any shape; the result has that shape; phi is dimensionless, its k-th\n"
+      "derivative in 1/m^k).");
 
-  py::class_<PlantHandle>(m, "PlantCore")
-      .def(py::init<const PlantParams&>(), py::arg("params"))
+  py::class_<PlantHandle>(m, "PlantCore", "Model and workspaces of one plant (the base of flexspace.Plant); one per thread.")
+      .def(py::init<const PlantParams&>(), py::arg("params"), "ValueError naming the field when params is invalid.")
       .def_property_readonly("n_modes", [](const PlantHandle& p) { return p.model.n_modes(); })
       .def_property_readonly("n_dof", [](const PlantHandle& p) { return p.model.n_dof(); })
       .def_property_readonly("total_mass", [](const PlantHandle& p) { return p.model.total_mass(); })
@@ -102,14 +105,16 @@ void expose_dynamics(py::module_& m) {
       .def_property_readonly("wavenumbers", [](const PlantHandle& p) { return Eigen::VectorXd(p.model.wavenumbers()); })
       .def_property_readonly("shape_gram", [](const PlantHandle& p) { return Eigen::MatrixXd(p.model.shape_gram()); })
       .def_property_readonly("shape_integral", [](const PlantHandle& p) { return Eigen::VectorXd(p.model.shape_integral()); })
-      .def_property_readonly("shape_first_moment",
-                             [](const PlantHandle& p) { return Eigen::VectorXd(p.model.shape_first_moment()); })
+      .def_property_readonly(
+          "shape_first_moment", [](const PlantHandle& p) { return Eigen::VectorXd(p.model.shape_first_moment()); },
+          "(n,) [m^2] int x phi_i dx")
       .def(
           "mass_matrix",
           [](PlantHandle& p, const Array& q) {
             return finite_result(Eigen::MatrixXd(mass_matrix(p.model, p.data, checked_vector(q, "q", p.nd()))), "mass_matrix");
           },
-          py::arg("q"), "D(q), (n_dof, n_dof).")
+          py::arg("q"),
+          "Mass matrix D(q), (n_dof, n_dof), symmetric positive definite [kg m^2, kg m, kg].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m].")
       .def(
           "bias_forces",
           [](PlantHandle& p, const Array& q, const Array& qd) {
@@ -117,7 +122,8 @@ void expose_dynamics(py::module_& m) {
                                                              checked_vector(qd, "qd", p.nd()))),
                                  "bias_forces");
           },
-          py::arg("q"), py::arg("qd"), "h(q, qd) = C qd + [0; K eta + C_d eta'].")
+          py::arg("q"), py::arg("qd"),
+          "Bias forces h(q, q') = C q' + [0; K eta + C_d eta'], (n_dof,) [N m, N].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,) = q'.")
       .def(
           "forward_dynamics",
           [](PlantHandle& p, const Array& q, const Array& qd, const Array& tau) {
@@ -126,7 +132,8 @@ void expose_dynamics(py::module_& m) {
                      "forward_dynamics");
             return Eigen::VectorXd(p.data.acceleration);
           },
-          py::arg("q"), py::arg("qd"), py::arg("tau"), "qdd from D qdd + h = [tau; 0].")
+          py::arg("q"), py::arg("qd"), py::arg("tau"),
+          "q'' (n_dof,) [rad/s^2, m/s^2] from D q'' + h = [tau; 0].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,); tau: (3,) [N m].")
       .def(
           "reduced_dynamics",
           [](PlantHandle& p, const Array& q, const Array& qd) {
@@ -134,7 +141,9 @@ void expose_dynamics(py::module_& m) {
             return py::make_tuple(finite_result(Eigen::Matrix3d(p.data.reduced_mass), "reduced_dynamics"),
                                   finite_result(Eigen::Vector3d(p.data.reduced_bias), "reduced_dynamics"));
           },
-          py::arg("q"), py::arg("qd"), "(D_req, C_req) with D_req th'' + C_req = tau.")
+          py::arg("q"), py::arg("qd"),
+          "(D_req (3, 3) [kg m^2], C_req (3,) [N m]) with D_req th'' + C_req = tau exactly\n"
+          "(the flexible rows eliminated). q, qd: (n_dof,).")
       .def(
           "kinetic_energy",
           [](PlantHandle& p, const Array& q, const Array& qd) {
@@ -142,33 +151,34 @@ void expose_dynamics(py::module_& m) {
                 kinetic_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())),
                 "kinetic_energy");
           },
-          py::arg("q"), py::arg("qd"))
+          py::arg("q"), py::arg("qd"), "Kinetic energy T [J] (exact, base translation eliminated). q, qd: (n_dof,).")
       .def(
           "potential_energy",
           [](PlantHandle& p, const Array& q) {
             return finite_result(potential_energy(p.model, checked_vector(q, "q", p.nd())), "potential_energy");
           },
-          py::arg("q"))
+          py::arg("q"), "Elastic energy U = eta^T K eta / 2 [J]. q: (n_dof,).")
       .def(
           "energy",
           [](PlantHandle& p, const Array& q, const Array& qd) {
             return finite_result(
                 total_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())), "energy");
           },
-          py::arg("q"), py::arg("qd"), "Total energy T + U [J].")
+          py::arg("q"), py::arg("qd"), "Total energy T + U [J]. q, qd: (n_dof,).")
       .def(
           "angular_momentum",
           [](PlantHandle& p, const Array& q, const Array& qd) {
             return finite_result(angular_momentum(p.model, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())),
                                  "angular_momentum");
           },
-          py::arg("q"), py::arg("qd"), "Angular momentum about the system centre of mass [N m s].")
+          py::arg("q"), py::arg("qd"),
+          "Angular momentum about the system centre of mass [N m s] (conserved when tau0 = 0). q, qd: (n_dof,).")
       .def(
           "center_of_mass_offset",
           [](PlantHandle& p, const Array& q) {
             return Eigen::Vector2d(center_of_mass_offset(p.model, checked_vector(q, "q", p.nd())));
           },
-          py::arg("q"), "System centre of mass relative to the base centroid [m].")
+          py::arg("q"), "(2,) system centre of mass relative to the base centroid [m], inertial axes. q: (n_dof,).")
       .def(
           "body_positions",
           [](PlantHandle& p, const Array& q) {
@@ -181,7 +191,9 @@ void expose_dynamics(py::module_& m) {
             d["tip"] = Eigen::Vector2d(b.tip);
             return d;
           },
-          py::arg("q"), "Named points, inertial axes, system centre of mass at the origin [m].")
+          py::arg("q"),
+          "dict of (2,) points [m] (base, joint1, link1_centroid, joint2, tip), inertial axes, system centre of\n"
+          "mass at the origin. q: (n_dof,).")
       .def(
           "flexible_link_points",
           [](PlantHandle& p, const Array& q, const Array& x) {
@@ -197,7 +209,9 @@ void expose_dynamics(py::module_& m) {
             for (py::ssize_t k = 0; k < x.size(); ++k) out.row(k) = flexible_link_point(p.model, qv, x.data()[k]).transpose();
             return out;
           },
-          py::arg("q"), py::arg("x"), "Deformed link points at abscissae x, (len(x), 2) [m].")
+          py::arg("q"), py::arg("x"),
+          "(len(x), 2) [m] points of the deformed flexible link at abscissae x [m] (0 <= x <= l2), same frame as\n"
+          "body_positions. q: (n_dof,).")
       .def(
           "modal_analysis",
           [](PlantHandle& p, const Array& q, const std::string& joints) {
@@ -205,7 +219,9 @@ void expose_dynamics(py::module_& m) {
                 modal_analysis(p.model, Eigen::VectorXd(checked_vector(q, "q", p.nd())), parse_joints(joints));
             return py::make_tuple(a.frequencies_rad_s, a.mode_shapes);
           },
-          py::arg("q"), py::arg("joints") = "free", "(frequencies [rad/s], eta-space mode shapes as columns).")
+          py::arg("q"), py::arg("joints") = "free",
+          "(frequencies (n,) [rad/s], mode shapes (n, n) in eta space as columns) of the linearisation about q at\n"
+          "rest. joints: 'free', 'locked' (joints 1-2) or 'clamped' (base attitude too). q: (n_dof,).")
       .def(
           "step",
           [](PlantHandle& p, const py::object& q, const py::object& qd, const Array& tau, double dt,
@@ -219,7 +235,9 @@ void expose_dynamics(py::module_& m) {
                      "step");
           },
           py::arg("q"), py::arg("qd"), py::arg("tau"), py::arg("dt"), py::arg("integrator") = "rk4",
-          "Advance q, qd (float64 arrays, modified in place) by dt with tau held.")
+          "Advance q, qd ((n_dof,) float64 arrays, modified in place) by dt [s] with tau (3,) [N m] held;\n"
+          "integrator 'rk4' or 'semi_implicit_euler'. RuntimeError with the status when the state would become\n"
+          "non-finite (q, qd unchanged).")
       .def(
           "_rollout",
           [](PlantHandle& p, const Array& q0, const Array& qd0, const Array& tau, int steps, double dt,
@@ -246,7 +264,9 @@ void expose_dynamics(py::module_& m) {
             return py::make_tuple(RowMatrix(Q.topRows(rows)), RowMatrix(QD.topRows(rows)), r.steps_completed,
                                   std::string(r.status == Status::kOk ? "" : to_string(r.status)));
           },
-          py::arg("q0"), py::arg("qd0"), py::arg("tau"), py::arg("steps"), py::arg("dt"), py::arg("integrator") = "rk4");
+          py::arg("q0"), py::arg("qd0"), py::arg("tau"), py::arg("steps"), py::arg("dt"), py::arg("integrator") = "rk4",
+          "(q (N+1, n_dof), qd (N+1, n_dof), steps_completed, status) of `steps` steps of dt [s] from (q0, qd0);\n"
+          "tau (3,) held or (steps, 3) per step [N m]. Use flexspace.Plant.rollout.");
 }
 
 }  // namespace flexspace::py_bindings
