@@ -31,3 +31,13 @@ else()
   message(STATUS "flexspace: pybind11-stubgen not found, installing the checked-in _core.pyi")
   install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/_core.pyi DESTINATION flexspace COMPONENT python)
 endif()
+
+# The C++ reader of controller files as a command-line tool, shipped in the wheel beside the
+# module (flexspace/_bin/): the Python writer's tests check their files against it
+# (tests/python/test_flight_config.py), so the README's test command runs them after a plain
+# `pip install ".[test]"`.
+if(FLEXSPACE_HAVE_CONTROLLER)
+  add_executable(flexspace_config_check ${PROJECT_SOURCE_DIR}/tests/cpp/flexspace_config_check.cpp)
+  target_link_libraries(flexspace_config_check PRIVATE flexspace::core)
+  install(TARGETS flexspace_config_check RUNTIME DESTINATION flexspace/_bin COMPONENT python)
+endif()

@@ -3,10 +3,9 @@ C++ library (flexspace::load_controller_config), through the small C++ tool
 ``flexspace_config_check`` (tests/cpp): it loads the file, builds the Controller, takes one step
 at the paper's initial state and prints ``ok <summary> tau0=(...)`` with 17 significant digits.
 
-The tool is found through the environment variable FLEXSPACE_CONFIG_CHECK or in the C++ build
-directories under build/; without it the cross-language tests are skipped (the pure-Python ones
-still run). Build it with
-    cmake -S . -B build/cpp-tests -DFLEXSPACE_BUILD_TESTS=ON && cmake --build build/cpp-tests
+The tool ships in the package (flexspace/_bin/, beside the compiled module), so a plain
+`pip install ".[test]"` runs these tests. FLEXSPACE_CONFIG_CHECK names another build of it (CI
+points it at the C++ test build); without any, the cross-language tests are skipped.
 """
 
 from __future__ import annotations
@@ -30,14 +29,18 @@ def _find_tool() -> Path | None:
     if env:
         p = Path(env)
         return p if p.is_file() and os.access(p, os.X_OK) else None
-    candidates = sorted(
+    from flexspace import _core
+
+    shipped = Path(_core.__file__).parent / "_bin" / "flexspace_config_check"
+    candidates = [shipped] if shipped.is_file() else []
+    candidates += sorted(
         (ROOT / "build").glob("*/tests/cpp/flexspace_config_check"), key=lambda p: p.stat().st_mtime, reverse=True
     )
     return next((p for p in candidates if os.access(p, os.X_OK)), None)
 
 
 TOOL = _find_tool()
-needs_tool = pytest.mark.skipif(TOOL is None, reason="flexspace_config_check is not built (set FLEXSPACE_CONFIG_CHECK)")
+needs_tool = pytest.mark.skipif(TOOL is None, reason="flexspace_config_check is not installed (flexspace/_bin) nor named by FLEXSPACE_CONFIG_CHECK")
 
 
 def _check(path: Path) -> subprocess.CompletedProcess[str]:
