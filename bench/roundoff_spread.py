@@ -21,11 +21,15 @@ SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 KEYS = ("tracking_error_after", "deflection_late", "vibration_late", "vibration_early", "peak_torque")
 
 
-def spread(name: str, k_runs: int, n_modes: int = 2, schemes=SCHEMES) -> None:
+def spread(name: str, k_runs: int, n_modes: int = 2, schemes=SCHEMES, rate: float = 0.0) -> None:
     base = load_scenario(f"bundled:{name}")
     if n_modes != base.plant.n_modes:
         base = with_modes_and_step(base, n_modes)
         name = f"{name}, n = {n_modes}"
+    if rate:  # the sampled-data table of the report
+        dt = min(base.simulation.dt, 1.0 / rate)
+        base = base.replace("simulation", mode="sampled", dt=dt, control_period=1.0 / rate)
+        name = f"{name}, {rate:g} Hz"
     for scheme in schemes:
         runs = []
         for k in range(k_runs):
@@ -45,3 +49,5 @@ if __name__ == "__main__":
         spread(name, k)
     for n in (4, 6):  # the n-modes study of the report (hybrid + RBF, dt fitted to the modes)
         spread("paper", k, n, ("hybrid",))
+    for rate in (10000.0, 1000.0, 100.0):
+        spread("paper", k, 2, ("computed_torque", "hybrid"), rate)

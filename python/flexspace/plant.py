@@ -16,7 +16,8 @@ class Rollout:
     """Result of :meth:`Plant.rollout` (an open-loop integration; the desired trajectory of a
     scenario is its ``[trajectory]`` section). On failure it holds every step computed before it.
 
-    Named ``Trajectory`` before version 0.2; that name is gone, to keep it for the desired one."""
+    Named ``Trajectory`` in earlier revisions; no alias is kept, so that the name cannot be taken for
+    the desired trajectory."""
 
     t: np.ndarray  # (N+1,) [s]
     q: np.ndarray  # (N+1, n_dof)

@@ -14,13 +14,17 @@ from flexspace import docblocks
 from flexspace.cli import main
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "reproduction.md"
-# Measured (bench/roundoff_spread.py 12): largest relative spread of any figure of the row.
+# Measured (bench/roundoff_spread.py 12): largest relative spread of any figure of the row, the
+# tolerance is that spread (rounded up to one digit; 3x for the sampled row, whose 3.2e-4 is
+# within a factor of a rounding boundary of the page's 3 digits).
 # As printed, RBF and hybrid: up to 0.7 (tracking error th1 under hybrid, late vibration under
 # RBF). n = 4 and 6: up to 1.0, i.e. not reproducible to any digit (the page says so).
 CHAOTIC = {
     "comparison_as_printed": {"": 0.75},
     "schemes_as_printed": {"| RBF compensation": 0.75, "| hybrid trajectory + RBF": 0.75},
     "modes": {"| 4 |": 1.0, "| 6 |": 1.0},
+    # hybrid sampled at 1 kHz (tracking lost): up to 3.2e-4, i.e. the 3rd digit can flip.
+    "sampled": {"| hybrid | sampled | 1000 Hz": 1e-3},
 }
 
 
