@@ -40,7 +40,9 @@ def _find_tool() -> Path | None:
 
 
 TOOL = _find_tool()
-needs_tool = pytest.mark.skipif(TOOL is None, reason="flexspace_config_check is not installed (flexspace/_bin) nor named by FLEXSPACE_CONFIG_CHECK")
+needs_tool = pytest.mark.skipif(
+    TOOL is None, reason="flexspace_config_check is not installed (flexspace/_bin) nor named by FLEXSPACE_CONFIG_CHECK"
+)
 
 
 def _check(path: Path) -> subprocess.CompletedProcess[str]:
