@@ -1,5 +1,16 @@
 find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
+# pip's build isolation installs pybind11 into a new temporary environment for every build, so
+# the header path changes and a persistent build directory (pyproject.toml: build-dir) would
+# still recompile every binding. Compile against a copy in the build tree instead:
+# configure_file rewrites a header only when its content changes, so the same pybind11 keeps
+# the same paths and timestamps and the second `pip install` compiles nothing.
+set(FLEXSPACE_PYBIND11_INCLUDE ${CMAKE_CURRENT_BINARY_DIR}/pybind11-include)
+file(GLOB_RECURSE FLEXSPACE_PYBIND11_HEADERS RELATIVE ${pybind11_INCLUDE_DIR} ${pybind11_INCLUDE_DIR}/pybind11/*.h)
+foreach(header IN LISTS FLEXSPACE_PYBIND11_HEADERS)
+  configure_file(${pybind11_INCLUDE_DIR}/${header} ${FLEXSPACE_PYBIND11_INCLUDE}/${header} COPYONLY)
+endforeach()
+set_property(TARGET pybind11::headers PROPERTY INTERFACE_INCLUDE_DIRECTORIES ${FLEXSPACE_PYBIND11_INCLUDE})
 file(GLOB FLEXSPACE_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 pybind11_add_module(_core MODULE ${FLEXSPACE_BINDING_SOURCES})
 target_link_libraries(_core PRIVATE flexspace::core)
