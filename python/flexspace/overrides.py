@@ -16,7 +16,7 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
-from .config import ConfigError, Scenario, read_toml, scenario_from_mapping
+from .config import ConfigError, Scenario
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -50,29 +50,11 @@ def apply_overrides(document: Mapping[str, Any], overrides: Sequence[str]) -> di
     return doc
 
 
-def scenario_document(path: str | Path) -> dict[str, Any]:
-    """The parsed TOML document of a scenario file or bundled name."""
-    from .cli import bundled_scenario
-
-    p = Path(path)
-    if not p.exists():
-        name = str(path).removeprefix("bundled:")
-        try:
-            p = bundled_scenario(name)
-        except (ValueError, FileNotFoundError, KeyError):
-            pass
-    _, doc = read_toml(p, "scenario")
-    return doc
-
-
 def load_with_overrides(path: str | Path, overrides: Sequence[str] = ()) -> tuple[Scenario, dict[str, Any]]:
     """(validated scenario, the document it came from) with the overrides applied."""
-    doc = apply_overrides(scenario_document(path), overrides)
-    try:
-        return scenario_from_mapping(doc), doc
-    except ConfigError as exc:
-        where = f" (with --set {', '.join(overrides)})" if overrides else ""
-        raise ConfigError(f"{path}{where}: {exc}") from exc
+    from .config import scenario_and_document
+
+    return scenario_and_document(path, overrides)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Physical parameters of the plant (model-spec section 1), validated by the C++ core."""
+"""Physical parameters of the plant (docs/conventions.md, C1), validated by the C++ core."""
 
 from __future__ import annotations
 
@@ -82,6 +82,15 @@ class PlantParams:
         message = _core.validation_error(self.to_cpp())
         if message:
             raise ValueError(message)
+
+    def __repr__(self) -> str:
+        # Only what differs from the paper's set, so the repr is short and evaluates back.
+        changed = [
+            f"{f.name}={getattr(self, f.name)!r}"
+            for f in dataclasses.fields(self)
+            if getattr(self, f.name) != f.default
+        ]
+        return f"PlantParams({', '.join(changed)})"
 
     @classmethod
     def paper(cls, **overrides: Any) -> PlantParams:

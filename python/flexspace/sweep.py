@@ -1,4 +1,4 @@
-"""Monte-Carlo and parameter sweeps over a scenario (issue 5).
+"""Monte-Carlo and parameter sweeps over a scenario.
 
 A sweep file (TOML) names a scenario, the parameters to vary and how, the schemes, the number of
 runs and a seed. Every run's parameters are drawn up front from one seeded generator, so the
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping
+from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping, scenario_path
 from .outputs import write_text_atomic
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 
@@ -125,15 +125,7 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
         raise _err(f"unknown key(s) in the sweep file: {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
     ref = data.get("scenario", "bundled:paper")
     if isinstance(ref, str):
-        if ref.startswith("bundled:"):
-            from .cli import bundled_scenario
-
-            scenario = load_scenario(bundled_scenario(ref.split(":", 1)[1]))
-        else:
-            path = Path(ref)
-            if not path.is_absolute() and base_dir is not None:
-                path = base_dir / path
-            scenario = load_scenario(path)
+        scenario = load_scenario(scenario_path(ref, base_dir))
     elif isinstance(ref, Mapping):
         scenario = scenario_from_mapping(ref)
     else:
