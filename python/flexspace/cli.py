@@ -127,7 +127,9 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
         ("Figures", "\n".join(f"![{p.stem}]({p.name})" for p in figures)),
     ]
     report.write_report(out / "report.md", sections)
-    print(f"{scheme}: status {result.status}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad")
+    print(
+        f"{scheme}: status {result.status}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
+    )
     return 0 if result.ok else EXIT_INTERRUPTED if _interrupted(result) else 3
 
 

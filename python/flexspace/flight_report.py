@@ -131,6 +131,15 @@ def tracking_figure(rows: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+INTRO = (
+    "Sampled-data runs: the controller once per period, its torque held, the plant integrated by RK4 at the step "
+    '`dt = "auto"` chooses. Status as in every table: `ok` only when the run completed and held the trajectory '
+    "(late error, torque and tip deflection within the scenario's `[status]` limits: 0.05 rad for paper.toml, "
+    "1e-3 rad for flight.toml). The flight structures are designed for each period and n and checked by the "
+    "sampled-data stability check; a design no candidate of which passes is refused, not run."
+)
+
+
 def flight_sections(paper_path, flight_path, out: Path, step: Callable[[str], None]) -> list[tuple[str, str]]:
     rows = flight_runs(paper_path, flight_path, step)
     fig = tracking_figure(rows, out / "flight_tracking_1ms.png")

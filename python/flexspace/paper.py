@@ -124,8 +124,9 @@ def reproduce(
         tables["modes"] = modes_table(paper, ours["hybrid"], step)
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", tables["modes"]))
         flight = flight_report.flight_sections("bundled:paper", "bundled:flight", out, step)
-        for name, (title, text) in zip(("flight", "flight_hybrid_on_top", "flight_figure"), flight):
-            tables[name] = text
+        for name, (title, text) in zip(("flight", "flight_hybrid_on_top", None), flight):
+            if name is not None:  # the last section is the figure
+                tables[name] = text
             sections.append((title, text))
 
     figures = plotting.report_figures(ours, out, "recommended choices", paper=True)
