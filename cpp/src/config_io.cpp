@@ -662,6 +662,7 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
        }},
       {"rbf.max_weight_norm", with_projection, &kWeightNorm, [&](const Entry& e) { r.max_weight_norm = rd.scalar(e); }},
       {"rbf.sigma", with_sigma, &kSigma, [&](const Entry& e) { r.sigma = rd.scalar(e); }},
+      {"rbf.normalized_update", kOptional, nullptr, [&](const Entry& e) { r.normalized_update = rd.boolean(e); }},
       {"rbf.initial_weights", kOptional, &kWeight, keep(e_weights, r.initial_weights, rd)},
       {"hybrid.enabled", always, nullptr, [&](const Entry& e) { c.hybrid.enabled = rd.boolean(e); }},
       {"hybrid.a", with_hybrid, &kGeneratorDamping, [&](const Entry& e) { c.hybrid.a = rd.vector3(e); }},
@@ -883,6 +884,7 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
   put(os, "rbf.bound", bound_name(r.bound));
   put(os, "rbf.max_weight_norm", r.max_weight_norm);
   put(os, "rbf.sigma", r.sigma);
+  if (r.normalized_update) put(os, "rbf.normalized_update", "true");
   put_rows(os, "rbf.initial_weights", r.initial_weights, kNumRigid);
 
   os << "\n# Hybrid trajectory: e_h'' + a e_h' + b e_h = F, F = -K_F z, z = (eta, e, eta', e')\n";

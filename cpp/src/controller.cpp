@@ -1,5 +1,6 @@
 #include "flexspace/control/controller.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -124,6 +125,13 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
     hybrid_schedule_ = make_schedule<LqrGain>(config_.hybrid.schedule_theta1, config_.hybrid.schedule_theta2,
                                               config_.hybrid.K_F, m);
     K_F_ = hybrid_schedule_.node(0);
+  }
+  if (config_.use_rbf && config_.rbf.P.size() == 36) {
+    // |P B|_2 with B = [0; I]: the largest singular value of the right 6 x 3 block of P.
+    Eigen::Matrix<double, 6, 3> PB;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 3; ++j) PB(i, j) = config_.rbf.P[i * 6 + 3 + j];
+    rbf_update_norm_ = std::sqrt((PB.transpose() * PB).eigenvalues().real().maxCoeff());
   }
   const int mo = 2 * n_modes_ + 3 * kNumRigid;
   K_obs_ = ObserverLqrGain::Zero(kNumRigid, mo);
@@ -254,7 +262,11 @@ Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef&
   }
   if (!capture) ++state_.samples;
   if (config_.use_rbf) {  // explicit Euler (then back onto the ball with the projection bound)
-    state_.W += dt * scratch_derivative_.W;
+    double step = dt;
+    if (config_.rbf.normalized_update) {
+      step = dt / (1.0 + dt * config_.rbf.gamma * rbf_.activations().squaredNorm() * rbf_update_norm_);
+    }
+    state_.W += step * scratch_derivative_.W;
     rbf_.clamp_to_bound(state_.W);
   }
   if (config_.hybrid.enabled) {  // semi-implicit Euler

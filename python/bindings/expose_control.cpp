@@ -367,6 +367,8 @@ void expose_control(py::module_& m) {
           [](RbfConfig& c, const std::string& s) { c.bound = parse_bound(s); }, "'none', 'projection' or 'sigma'.")
       .def_readwrite("max_weight_norm", &RbfConfig::max_weight_norm, "||W||_F bound of the projection (bound = 'projection')")
       .def_readwrite("sigma", &RbfConfig::sigma, "sigma-modification gain (bound = 'sigma')")
+      .def_readwrite("normalized_update", &RbfConfig::normalized_update,
+                     "step(): W += T W' / (1 + T gamma |alpha|^2 |P B|) instead of W += T W'")
       .def_property(
           "initial_weights",
           [](const RbfConfig& c) { return c.initial_weights.empty() ? RowMatrix(0, 3) : as_matrix(c.initial_weights, 3); },
@@ -457,7 +459,7 @@ void expose_control(py::module_& m) {
   py::class_<ObserverLqrConfig>(m, "ObserverLqrConfig",
                                 "Sampled-data flight structure: disturbance observer + discrete integral LQR at a "
                                 "fixed period (see observer_lqr.hpp).")
-      .def(py::init<>())
+      .def(py::init<>(), "Period 1 ms, no gain yet (set_gain or set_gain_schedule), observer gain 1.")
       .def_readwrite("period", &ObserverLqrConfig::period, "[s] the control period the gains were designed for")
       .def_readwrite("observer_gain", &ObserverLqrConfig::observer_gain, "L in (0, 1]")
       .def_property(
@@ -599,6 +601,9 @@ void expose_control(py::module_& m) {
           py::arg("tau_out"), py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
           "As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.")
       .def("reset", [](ControllerHandle& h) { h.ctl.reset(); }, "W = initial weights, e_h = e_h' = 0.")
+      .def_property_readonly(
+          "rbf_activations", [](const ControllerHandle& h) { return Eigen::VectorXd(h.ctl.rbf().activations()); },
+          "alpha of the last evaluation (n_nodes,); empty without RBF")
       .def_property(
           "packed_state",
           [](const ControllerHandle& h) {

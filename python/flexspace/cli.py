@@ -74,6 +74,9 @@ def _setup_logging(quiet: bool) -> None:
 def _warn_if_unstable(result: Result) -> None:
     """A flight design is verified on the nominal plant when it is made; warn when its sampled
     closed loop on the plant the run used has a spectral radius >= 1 somewhere along the run."""
+    radius = result.design.get("sampled_check_max_radius")
+    if radius is not None and not radius < 1.0:
+        log.warning("the sampled closed loop's spectral radius reaches %.6f: predicted to lose the trajectory", radius)
     flight = result.design.get("flight")
     if not flight:
         return

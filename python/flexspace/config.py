@@ -23,9 +23,10 @@ except ModuleNotFoundError:  # Python < 3.11
 from .params import PlantParams
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
-# Sampled-data flight structures: disturbance observer + discrete integral LQR (docs/controllers.md),
-# alone or under the paper's hybrid trajectory.
-FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr")
+# Sampled-data flight structures (docs/flight.md): disturbance observer + discrete integral LQR,
+# alone or under the paper's hybrid trajectory; the paper's RBF with a normalized weight update at
+# the sampling instants and PD gains set from the rate.
+FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr", "rbf_normalized")
 SCHEMES = PAPER_SCHEMES + FLIGHT_SCHEMES
 RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
 # [simulation] keys of the sensor model (all >= 0, 0 = off)

@@ -319,14 +319,18 @@ class SampledLoop:
             zp[i] += h
             zm[i] -= h
             J[:, i] = (f(zp) - f(zm)) / (2 * h)
-        if self.nW and rbf_alpha is not None:
-            J = _reduce_weights(J, 2 * nd, self.nW, rbf_alpha)
+        if self.nW:
+            if rbf_alpha is None:  # the activations at this point, from the controller itself
+                self.map(t, q, qd, c)
+                rbf_alpha = self.ctl.rbf_activations
+            J = _reduce_weights(J, 2 * nd, self.nW, np.asarray(rbf_alpha))
         return float(np.max(np.abs(np.linalg.eigvals(J))))
 
 
 def _reduce_weights(J: np.ndarray, n_plant: int, nW: int, alpha: np.ndarray) -> np.ndarray:
     """Restrict J to the plant states + the 3 weight directions W = a f^T (a = alpha / |alpha|):
-    weight changes orthogonal to the activations leave f_hat unchanged and only add eigenvalues 1."""
+    weight changes orthogonal to the activations leave f_hat unchanged and only add eigenvalues
+    exactly 1 (neutral directions of the weight law), which say nothing about the loop."""
     a = alpha / max(np.linalg.norm(alpha), 1e-300)
     nodes = nW // 3
     m = J.shape[0]
@@ -515,15 +519,32 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
     )
 
 
+def check_scenario(scenario, controller_config, plant_params=None) -> StabilityCheck:
+    """The stability check of a controller config on the scenario's sampled loop (the nominal
+    plant by default), with the scenario's period, step, integrator, saturation and points."""
+    from .specs import initial_state
+
+    s = scenario.simulation
+    return stability_check(
+        plant_params or scenario.nominal_params,
+        controller_config,
+        *initial_state(scenario),
+        s.control_period,
+        s.dt,
+        s.duration,
+        integrator=s.integrator,
+        saturation=s.torque_saturation,
+        points=scenario.flight.check_points,
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # `flexspace design`
 
 
 def design_scenario(scenario):
     """The scenario as a flight design target: a flight scheme in sampled mode."""
-    from .config import FLIGHT_SCHEMES
-
-    if scenario.controller.scheme not in FLIGHT_SCHEMES:
+    if scenario.controller.scheme not in ("observer_lqr", "hybrid_observer_lqr"):
         scenario = scenario.with_scheme("observer_lqr")
     if scenario.simulation.mode != "sampled":
         scenario = scenario.replace("simulation", mode="sampled")

@@ -273,6 +273,8 @@ def controller_config_text(config: Any, trajectory: Any = None, comment: str | N
     out += _line("rbf.bound", _enum_name(r.bound))
     out += _line("rbf.max_weight_norm", _num(r.max_weight_norm))
     out += _line("rbf.sigma", _num(r.sigma))
+    if r.normalized_update:
+        out += _line("rbf.normalized_update", "true")
     out += _rows("rbf.initial_weights", np.asarray(r.initial_weights, dtype=float), 3)
 
     h = config.hybrid

@@ -23,6 +23,7 @@ from .overrides import load_with_overrides
 from .simulation import Result, run
 
 PERIODS = (None, 1e-3, 2e-3, 4e-3, 10e-3)  # None: continuous (the paper's own setting)
+N2_ONLY = ("hybrid_observer_lqr", "rbf_normalized")  # variants compared at n = 2 only
 MODES = (2, 4, 6)
 
 
@@ -39,8 +40,8 @@ def flight_runs(paper_path, flight_path, step: Callable[[str], None] = lambda s:
             for period in PERIODS:
                 if scheme in FLIGHT_SCHEMES and period is None:
                     continue
-                if scheme == "hybrid_observer_lqr" and n != 2:
-                    continue  # the hybrid trajectory on top is compared at n = 2
+                if scheme in N2_ONLY and n != 2:
+                    continue  # compared at n = 2
                 sets = [f"plant.n_modes={n}", f'controller.scheme="{scheme}"', 'simulation.dt="auto"']
                 if period is not None:
                     sets += ['simulation.mode="sampled"', f"simulation.control_period={period!r}"]
@@ -83,7 +84,10 @@ def hybrid_on_top(rows: list[dict[str, Any]]) -> str:
         pick = {
             r["scheme"]: r["metrics"]
             for r in rows
-            if r["n"] == 2 and r["period"] == period and r["scheme"] in FLIGHT_SCHEMES and r["metrics"] is not None
+            if r["n"] == 2
+            and r["period"] == period
+            and r["scheme"] in ("observer_lqr", "hybrid_observer_lqr")
+            and r["metrics"] is not None
         }
         if len(pick) < 2:
             continue
@@ -163,5 +167,5 @@ def expected_runs() -> int:
         for n in MODES
         for s in PAPER_SCHEMES + FLIGHT_SCHEMES
         for p in PERIODS
-        if not (s in FLIGHT_SCHEMES and p is None) and not (s == "hybrid_observer_lqr" and n != 2)
+        if not (s in FLIGHT_SCHEMES and p is None) and not (s in N2_ONLY and n != 2)
     )

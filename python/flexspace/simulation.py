@@ -228,6 +228,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         }
     if spec.flight is not None:
         design["flight"] = spec.flight.to_dict()
+    if spec.sampled_check is not None:
+        design["sampled_check_max_radius"] = spec.sampled_check.max_radius
     numerics = str(out["status"])
     metrics = compute_metrics(signals, t_settle=scenario.status.t_settle, tip_shape=tip_shape(scenario.plant))
     status = control_status(numerics, metrics, ControlLimits.from_scenario(scenario))

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from . import _core
-from .config import FLIGHT_SCHEMES, RBF_INPUT_GROUPS, SENSOR_FIELDS, Scenario, TrajectoryConfig
+from .config import RBF_INPUT_GROUPS, SENSOR_FIELDS, Scenario, TrajectoryConfig
 from .design import HybridDesign, hybrid_lqr, lyapunov_matrix
 from .params import PlantParams
 from .plant import Plant
@@ -72,6 +72,8 @@ class ControllerSpec:
     # Flight structures (observer_lqr): the design, or None for the paper's structure.
     flight: object | None = None  # flexspace.flight.FlightDesign
     start_blend: float = 0.0  # [s]
+    rbf_normalized: bool = False  # the normalized weight update of the flight RBF scheme
+    sampled_check: object | None = None  # flexspace.flight.StabilityCheck of a sampled RBF design
 
     @property
     def structure(self) -> str:
@@ -159,12 +161,21 @@ def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
     for [simulation].control_period and, with `check`, verifies it by the sampled-data stability
     check (flexspace.flight.FlightDesignError when no candidate passes)."""
     scheme = scenario.controller.scheme
-    use_rbf = scheme in ("rbf", "hybrid")
+    use_rbf = scheme in ("rbf", "hybrid", "rbf_normalized")
     hybrid = scheme in ("hybrid", "hybrid_without_rbf", "hybrid_observer_lqr")
     n = scenario.plant.n_modes
+    if scheme == "rbf_normalized":
+        # PD gains from the rate: wn a tenth of the sampling frequency, critically damped.
+        wn = 2.0 * math.pi / scenario.simulation.control_period / 10.0
+        scenario = scenario.replace("controller", kp=(wn**2,) * 3, kv=(2.0 * wn,) * 3)
     design = hybrid_design(scenario) if hybrid else None
     spec = _paper_spec(scenario, use_rbf, hybrid, n, design)
-    if scheme in FLIGHT_SCHEMES:
+    spec.rbf_normalized = scheme == "rbf_normalized"
+    if spec.rbf_normalized and check:
+        from .flight import check_scenario
+
+        spec.sampled_check = check_scenario(scenario, core_controller_config(spec), scenario.nominal_params)
+    if scheme in ("observer_lqr", "hybrid_observer_lqr"):
         from .flight import design_for_scenario
 
         spec.flight = design_for_scenario(
@@ -242,6 +253,7 @@ def core_controller_config(spec: ControllerSpec):
     r.bound = spec.rbf.bound
     r.max_weight_norm = spec.rbf.max_weight_norm
     r.sigma = spec.rbf.sigma
+    r.normalized_update = spec.rbf_normalized
     c.rbf = r
     h = _core.HybridConfig()
     h.enabled = spec.hybrid_enabled

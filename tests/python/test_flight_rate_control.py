@@ -239,3 +239,29 @@ def test_written_file_round_trips_through_python_and_cpp(tmp_path, at_1ms):
     text = path.read_text()
     with pytest.raises(ValueError):
         _core.parse_controller_config(text[: text.index("observer_lqr.K")], "cut")
+
+
+def test_normalized_rbf_update_is_the_paper_law_scaled_per_sample():
+    # no smooth start here: the first step then sees the same error as evaluate()
+    scenario, _ = load_with_overrides(
+        "bundled:flight", ['controller.scheme="rbf_normalized"', "controller.start_blend=0.0"]
+    )
+    spec = specs.controller_spec(scenario, check=False)
+    cfg = specs.core_controller_config(spec)
+    assert cfg.rbf.normalized_update and cfg.kp[0] == pytest.approx((2 * np.pi / 1e-3 / 10) ** 2)
+    ctl = _core.Controller(cfg, 2)
+    q, qd = np.array([0.1, 1.5, -0.5, 1e-3, 0.0]), np.array([0.0, 0.01, -0.02, 0.0, 0.1])
+    T = 1e-3
+    d = ctl.evaluate(0.0, q, qd, np.zeros(3))  # W' of the paper's law at this state (W = 0)
+    ctl.step(0.0, q, qd, np.zeros(3), T)
+    alpha = ctl.rbf_activations
+    P = np.asarray(cfg.rbf.P).reshape(6, 6)
+    pb = np.linalg.norm(P[:, 3:], 2)
+    expected = T * d["dW"] / (1 + T * cfg.rbf.gamma * alpha @ alpha * pb)
+    np.testing.assert_allclose(ctl.weights, expected, rtol=1e-12, atol=1e-300)
+
+
+def test_normalized_rbf_holds_joint_2_at_1_ms_where_the_paper_rbf_does_not():
+    r = flight_run('controller.scheme="rbf_normalized"')
+    assert r.ok, r.status
+    assert np.max(r.metrics()["tracking_error_after"]) <= 1e-3

@@ -41,6 +41,10 @@ struct RbfConfig {
   double sigma = 0.0;            //!< for kSigma, > 0
   //! Optional n_nodes x 3 initial weights (row-major); empty = zero.
   std::vector<double> initial_weights;
+  //! The weight update of Controller::step (the sampled-data entry): false, the paper's law by
+  //! explicit Euler, W += T W'; true, normalized, W += T W' / (1 + T gamma |alpha|^2 |P B|),
+  //! which bounds the per-sample gain of the adaptation whatever gamma |alpha|^2 is.
+  bool normalized_update = false;
 };
 
 class RbfNetwork {
