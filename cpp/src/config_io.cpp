@@ -107,7 +107,7 @@ constexpr Range kScheduleAngle{1e-300, 100.0, true, true, "rad"};
 constexpr Range kControlPeriod{1e-6, 10.0, false, false, "s"};
 constexpr Range kObserverGain{1e-6, 1.0, false, false, "-"};
 constexpr Range kObserverLqrGain{1e-300, 1e12, true, true, "rad/s^2 per state unit"};
-constexpr Range kBlendTime{1e-300, 1e4, false, true, "s"};
+constexpr Range kBlendTime{1e-6, 1e4, false, true, "s"};  // 0 = off; below 1 us the blend overflows
 constexpr Range kAngle{1e-300, 1e3, true, true, "rad"};
 constexpr Range kRate{1e-300, 1e4, true, true, "rad/s"};
 constexpr Range kAcceleration{1e-300, 1e6, true, true, "rad/s^2"};
@@ -504,6 +504,13 @@ Status first_evaluation(Controller& controller, const DesiredTrajectory& traject
       const ControllerState s = controller.initial_state();
       ControllerState ds = s;
       st = controller.evaluate(0.0, q, qd, d.acceleration, s, out, ds);
+      // The flight entry too: step() applies what evaluate() does not (the start blend).
+      constexpr double kProbePeriod = 1e-3;  // [s] any period is valid for this structure
+      controller.reset();
+      for (int k = 0; k < 2 && st == Status::kOk; ++k) {
+        st = controller.step(k * kProbePeriod, q, qd, d.acceleration, kProbePeriod, out);
+      }
+      controller.reset();
     }
     if (st != Status::kOk) return st;
   }

@@ -58,7 +58,8 @@ bool check_one(const std::string& text, bool* accepted = nullptr) {
     q.head<3>() = d.position;
     qd.head<3>() = d.velocity;
     fs::ControllerOutput out;
-    const fs::Status s = controller.step(0.0, q, qd, d.acceleration, 1e-3, out);
+    const double period = c.structure == fs::ControlStructure::kObserverLqr ? c.observer_lqr.period : 1e-3;
+    const fs::Status s = controller.step(0.0, q, qd, d.acceleration, period, out);
     if (s != fs::Status::kOk || !out.tau.allFinite()) {
       g_failure = std::string("accepted file does not run: ") + fs::to_string(s);
       return false;

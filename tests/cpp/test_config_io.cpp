@@ -304,6 +304,8 @@ TEST(ConfigIo, ImplausibleValuesAreRefusedNamingTheKey) {
   expect_key_error(hy, "nominal.m0", "nan", "key 'nominal.m0': value nan is not plausible");
   expect_key_error(hy, "kv", "3 inf 3", "key 'kv': value #2 inf is not plausible");
   expect_key_error(hy, "hybrid.b", "50 50 -1", "key 'hybrid.b': value #3 -1 is not plausible");
+  // Found by the fuzzer: a start blend of 1e-300 s loaded and its first step() overflowed.
+  expect_key_error(hy, "start_blend", "1e-300", "key 'start_blend': value 1e-300 is not plausible");
 }
 
 // Every key a flight build must not default is required; the parts switched on need theirs.
