@@ -1,8 +1,10 @@
 #include "flexspace/sim/batch.hpp"
 
+#include "flexspace/dynamics/mode_shapes.hpp"
 #include "flexspace/sim/stop.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -23,6 +25,10 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
     const int n = loop.plant().n_modes();
     const double dt = sim.dt;
     const Vector3 sat = sim.torque_saturation;
+    std::array<double, kMaxModes> tip_shape{};  // phi_i(l2): u(l2) = sum phi_i(l2) eta_i
+    for (int i = 0; i < n; ++i) {
+      tip_shape[static_cast<std::size_t>(i)] = shape_function(item.plant.shapes, i + 1, item.plant.l2, item.plant.l2);
+    }
     bool settled = false, late = false;
     for (int k = 0; k < loop.total_steps(); ++k) {
       const Vector3 tau = loop.last_output().tau.cwiseMax(-sat).cwiseMin(sat);  // applied over this step
@@ -38,6 +44,9 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
         m.status = Status::kInterrupted;
         break;
       }
+      double tip = 0.0;
+      for (int i = 0; i < n; ++i) tip += tip_shape[static_cast<std::size_t>(i)] * loop.q()(kNumRigid + i);
+      m.tip_deflection_max = std::max(m.tip_deflection_max, std::abs(tip));
       const double t = loop.time();
       if (t >= opt.t_settle - 1e-12) {
         if (!settled) m.tracking_error_after.setZero();

@@ -26,6 +26,7 @@ from . import _core
 from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping
 from .outputs import write_text_atomic
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
+from .status import OK, ControlLimits, control_status
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "grid")
 METRICS = ("tracking_error_after", "deflection_late", "peak_torque", "energy_used", "diverged")
@@ -319,6 +320,16 @@ def _items(sweep: Sweep, values: np.ndarray, rows: Iterable[int]) -> tuple[list,
     return items, errors
 
 
+def _run_metrics(table: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
+    e = table["tracking_error_after"][i]
+    return {
+        # A run that never reached t_settle has no tracking figure: it cannot count as holding it.
+        "tracking_error_after": np.where(np.isnan(e), np.inf, e),
+        "peak_torque": table["peak_torque"][i],
+        "tip_deflection_max": table["tip_deflection_max"][i],
+    }
+
+
 def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: int = 0) -> dict[str, np.ndarray]:
     """Runs rows [start, stop) of the sweep table (rows = runs x schemes) in the C++ batch."""
     rows = list(range(start, stop))
@@ -338,6 +349,7 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         "status": np.array(errors, dtype=object),
         "t_stop": np.full(n, np.nan),
         "energy_used": np.full(n, np.nan),
+        "tip_deflection_max": np.full(n, np.nan),
     }
     for k in ("tracking_error_after", "peak_torque"):
         out[k] = np.full((n, 3), np.nan)
@@ -349,14 +361,23 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         out["status"][i] = batch["status"][j]
         out["t_stop"][i] = batch["t_stop"][j]
         out["energy_used"][i] = batch["energy_used"][j]
+        out["tip_deflection_max"][i] = batch["tip_deflection_max"][j]
         out["tracking_error_after"][i] = batch["tracking_error_after"][j]
         out["peak_torque"][i] = batch["peak_torque"][j]
         out["deflection_late"][i] = batch["deflection_late"][j][: sweep.scenario.plant.n_modes]
         j += 1
     out["diverged"] = np.array([s != "" for s in out["status"]])
-    out["success"] = ~out["diverged"] & np.all(
-        np.nan_to_num(out["tracking_error_after"], nan=np.inf) < sweep.success_error, axis=1
+    # What the run was for: flexspace.status.control_status with the sweep's success_error as
+    # the tracking limit (torque and tip-deflection limits from the scenario's [status]).
+    limits = dataclasses.replace(ControlLimits.from_scenario(sweep.scenario), tracking_error=sweep.success_error)
+    out["control_status"] = np.array(
+        [
+            str(s) if str(s).startswith("invalid") else control_status(str(s), _run_metrics(out, i), limits)
+            for i, s in enumerate(out["status"])
+        ],
+        dtype=object,
     )
+    out["success"] = np.array([c == OK for c in out["control_status"]])
     names, _ = [p.name for p in sweep.parameters], None
     for c, name in enumerate(names):
         out[f"param_{name}"] = values[out["run"], c]
@@ -502,7 +523,7 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for i, name in enumerate(header):
         col = [r[i] for r in rows]
-        if name in ("scheme", "status"):
+        if name in ("scheme", "status", "control_status"):
             out[name] = np.array(col, dtype=object)
         elif name in ("run",):
             out[name] = np.array(col, dtype=np.int64)
@@ -658,19 +679,29 @@ def _execute(
 
 
 def summarize(table: Mapping[str, np.ndarray], sweep: Sweep) -> str:
+    limits = dataclasses.replace(ControlLimits.from_scenario(sweep.scenario), tracking_error=sweep.success_error)
     lines = [
-        f"| scheme | runs | completed | success (late max abs e < {sweep.success_error:g} rad) "
-        "| median late max abs e (th0, th1, th2) |",
-        "|---|---|---|---|---|",
+        f"| scheme | runs | completed | success (status ok: late max abs e <= {limits.tracking_error:g} rad, "
+        f"peak abs tau <= {limits.torque:g} N m, tip deflection <= {limits.tip_deflection:g} m) "
+        "| failures by status | median late max abs e (th0, th1, th2) [rad] |",
+        "|---|---|---|---|---|---|",
     ]
+    statuses = table.get("control_status", np.array([], dtype=object))
     for scheme in sweep.schemes:
         m = table["scheme"] == scheme
         n = int(m.sum())
         ok = int((~table["diverged"][m]).sum())
         succ = int(table["success"][m].sum())
+        kinds: dict[str, int] = {}
+        for c in statuses[m] if statuses.size else []:
+            if c != OK:
+                kind = str(c).split(":", 1)[0]
+                kinds[kind] = kinds.get(kind, 0) + 1
+        failures = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "-"
         med = [np.nanmedian(table[f"tracking_error_after{i}"][m]) if n else math.nan for i in range(3)]
         lines.append(
-            f"| {scheme} | {n} | {ok} | {succ} ({100.0 * succ / max(n, 1):.1f} %) | {', '.join(f'{x:.3g}' for x in med)} |"
+            f"| {scheme} | {n} | {ok} | {succ} ({100.0 * succ / max(n, 1):.1f} %) | {failures} | "
+            f"{', '.join(f'{x:.3g}' for x in med)} |"
         )
     return "\n".join(lines)
 

@@ -307,3 +307,28 @@ def test_ctrl_c_during_a_sweep_writes_no_partial_chunk(tmp_path):
         assert "interrupted" not in chunk.read_text()
     assert not (out / ".lock").exists()
     assert not (out / "results.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("status_table", "kind"),
+    [("torque = 1e-3", "torque_absurd:"), ("tip_deflection = 1e-9", "deflection_absurd:")],
+)
+def test_success_is_the_control_status(tmp_path, status_table, kind):
+    """A completed run whose torque or deflection no real arm survives is not a success."""
+    path = tmp_path / "st.toml"
+    path.write_text(
+        SWEEP.format(runs=2, chunk=2, duration=0.4).replace(
+            "[scenario.rbf]", f"[scenario.status]\n{status_table}\n[scenario.rbf]"
+        )
+    )
+    s = sw.load_sweep(path)
+    table = sw.execute(s, tmp_path / "o", threads=1)
+    assert not table["diverged"].any()
+    assert all(str(c).startswith(kind) for c in table["control_status"])
+    assert not table["success"].any()
+    assert (tmp_path / "o" / "results.csv").read_text().count(kind) == 4
+    assert kind.rstrip(":") + " 2" in sw.summarize(table, s)
+    # With the scenario's default limits the same runs are judged on their tracking error only.
+    ok = sw.execute(_sweep(tmp_path, runs=2, chunk=2, duration=0.4), tmp_path / "ok", threads=1)
+    assert np.array_equal(ok["success"], np.array([c == "ok" for c in ok["control_status"]]))
+    np.testing.assert_array_less(ok["tip_deflection_max"], 0.5)

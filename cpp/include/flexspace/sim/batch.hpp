@@ -33,6 +33,7 @@ struct BatchMetrics {
   std::array<double, kMaxModes> deflection_late{};  //!< max |eta_i| (NaN if never reached)
   Vector3 peak_torque = Vector3::Zero();            //!< max |tau_i| applied
   double energy_used = 0.0;                          //!< [J] integral of |tau . th'| dt
+  double tip_deflection_max = 0.0;                   //!< [m] max |u(l2)| = |sum phi_i(l2) eta_i| over the run
 };
 
 //! Runs every item; results in item order. Never throws for a bad item: its `error` says why.
