@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__, _core, plotting, report
 from .config import SCHEMES, ConfigError, Scenario
-from .outputs import results_folder
+from .outputs import results_folder, write_text_atomic
 from .simulation import Result, load_result, run
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
@@ -365,7 +365,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         + "\n".join(f"![{p.stem}]({p.name})" for p in plots)
         + "\n"
     )
-    (out / "summary.md").write_text(text)
+    write_text_atomic(out / "summary.md", text)
     print(summary)
     print(f"wrote {out / 'results.csv'}, {out / 'summary.md'} and {len(plots)} plots")
     return 0

@@ -291,7 +291,7 @@ def test_figures_show_runs_that_did_not_complete_and_share_bins(tmp_path, monkey
 def test_ctrl_c_during_a_sweep_writes_no_partial_chunk(tmp_path):
     import threading
 
-    s = _sweep(tmp_path, runs=4, chunk=2, duration=200.0)
+    s = _sweep(tmp_path, runs=4, chunk=2, duration=2000.0)  # far longer than the 1.5 s before Ctrl-C
     out = tmp_path / "o"
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
