@@ -59,7 +59,9 @@ def check_out_folder(out: Path) -> None:
 @contextlib.contextmanager
 def results_folder(out: str | os.PathLike[str], command: str) -> Iterator[Path]:
     """Yields the staging folder to write into; see the module docstring."""
-    out = Path(out)
+    out = Path(out).absolute()
+    if out == Path.cwd() or out in Path.cwd().parents:
+        raise ValueError(f"--out {out} is the current folder or one of its parents: give a folder of its own")
     check_out_folder(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))

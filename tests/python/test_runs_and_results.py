@@ -321,3 +321,9 @@ def test_ctrl_c_stops_the_cpp_loop_keeps_the_rows_and_exits_non_zero(tmp_path):
     assert meta["status"].startswith("interrupted")
     assert 0 < meta["t_stop"] < 20000.0 and signals["t"][-1] == pytest.approx(meta["t_stop"])
     assert (out / "report.md").exists() and "interrupted" in (out / "report.md").read_text()
+
+
+def test_out_must_be_a_folder_of_its_own(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", "."]) == 2
+    assert "is the current folder" in capsys.readouterr().err
