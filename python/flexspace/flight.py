@@ -82,10 +82,26 @@ def held_torque_map(
     return _integrate(plant, q, qd, D @ u + C, steps, dt, integrator)
 
 
+_LINEARIZATIONS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def linearized_held_torque_map(
     plant: Plant, q0: np.ndarray, period: float, dt: float, integrator: str = "rk4"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of s_{k+1} = A s_k + B u_k about (q0, q' = 0, u = 0), s = (q, q')."""
+    """(A, B) of s_{k+1} = A s_k + B u_k about (q0, q' = 0, u = 0), s = (q, q'). Cached per plant,
+    point, period, step and integrator: a design tried with other weights reuses it."""
+    key = (repr(sorted(plant.params.to_dict().items())), tuple(np.asarray(q0, float)), period, dt, integrator)
+    if key not in _LINEARIZATIONS:
+        if len(_LINEARIZATIONS) > 4096:
+            _LINEARIZATIONS.clear()
+        _LINEARIZATIONS[key] = _linearize_held_torque_map(plant, q0, period, dt, integrator)
+    A, B = _LINEARIZATIONS[key]
+    return A.copy(), B.copy()
+
+
+def _linearize_held_torque_map(
+    plant: Plant, q0: np.ndarray, period: float, dt: float, integrator: str
+) -> tuple[np.ndarray, np.ndarray]:
     nd = plant.n_dof
     s0 = np.concatenate([q0, np.zeros(nd)])
 
@@ -336,10 +352,12 @@ def stability_check(
     integrator: str = "rk4",
     saturation=(math.inf, math.inf, math.inf),
     points: int = 24,
+    stop_when_unstable: bool = False,
 ) -> StabilityCheck:
     """Spectral radius of the linearized one-period closed-loop map at `points` times of the run
     (plant `plant_params`, the controller built from `controller_config` with its own update rule).
-    The run stops early if the loop diverges; the points reached are kept."""
+    The run stops early if the loop diverges, or with `stop_when_unstable` at the first point
+    whose radius reaches 1 (the verdict is then known); the points reached are kept."""
     loop = SampledLoop(plant_params, controller_config, period, dt, integrator, saturation)
     samples = int(round(duration / period))
     check_at = set(np.unique(np.linspace(1, samples - 1, points).round().astype(int)).tolist())
@@ -353,6 +371,8 @@ def stability_check(
         if k in check_at:
             radius.append(loop.jacobian_radius(t, q, qd, c))
             times.append(t)
+            if stop_when_unstable and radius[-1] >= 1.0:
+                break
         try:
             q, qd, c = loop.map(t, q, qd, c)
         except (RuntimeError, ValueError):
@@ -422,7 +442,7 @@ def candidate_settings(period: float, bandwidth, observer_gain) -> list[tuple[fl
     T^-0.4 from 100 rad/s at 1 ms (measured on the paper's arm: 100 rad/s holds n = 2 and 4 at
     1 ms, 50-65 rad/s holds n = 2 at 4 ms); lower observer gains follow for stiffer plants."""
     base = 100.0 * (1e-3 / period) ** 0.4
-    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base, 0.35 * base]
+    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base]
     gains = [float(observer_gain)] if observer_gain != "auto" else [1.0, 0.3, 0.1]
     return [(b, g) for g in gains for b in bws]
 
@@ -482,8 +502,10 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             integrator=sim.integrator,
             saturation=sim.torque_saturation,
             points=fl.check_points,
+            stop_when_unstable=True,
         )
-        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: max radius {chk.max_radius:.6f}")
+        verdict = f"max radius {chk.max_radius:.6f}" if chk.stable else chk.summary().split(": ", 1)[1]
+        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: {verdict}")
         if chk.stable:
             result.check = chk
             return result

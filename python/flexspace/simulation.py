@@ -43,6 +43,13 @@ class Result:
         """The integration reached the duration (whatever the control did)."""
         return self.numerics_status == ""
 
+    def __repr__(self) -> str:
+        t = self.signals.get("t", ())
+        return (
+            f"<Result {self.scenario.name!r}/{self.scenario.controller.scheme}: {self.status or 'ok'}, "
+            f"t = 0..{self.t_stop:g} s, {len(t)} samples, {self.n_modes} modes, signals {', '.join(self.signals)}>"
+        )
+
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
 
@@ -127,7 +134,7 @@ def compute_metrics(
     deflection_late: max |eta_i| for t >= t_late (envelope, includes the quasi-static bending).
     deflection_max, peak_torque: max |eta_i|, max |tau_i| over the whole run.
     vibration_late / vibration_early: max |eta_i - moving average over `window`| for t >= t_late /
-    t <= 1 s: the oscillation about the quasi-static deflection. Only samples whose whole
+    t <= 1 s: the oscillation about the quasi-static deflection (docs/conventions.md, C6). Only samples whose whole
     averaging window lies inside the run count: a one-sided average at the ends would read the
     slope of the quasi-static deflection as vibration.
     tip_deflection_max: max |u(l2)| over the run, given `tip_shape` = phi_i(l2) (else NaN).
