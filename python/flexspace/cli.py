@@ -25,7 +25,7 @@ import numpy as np
 
 from . import __version__, _core, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, bundled_names, bundled_scenario, load_scenario  # noqa: F401
-from .outputs import results_folder
+from .outputs import results_folder, write_text_atomic
 from .overrides import load_with_overrides
 from .paper import PAPER_SCHEMES, run_and_save  # noqa: F401  (re-exported: older imports)
 from .simulation import Result, load_result
@@ -239,7 +239,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         + "\n".join(f"![{p.stem}]({p.name})" for p in plots)
         + "\n"
     )
-    (out / "summary.md").write_text(text)
+    write_text_atomic(out / "summary.md", text)
     print(summary)
     log.info("wrote %s, %s and %d plots", out / "results.csv", out / "summary.md", len(plots))
     return 0
