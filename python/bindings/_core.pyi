@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'NominalModelConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'run_batch', 'shape_function', 'validation_error']
+__all__: list[str] = ['ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'NominalModelConfig', 'ObserverLqrConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
 class ShapeFamily:
     """
     Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).
@@ -549,10 +549,62 @@ class HybridConfig:
     @property
     def schedule_theta2(self) -> list[float]:
         ...
+class ObserverLqrConfig:
+    """
+    Sampled-data flight structure: disturbance observer + discrete integral LQR at a fixed period (see observer_lqr.hpp).
+    """
+    def __init__(self) -> None:
+        """
+        T = 1 ms, no gains yet, L = 1, prediction nominal_now (fill K from flexspace design or a controller file).
+        """
+    def set_gain(self, K: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        """
+        One (3, 2n + 9) gain used at every configuration.
+        """
+    def set_gain_schedule(self, theta1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], theta2: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], gains: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        """
+        K per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.
+        """
+    @property
+    def K(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        every gain, flat: node-major, each 3 x (2n + 9) row-major
+        """
+    @property
+    def observer_gain(self) -> float:
+        """
+        L in (0, 1]
+        """
+    @observer_gain.setter
+    def observer_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def period(self) -> float:
+        """
+        [s] the control period the gains were designed for
+        """
+    @period.setter
+    def period(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def prediction(self) -> str:
+        """
+        what the observer compares the measured mean acceleration with
+        """
+    @prediction.setter
+    def prediction(self, arg1: str) -> None:
+        ...
+    @property
+    def schedule_theta1(self) -> list[float]:
+        ...
+    @property
+    def schedule_theta2(self) -> list[float]:
+        ...
 class ControllerConfig:
     """
     Computed torque + optional RBF compensation + optional hybrid.
     """
+    observer_lqr: ObserverLqrConfig
     def __init__(self) -> None:
         """
         Computed torque on the paper's nominal model, kp = 1, kv = 3.
@@ -592,6 +644,22 @@ class ControllerConfig:
         """
     @rbf.setter
     def rbf(self, arg0: RbfConfig) -> None:
+        ...
+    @property
+    def start_blend_time(self) -> float:
+        """
+        [s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only
+        """
+    @start_blend_time.setter
+    def start_blend_time(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def structure(self) -> str:
+        """
+        'paper' (computed torque [+ RBF] [+ hybrid]) or 'observer_lqr' (sampled-data flight structure)
+        """
+    @structure.setter
+    def structure(self, arg1: str) -> None:
         ...
     @property
     def trajectory(self) -> DesiredTrajectory:
@@ -659,6 +727,14 @@ class Controller:
         """
         assumed modes n of the nominal model
         """
+    @property
+    def packed_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples): for linearizing the sampled closed loop.
+        """
+    @packed_state.setter
+    def packed_state(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
     @property
     def weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
@@ -871,12 +947,24 @@ def cantilever_root(i: typing.SupportsInt | typing.SupportsIndex) -> float:
     """
     z_i = b_i l2, the i-th root (i >= 1) of 1 + cos z cosh z = 0 (dimensionless).
     """
+def load_controller_config(path: str) -> ControllerConfig:
+    """
+    Read a controller configuration file exactly as a flight build does (ValueError naming the key and line on any defect).
+    """
+def parse_controller_config(text: str, source: str = '<string>') -> ControllerConfig:
+    """
+    As load_controller_config, from the file's text.
+    """
 def run_batch(items: list, threads: typing.SupportsInt | typing.SupportsIndex = 1, t_settle: typing.SupportsFloat | typing.SupportsIndex = 4.0, t_late: typing.SupportsFloat | typing.SupportsIndex = 7.0) -> dict:
     """
     Run closed loops on C++ threads (GIL released). items: list of (PlantParamsCpp, ControllerConfig,
     SimulationConfig, q0 (n_dof,), qd0 (n_dof,)). Returns a dict of per-run arrays: status (list of str),
     t_stop (N,) [s], tracking_error_after (N, 3) [rad] (max |e| for t >= t_settle [s]), peak_torque (N, 3)
     [N m], deflection_late (N, MAX_MODES) [m] (max |eta| for t >= t_late [s]), energy_used (N,) [J].
+    """
+def save_controller_config(config: ControllerConfig, path: str) -> None:
+    """
+    Write the file with the C++ writer (atomic: temporary file, then rename).
     """
 def shape_function(family: ShapeFamily, i: typing.SupportsInt | typing.SupportsIndex, l2: typing.SupportsFloat | typing.SupportsIndex, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], derivative: typing.SupportsInt | typing.SupportsIndex = 0) -> numpy.typing.NDArray[numpy.float64]:
     """
@@ -889,3 +977,5 @@ def validation_error(arg0: PlantParamsCpp) -> str:
     validation_error(params) -> str: empty if the PlantParamsCpp is valid, else a message naming the field.
     """
 MAX_MODES: int = 6
+eigen_source: str = 'system /usr/include/eigen3'
+eigen_version: str = '3.4.0'

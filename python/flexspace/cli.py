@@ -1,6 +1,8 @@
 """The ``flexspace`` command-line tool (also ``python -m flexspace``).
 
-flexspace run SCENARIO --out DIR [--scheme S]      SCENARIO: a path, bundled:NAME or a bundled name
+flexspace run SCENARIO --out DIR [--scheme S] [--set SECTION.KEY=VALUE]   SCENARIO: a path,
+                                                   bundled:NAME or a bundled name
+flexspace design SCENARIO --out DIR [--period T]
 flexspace paper --out DIR [--scenario P] [--as-printed P] [--quick]
 flexspace sweep SWEEP.toml --out DIR [--executor dask] [--resume]
 flexspace animate RESULT.npz [--out FILE.gif] [--exaggerate K]
@@ -21,10 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, plotting, report
+from . import __version__, _core, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, bundled_names, bundled_scenario, load_scenario  # noqa: F401
+from .outputs import results_folder
 from .paper import PAPER_SCHEMES, run_and_save  # noqa: F401  (re-exported: older imports)
-from .simulation import load_result
+from .simulation import Result, load_result
 
 log = logging.getLogger("flexspace")
 
@@ -62,12 +65,80 @@ def _setup_logging(quiet: bool) -> None:
     log.propagate = False
 
 
+def _warn_if_unstable(result: Result) -> None:
+    """A flight design is verified on the nominal plant when it is made; warn when its sampled
+    closed loop on the plant the run used has a spectral radius >= 1 somewhere along the run."""
+    flight = result.design.get("flight")
+    if not flight:
+        return
+    from . import flight as fl
+    from .specs import controller_spec, core_controller_config, initial_state
+
+    sc = result.scenario
+    spec = controller_spec(sc, check=False)
+    spec.flight.observer_gain, spec.flight.prediction = flight["observer_gain"], flight["prediction"]
+    q0, qd0 = initial_state(sc)
+    s = sc.simulation
+    chk = fl.stability_check(
+        sc.plant,
+        core_controller_config(spec),
+        q0,
+        qd0,
+        s.control_period,
+        s.dt,
+        s.duration,
+        s.integrator,
+        s.torque_saturation,
+        points=sc.flight.check_points,
+    )
+    result.design["flight"]["check_on_plant_max_radius"] = chk.max_radius
+    if not chk.stable:
+        log.warning("on this plant, %s: the design is predicted to lose the trajectory", chk.summary())
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from . import flight as fl
+    from .overrides import load_with_overrides
+
+    sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
+    sets.append('simulation.mode="sampled"')
+    scenario, doc = load_with_overrides(args.scenario, sets)
+    scenario = fl.design_scenario(scenario)
+    try:
+        spec, cfg = fl.write_design(scenario, doc, Path(args.out))
+    except fl.FlightDesignError as exc:
+        log.error("flexspace design: refused: %s", exc)
+        return 4
+    f = spec.flight
+    print(
+        f"design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}: bandwidth {f.bandwidth:.4g} rad/s, "
+        f"observer gain {f.observer_gain:g}, {f.design.schedule_theta1.size} x {f.design.schedule_theta2.size} "
+        f"gain schedule; {f.check.summary()}"
+    )
+    log.info(
+        "wrote %s, %s, %s, %s", cfg, *(Path(args.out) / f for f in ("scenario.toml", "design.json", "stability.png"))
+    )
+    return 0
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    from .overrides import load_with_overrides
+
+    scenario, _ = load_with_overrides(args.scenario, args.set)
     scheme = args.scheme or scenario.controller.scheme
-    out = Path(args.out)
+    with results_folder(args.out, "run") as out:
+        code = _run_into(scenario, scheme, out)
+    log.info("wrote %s, .csv, figures and %s", Path(args.out) / f"{scheme}.npz", Path(args.out) / "report.md")
+    return code
+
+
+def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     result = run_and_save(scenario, scheme, out)
-    figures = plotting.run_figures(result.signals, out, scheme)
+    try:
+        figures = plotting.run_figures(result.signals, out, scheme)
+    except ValueError as exc:  # too few samples to draw: the report is written regardless
+        figures = []
+        log.warning("figures not drawn: %s", exc)
     m = result.metrics()
     sections = [
         ("", f"# flexspace run: {scenario.name} ({scheme})\n\n{scenario.description}"),
@@ -79,30 +150,35 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(
         f"{scheme}: status {result.status or 'ok'}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
     )
-    log.info(
-        "wrote %s, %s, %d figures, %s", out / f"{scheme}.npz", out / f"{scheme}.csv", len(figures), out / "report.md"
-    )
     return 0 if result.ok else 3
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    from . import paper as job
+    with results_folder(args.out, "paper") as out:
+        code = _paper_into(args, out)
+    log.info("wrote %s and %s", Path(args.out) / "report.md", Path(args.out) / "tables.json")
+    return code
 
-    out = Path(args.out)
-    paper = load_scenario(args.scenario)
-    printed = load_scenario(args.as_printed)
+
+def _paper_into(args: argparse.Namespace, out: Path) -> int:
+    from . import paper as job
+    from .overrides import load_with_overrides
+
+    paper, _ = load_with_overrides(args.scenario, args.set)
+    printed, _ = load_with_overrides(args.as_printed, args.set)
     progress = Progress(job.QUICK_RUNS if args.quick else job.FULL_RUNS, "flexspace paper", args.quiet)
     try:
         rep = job.reproduce(out, paper, printed, quick=args.quick, step=progress.step)
     finally:
         progress.close()
-    path = job.write(rep, out)
+    job.write(rep, out)
     h = rep.ours["hybrid"].metrics()["tracking_error_after"]
     print(
         f"hybrid + RBF: max |e| after 4 s = {[float(f'{x:.3g}') for x in h]} rad (paper: {list(report.PAPER_TRACKING_ERROR)})"
     )
-    log.info("wrote %s and %s", path, out / "tables.json")
-    return 0
+    # A scheme that loses its trajectory is a finding of the reproduction (its status says so);
+    # only a run that could not be completed makes the command fail.
+    return 0 if all(r.completed for r in (*rep.ours.values(), *rep.as_printed.values())) else 3
 
 
 def cmd_fill_docs(args: argparse.Namespace) -> int:
@@ -172,13 +248,28 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_animate(args: argparse.Namespace) -> int:
     from .animation import animate
 
-    signals, meta = load_result(args.result)
+    if not (args.fps > 0):
+        raise ValueError(f"--fps {args.fps} is invalid: must be a positive integer")
+    if not np.isfinite(args.exaggerate) or args.exaggerate < 0:
+        raise ValueError(f"--exaggerate {args.exaggerate} is invalid: must be finite and >= 0")
+    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration {args.duration} is invalid: must be positive and finite")
+    try:
+        signals, meta = load_result(args.result)
+    except (ValueError, OSError, EOFError) as exc:
+        if isinstance(exc, FileNotFoundError):
+            raise
+        raise ValueError(f"{args.result}: not a result file written by 'flexspace run' or 'paper' (.npz)") from None
+    missing = [k for k in ("t", "q") if k not in signals]
+    if missing:
+        raise ValueError(f"{args.result}: has no {', '.join(missing)} signal: not a result of 'flexspace run'")
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".gif")
     animate(signals, meta, out, exaggerate=args.exaggerate, fps=args.fps, duration=args.duration)
     log.info("wrote %s", out)
     return 0
 
 
+SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 SCENARIO_HELP = "a scenario TOML path, bundled:NAME or a bundled NAME (bundled: {})"
 
 
@@ -189,7 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Free-floating flexible space manipulator: simulate and control.",
         formatter_class=fmt,
     )
-    parser.add_argument("--version", action="version", version=f"flexspace {__version__}")
+    # The Eigen the C++ core was compiled with: the system's, or PyPI's when the build found none.
+    version = f"flexspace {__version__} (Eigen {_core.eigen_version}, {_core.eigen_source})"
+    parser.add_argument("--version", action="version", version=version)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     scen = SCENARIO_HELP.format(", ".join(bundled_names()))
 
@@ -200,8 +293,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help=scen)
     p.add_argument("--out", required=True, help="output directory (created)")
     p.add_argument("--scheme", choices=SCHEMES, default=None, help="override [controller].scheme of the scenario")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
     quiet(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "design",
+        help="design the sampled-data flight controller for a control period, check it, write its files",
+        formatter_class=fmt,
+    )
+    p.add_argument("scenario", help=scen)
+    p.add_argument("--period", type=float, default=None, help="control period T [s] (none: the scenario's)")
+    p.add_argument("--out", required=True, help="output directory (controller.cfg, scenario.toml, design.json)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
+    quiet(p)
+    p.set_defaults(func=cmd_design)
 
     p = sub.add_parser(
         "paper",
@@ -213,6 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="bundled:paper", help="scenario with the recommended choices; " + scen)
     p.add_argument("--as-printed", default="bundled:paper_as_printed", help="scenario of the paper as printed")
     p.add_argument("--quick", action="store_true", help="skip the step-halving, sampled-data and n-modes studies")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
     quiet(p)
     p.set_defaults(func=cmd_paper)
 
@@ -261,6 +368,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (ConfigError, ValueError) as exc:
         sys.stderr.write(f"flexspace: error: {exc}\n")
+        return 2
+    except OSError as exc:  # one line naming the path: read-only or full folder, --out a file, ...
+        where = f"{exc.filename}: " if exc.filename else ""
+        sys.stderr.write(f"flexspace: error: {where}{exc.strerror or exc}\n")
         return 2
 
 

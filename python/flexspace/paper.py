@@ -51,8 +51,10 @@ def run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
     """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early."""
     result = run(scenario, scheme)
     result.save(out / f"{scheme}.npz")
-    if not result.ok:
+    if not result.completed:
         log.warning("%s stopped at t = %.4g s: %s", scheme, result.t_stop, result.status)
+    elif not result.ok:
+        log.warning("%s: %s", scheme, result.status)
     return result
 
 
@@ -156,7 +158,7 @@ def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str]
         mc = cont.metrics()
         rows.append(
             f"| {scheme} | continuous | - | {report._vec(mc['tracking_error_after'])} | "
-            f"{report._vec(mc['deflection_late'])} | {report._vec(mc['vibration_late'])} | - | {cont.status or 'ok'} |"
+            f"{report._vec(mc['deflection_late'])} | {report._vec(mc['vibration_late'])} | - | {report.cell(cont.status or 'ok')} |"
         )
         for rate in SAMPLED_RATES:
             dt = min(paper.simulation.dt, 1.0 / rate)
@@ -169,7 +171,7 @@ def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str]
             diff = report._vec(np.max(np.abs(qs[:k] - cont["q"][:k, :3]), axis=0))
             rows.append(
                 f"| {scheme} | sampled | {rate:g} Hz | {report._vec(m['tracking_error_after'])} | "
-                f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {diff} | {res.status or 'ok'} |"
+                f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {diff} | {report.cell(res.status or 'ok')} |"
             )
     return "\n".join(rows)
 
@@ -189,7 +191,7 @@ def modes_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) 
         m = res.metrics()
         rows.append(
             f"| {n} | {sc.simulation.dt:g} | {report._vec(m['tracking_error_after'])} | "
-            f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {res.status or 'ok'} |"
+            f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {report.cell(res.status or 'ok')} |"
         )
     return "\n".join(rows)
 
