@@ -17,6 +17,7 @@ const char* to_string(Status status) noexcept {
     case Status::kDiverged: return "diverged (a configured limit was exceeded)";
     case Status::kBadSize: return "input has the wrong size for this model";
     case Status::kBadPeriod: return "control period differs from the period the controller was designed for";
+    case Status::kInterrupted: return "interrupted (stop request, e.g. Ctrl-C)";
   }
   return "unknown status";
 }

@@ -65,6 +65,13 @@ def _setup_logging(quiet: bool) -> None:
     log.propagate = False
 
 
+EXIT_INTERRUPTED = 130  # the shell's code for a run ended by SIGINT
+
+
+def _interrupted(result: Result) -> bool:
+    return result.status.startswith("interrupted")
+
+
 def _warn_if_unstable(result: Result) -> None:
     """A flight design is verified on the nominal plant when it is made; warn when its sampled
     closed loop on the plant the run used has a spectral radius >= 1 somewhere along the run."""
@@ -150,7 +157,7 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     print(
         f"{scheme}: status {result.status or 'ok'}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
     )
-    return 0 if result.ok else 3
+    return 0 if result.ok else EXIT_INTERRUPTED if _interrupted(result) else 3
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
@@ -166,9 +173,11 @@ def _paper_into(args: argparse.Namespace, out: Path) -> int:
 
     paper, _ = load_with_overrides(args.scenario, args.set)
     printed, _ = load_with_overrides(args.as_printed, args.set)
-    progress = Progress(job.QUICK_RUNS if args.quick else job.FULL_RUNS, "flexspace paper", args.quiet)
+    progress = Progress(job.QUICK_RUNS if args.quick else job.full_runs(), "flexspace paper", args.quiet)
     try:
-        rep = job.reproduce(out, paper, printed, quick=args.quick, step=progress.step)
+        rep = job.reproduce(
+            out, paper, printed, quick=args.quick, step=progress.step, flight=(args.scenario, "bundled:flight")
+        )
     finally:
         progress.close()
     job.write(rep, out)
@@ -369,6 +378,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as exc:
         sys.stderr.write(f"flexspace: error: {exc}\n")
         return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("\nflexspace: interrupted; what was computed is saved\n")
+        return EXIT_INTERRUPTED
     except OSError as exc:  # one line naming the path: read-only or full folder, --out a file, ...
         where = f"{exc.filename}: " if exc.filename else ""
         sys.stderr.write(f"flexspace: error: {where}{exc.strerror or exc}\n")

@@ -31,7 +31,15 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 SAMPLED_RATES = (10000.0, 1000.0, 100.0)  # Hz
 MODE_COUNTS = (2, 4, 6)
 QUICK_RUNS = 2 * len(PAPER_SCHEMES)
-FULL_RUNS = QUICK_RUNS + 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1
+STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1  # step halving, sampled data, n modes
+
+
+def full_runs(flight: bool = True) -> int:
+    """Closed-loop runs of a full reproduction (the flight table's included when ``flight``)."""
+    from . import flight_report
+
+    return QUICK_RUNS + STUDY_RUNS + (flight_report.expected_runs() if flight else 0)
+
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +59,8 @@ def run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
     """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early."""
     result = run(scenario, scheme)
     result.save(out / f"{scheme}.npz")
+    if result.status.startswith("interrupted"):
+        raise KeyboardInterrupt  # saved; the caller puts the results folder in place as it is
     if not result.completed:
         log.warning("%s stopped at t = %.4g s: %s", scheme, result.t_stop, result.status)
     elif not result.ok:
@@ -69,9 +79,11 @@ def reproduce(
     as_printed: Scenario | None = None,
     quick: bool = False,
     step: Callable[[str], None] = lambda what: None,
+    flight: tuple[str, str] | None = ("bundled:paper", "bundled:flight"),
 ) -> Reproduction:
     """Run the reproduction into ``out``; ``step(what)`` is called after each closed-loop run
-    (:data:`QUICK_RUNS` or :data:`FULL_RUNS` calls)."""
+    (:data:`QUICK_RUNS` or :func:`full_runs` calls). ``flight``: the (paper, flight) scenario
+    references of the flight table (full runs only), or None to leave it out."""
     out = Path(out)
     paper = scenario or load_scenario("bundled:paper")
     printed = as_printed or load_scenario("bundled:paper_as_printed")
@@ -121,6 +133,12 @@ def reproduce(
         sections.append(("Sampled-data control (torque held between samples, plant sub-stepped)", tables["sampled"]))
         tables["modes"] = modes_table(paper, ours["hybrid"], step)
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", tables["modes"]))
+        if flight is not None:
+            from . import flight_report
+
+            flight_sections = flight_report.flight_sections(*flight, out, step)
+            tables["flight"], tables["flight_hybrid_on_top"] = (body for _, body in flight_sections[:2])
+            sections += flight_sections
 
     figures = plotting.report_figures(ours, out, "recommended choices", paper=True)
     figures_printed = plotting.report_figures(printed_runs, out / "as_printed", "as printed", paper=True)

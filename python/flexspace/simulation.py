@@ -6,10 +6,8 @@ closed loop in C++ with the GIL released and returns a :class:`Result` with ever
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +15,7 @@ import numpy as np
 
 from . import _core
 from .config import Scenario
+from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import OK, ControlLimits, control_status
 
@@ -85,20 +84,6 @@ class Result:
         with atomic_path(path.with_suffix(".csv")) as tmp:
             write_csv(self.signals, tmp, self.n_modes)
         return npz
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path):
-    """Yields a temporary path beside ``path``; on success it is renamed over ``path`` (a reader
-    sees the old file or the whole new one, never a torn one), on failure removed."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:
@@ -193,6 +178,32 @@ def compute_metrics(
     }
 
 
+# Recorded signals of one run: refuse before allocating more than this.
+MAX_RECORDING_BYTES = 4 << 30
+
+
+def recording_bytes(scenario: Scenario) -> int:
+    """Memory the recorded signals of ``scenario`` take (float64): t, q, qd, tau, th_d, th_h,
+    e, f_hat, F, weight_norm per recorded sample."""
+    sim = scenario.simulation
+    samples = int(sim.duration / (sim.dt * sim.record_every)) + 2
+    per_sample = 1 + 2 * (3 + scenario.plant.n_modes) + 6 * 3 + 1
+    return samples * per_sample * 8
+
+
+def check_recording_size(scenario: Scenario) -> None:
+    """ValueError (with the record_every that fits) when the run would record too much."""
+    need = recording_bytes(scenario)
+    if need > MAX_RECORDING_BYTES:
+        sim = scenario.simulation
+        fit = sim.record_every * -(-need // MAX_RECORDING_BYTES)
+        raise ValueError(
+            f"[simulation] duration = {sim.duration:g} s at dt = {sim.dt:g} s, record_every = {sim.record_every} "
+            f"would record {need / 2**30:.1f} GiB (limit {MAX_RECORDING_BYTES / 2**30:.0f} GiB): set "
+            f"record_every >= {fit}, or shorten the run"
+        )
+
+
 def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     """Design and run one scenario (optionally with another scheme) in the C++ closed loop.
 
@@ -200,6 +211,7 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     again. Result.status is flexspace.status.control_status of the run."""
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
+    check_recording_size(scenario)
     if spec is None:
         spec = controller_spec(scenario)
     loop = _core.ClosedLoop(scenario.plant.to_cpp(), core_controller_config(spec), core_simulation_config(scenario))

@@ -76,7 +76,7 @@ def test_paper_progress_without_a_terminal_is_one_line_per_run(tmp_path):
     # stderr is a pipe here, as in CI logs: no carriage returns, one log line per closed-loop run.
     script = (
         "import sys; from flexspace import cli, paper;"
-        "paper.reproduce = lambda out, a, b, quick, step: [step(f'run {i}') for i in range(3)] and sys.exit(0);"
+        "paper.reproduce = lambda out, a, b, quick, step, **kw: [step(f'run {i}') for i in range(3)] and sys.exit(0);"
         "cli.main(['paper', '--out', sys.argv[1], '--quick'])"
     )
     res = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True)

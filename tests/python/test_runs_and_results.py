@@ -5,6 +5,7 @@ refused instead of cast or returned as garbage, and clear `flexspace animate` er
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -93,17 +94,21 @@ def test_out_folder_of_foreign_files_or_a_file_is_refused_in_one_line(tmp_path, 
     assert err.count("\n") == 1 and str(a_file) in err and "Traceback" not in err
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_parent_gives_one_line_naming_the_path(tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
+def test_unwritable_place_gives_one_line_naming_the_path(tmp_path, capsys):
+    if os.geteuid() == 0:  # root writes into read-only folders; /proc refuses everyone
+        target = Path("/proc/flexspace-out")
+    else:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        target = ro / "out"
     try:
-        assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(ro / "out")]) == 2
+        assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(target)]) == 2
     finally:
-        ro.chmod(0o700)
+        if os.geteuid() != 0:
+            (tmp_path / "ro").chmod(0o700)
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and str(ro) in err
+    assert err.count("\n") == 1 and str(target.parent) in err and "Traceback" not in err
 
 
 def test_save_is_atomic(tmp_path, monkeypatch):
@@ -211,3 +216,108 @@ def test_animate_refuses_files_that_are_not_results(tmp_path, capsys):
     np.savez(tmp_path / "noq.npz", t=np.zeros(2))
     assert cli.main(["animate", str(tmp_path / "noq.npz")]) == 2
     assert "has no q signal" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------
+# Scenario files
+
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("", "is empty (or only comments)"),
+        ("# only a comment\n\n", "is empty (or only comments)"),
+        ('name = "x"\n', "lacks a [plant] table"),
+        ("[plant]\nm0 = 40.0\n", "lacks name = ..."),
+    ],
+)
+def test_a_scenario_file_must_name_itself_and_its_plant(tmp_path, text, needle):
+    from flexspace.config import ConfigError, load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=rf"s\.toml: {re.escape(needle)}"):
+        load_scenario(path)
+
+
+def test_deep_nesting_and_non_utf8_name_the_file(tmp_path):
+    from flexspace.config import ConfigError, load_scenario
+
+    deep = tmp_path / "deep.toml"
+    deep.write_text("x = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match=r"deep\.toml: .*nested too deeply"):
+        load_scenario(deep)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b'name = "x"\n\xff\xfe\x00garbage')
+    with pytest.raises(ConfigError, match=r"bin\.toml: not a UTF-8 text file \(byte 0xff at offset 11\)"):
+        load_scenario(binary)
+
+
+@pytest.mark.parametrize(
+    "sim,needle",
+    [
+        ({"duration": 0.01, "dt": 0.02}, "dt = 0.02 s is longer than duration = 0.01 s"),
+        ({"duration": 0.01, "dt": 1e-3, "control_period": 0.02}, "control_period = 0.02 s is longer than duration"),
+        ({"duration": 8.0, "record_every": 1000000000}, "record_every = 1000000000 records every"),
+    ],
+)
+def test_simulation_settings_that_cannot_give_a_signal_are_refused(sim, needle):
+    from flexspace.config import ConfigError, scenario_from_mapping
+
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        scenario_from_mapping({"simulation": sim})
+
+
+def test_huge_durations_are_refused_up_front_suggesting_record_every():
+    from flexspace.config import scenario_from_mapping
+    from flexspace.simulation import run
+
+    with pytest.raises(ValueError, match=r"would record .* GiB .*set record_every >= \d+"):
+        run(scenario_from_mapping({"simulation": {"duration": 900000.0}}))
+
+
+@pytest.mark.parametrize("kp", [1.0, 1e3, 1e6, 1e9, 1e12])
+def test_large_gains_get_a_true_lyapunov_solution(kp):
+    from flexspace.design import lyapunov_matrix, tracking_error_matrix
+
+    P = lyapunov_matrix([kp] * 3, [3.0] * 3, 50.0)
+    A = tracking_error_matrix([kp] * 3, [3.0] * 3)
+    assert np.linalg.eigvalsh(P)[0] > 0
+    residual = P @ A + A.T @ P + 50.0 * np.eye(6)
+    assert np.abs(residual).max() <= 1e-9 * np.abs(P @ A).max()
+
+
+# --------------------------------------------------------------------------------------------
+# Ctrl-C
+
+
+def test_ctrl_c_stops_the_cpp_loop_keeps_the_rows_and_exits_non_zero(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    text = PAPER.read_text().replace("duration = 8.0", "duration = 20000.0\nrecord_every = 1000")
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flexspace.cli", "run", str(scenario), "--out", str(out), "--scheme", "computed_torque"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # The staging folder appears just before the run starts; then the C++ loop holds the process.
+    while not list(tmp_path.glob(".out.new-*")) and proc.poll() is None and time.monotonic() - t0 < 60:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == cli.EXIT_INTERRUPTED, (stdout, stderr)
+    from flexspace.simulation import load_result
+
+    signals, meta = load_result(out / "computed_torque.npz")
+    assert meta["status"].startswith("interrupted")
+    assert 0 < meta["t_stop"] < 20000.0 and signals["t"][-1] == pytest.approx(meta["t_stop"])
+    assert (out / "report.md").exists() and "interrupted" in (out / "report.md").read_text()
