@@ -59,8 +59,6 @@ def run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
     """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early."""
     result = run(scenario, scheme)
     result.save(out / f"{scheme}.npz")
-    if result.status.startswith("interrupted"):
-        raise KeyboardInterrupt  # saved; the caller puts the results folder in place as it is
     if not result.completed:
         log.warning("%s stopped at t = %.4g s: %s", scheme, result.t_stop, result.status)
     elif not result.ok:
@@ -92,6 +90,8 @@ def reproduce(
         results = {}
         for scheme in PAPER_SCHEMES:
             results[scheme] = run_and_save(sc, scheme, where)
+            if results[scheme].status.startswith("interrupted"):
+                raise KeyboardInterrupt  # saved; the caller puts the results folder in place as it is
             step(f"{sc.name}: {scheme}")
         return results
 
