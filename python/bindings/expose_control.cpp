@@ -459,7 +459,7 @@ void expose_control(py::module_& m) {
   py::class_<ObserverLqrConfig>(m, "ObserverLqrConfig",
                                 "Sampled-data flight structure: disturbance observer + discrete integral LQR at a "
                                 "fixed period (see observer_lqr.hpp).")
-      .def(py::init<>(), "Period 1 ms, no gain yet (set_gain or set_gain_schedule), observer gain 1.")
+      .def(py::init<>(), "T = 1 ms, no gains yet, L = 1, prediction nominal_now (fill K from flexspace design or a controller file).")
       .def_readwrite("period", &ObserverLqrConfig::period, "[s] the control period the gains were designed for")
       .def_readwrite("observer_gain", &ObserverLqrConfig::observer_gain, "L in (0, 1]")
       .def_property(

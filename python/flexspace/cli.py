@@ -1,9 +1,9 @@
 """The ``flexspace`` command-line tool (also ``python -m flexspace``).
 
-flexspace run SCENARIO --out DIR [--scheme S] [--set SECTION.KEY=VALUE ...]
-                                                   SCENARIO: a path, bundled:NAME or a bundled name
-flexspace design SCENARIO --out DIR [--period T] [--set ...]   the flight controller for period T
-flexspace paper --out DIR [--scenario P] [--as-printed P] [--quick] [--set ...]
+flexspace run SCENARIO --out DIR [--scheme S] [--set SECTION.KEY=VALUE]   SCENARIO: a path,
+                                                   bundled:NAME or a bundled name
+flexspace design SCENARIO --out DIR [--period T]
+flexspace paper --out DIR [--scenario P] [--as-printed P] [--quick]
 flexspace sweep SWEEP.toml --out DIR [--executor dask] [--resume]
 flexspace animate RESULT.npz [--out FILE.gif] [--exaggerate K]
 flexspace fill-docs DOC.md --from DIR [--check]
@@ -105,6 +105,30 @@ def _warn_if_unstable(result: Result) -> None:
         log.warning("on this plant, %s: the design is predicted to lose the trajectory", chk.summary())
 
 
+def cmd_design(args: argparse.Namespace) -> int:
+    from . import flight as fl
+
+    sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
+    sets.append('simulation.mode="sampled"')
+    scenario, doc = load_with_overrides(args.scenario, sets)
+    scenario = fl.design_scenario(scenario)
+    try:
+        spec, cfg = fl.write_design(scenario, doc, Path(args.out))
+    except fl.FlightDesignError as exc:
+        log.error("flexspace design: refused: %s", exc)
+        return 4
+    f = spec.flight
+    print(
+        f"design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}: bandwidth {f.bandwidth:.4g} rad/s, "
+        f"observer gain {f.observer_gain:g}, {f.design.schedule_theta1.size} x {f.design.schedule_theta2.size} "
+        f"gain schedule; {f.check.summary()}"
+    )
+    log.info(
+        "wrote %s, %s, %s, %s", cfg, *(Path(args.out) / f for f in ("scenario.toml", "design.json", "stability.png"))
+    )
+    return 0
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     scenario, _ = load_with_overrides(args.scenario, args.set)
     scheme = args.scheme or scenario.controller.scheme
@@ -136,46 +160,30 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     return 0 if result.ok else EXIT_INTERRUPTED if _interrupted(result) else 3
 
 
-def cmd_design(args: argparse.Namespace) -> int:
-    from . import flight as fl
-
-    sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
-    sets.append('simulation.mode="sampled"')
-    scenario, doc = load_with_overrides(args.scenario, sets)
-    scenario = fl.design_scenario(scenario)
-    try:
-        spec, cfg = fl.write_design(scenario, doc, Path(args.out))
-    except fl.FlightDesignError as exc:
-        sys.stderr.write(f"flexspace design: refused: {exc}\n")
-        return 4
-    f = spec.flight
-    print(
-        f"design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}: bandwidth {f.bandwidth:.4g} rad/s, "
-        f"observer gain {f.observer_gain:g}, {f.design.schedule_theta1.size} x {f.design.schedule_theta2.size} "
-        f"gain schedule; {f.check.summary()}"
-    )
-    out = Path(args.out)
-    log.info("wrote %s, %s, %s, %s", cfg, out / "scenario.toml", out / "design.json", out / "stability.png")
-    return 0
-
-
 def cmd_paper(args: argparse.Namespace) -> int:
+    with results_folder(args.out, "paper") as out:
+        code = _paper_into(args, out)
+    log.info("wrote %s and %s", Path(args.out) / "report.md", Path(args.out) / "tables.json")
+    return code
+
+
+def _paper_into(args: argparse.Namespace, out: Path) -> int:
     from . import paper as job
 
     paper, _ = load_with_overrides(args.scenario, args.set)
     printed, _ = load_with_overrides(args.as_printed, args.set)
-    progress = Progress(job.QUICK_RUNS if args.quick else job.FULL_RUNS, "flexspace paper", args.quiet)
+    progress = Progress(job.QUICK_RUNS if args.quick else job.full_runs(), "flexspace paper", args.quiet)
     try:
-        with results_folder(args.out, "paper") as out:
-            rep = job.reproduce(out, paper, printed, quick=args.quick, step=progress.step)
-            path = job.write(rep, out)
+        rep = job.reproduce(
+            out, paper, printed, quick=args.quick, step=progress.step, flight=(args.scenario, "bundled:flight")
+        )
     finally:
         progress.close()
+    job.write(rep, out)
     h = rep.ours["hybrid"].metrics()["tracking_error_after"]
     print(
         f"hybrid + RBF: max |e| after 4 s = {[float(f'{x:.3g}') for x in h]} rad (paper: {list(report.PAPER_TRACKING_ERROR)})"
     )
-    log.info("wrote %s and %s", Path(args.out) / path.name, Path(args.out) / "tables.json")
     # A scheme that loses its trajectory is a finding of the reproduction (its status says so);
     # only a run that could not be completed makes the command fail.
     return 0 if all(r.completed for r in (*rep.ours.values(), *rep.as_printed.values())) else 3
@@ -269,6 +277,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 SCENARIO_HELP = "a scenario TOML path, bundled:NAME or a bundled NAME (bundled: {})"
 SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 
@@ -301,14 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
         "design",
         help="design the sampled-data flight controller for a control period, check it, write its files",
         formatter_class=fmt,
-        description="Design the flight controller (disturbance observer + discrete integral LQR) for the control "
-        "period from the scenario's nominal model, check it by the spectral radius of the linearized sampled closed "
-        "loop along the run, and write controller.cfg, scenario.toml, design.json and stability.png. Exit code 4 "
-        "when no candidate design passes the check.",
     )
     p.add_argument("scenario", help=scen)
     p.add_argument("--period", type=float, default=None, help="control period T [s] (none: the scenario's)")
-    p.add_argument("--out", required=True, help="output directory (created)")
+    p.add_argument("--out", required=True, help="output directory (controller.cfg, scenario.toml, design.json)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
     quiet(p)
     p.set_defaults(func=cmd_design)
@@ -322,9 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory (created)")
     p.add_argument("--scenario", default="bundled:paper", help="scenario with the recommended choices; " + scen)
     p.add_argument("--as-printed", default="bundled:paper_as_printed", help="scenario of the paper as printed")
-    p.add_argument(
-        "--quick", action="store_true", help="skip the step-halving, sampled-data, n-modes and flight-rate studies"
-    )
+    p.add_argument("--quick", action="store_true", help="skip the step-halving, sampled-data and n-modes studies")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
     quiet(p)
     p.set_defaults(func=cmd_paper)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import flight_report, plotting, report
+from . import plotting, report
 from .config import Scenario, load_scenario
 from .simulation import Result, run
 from .specs import with_modes_and_step
@@ -31,7 +31,15 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 SAMPLED_RATES = (10000.0, 1000.0, 100.0)  # Hz
 MODE_COUNTS = (2, 4, 6)
 QUICK_RUNS = 2 * len(PAPER_SCHEMES)
-FULL_RUNS = QUICK_RUNS + 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1 + flight_report.expected_runs()
+STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1  # step halving, sampled data, n modes
+
+
+def full_runs(flight: bool = True) -> int:
+    """Closed-loop runs of a full reproduction (the flight table's included when ``flight``)."""
+    from . import flight_report
+
+    return QUICK_RUNS + STUDY_RUNS + (flight_report.expected_runs() if flight else 0)
+
 
 log = logging.getLogger(__name__)
 
@@ -69,9 +77,11 @@ def reproduce(
     as_printed: Scenario | None = None,
     quick: bool = False,
     step: Callable[[str], None] = lambda what: None,
+    flight: tuple[str, str] | None = ("bundled:paper", "bundled:flight"),
 ) -> Reproduction:
     """Run the reproduction into ``out``; ``step(what)`` is called after each closed-loop run
-    (:data:`QUICK_RUNS` or :data:`FULL_RUNS` calls)."""
+    (:data:`QUICK_RUNS` or :func:`full_runs` calls). ``flight``: the (paper, flight) scenario
+    references of the flight table (full runs only), or None to leave it out."""
     out = Path(out)
     paper = scenario or load_scenario("bundled:paper")
     printed = as_printed or load_scenario("bundled:paper_as_printed")
@@ -81,7 +91,7 @@ def reproduce(
         for scheme in PAPER_SCHEMES:
             results[scheme] = run_and_save(sc, scheme, where)
             if results[scheme].status.startswith("interrupted"):
-                raise KeyboardInterrupt  # saved; the results folder is put in place as it is
+                raise KeyboardInterrupt  # saved; the caller puts the results folder in place as it is
             step(f"{sc.name}: {scheme}")
         return results
 
@@ -123,11 +133,12 @@ def reproduce(
         sections.append(("Sampled-data control (torque held between samples, plant sub-stepped)", tables["sampled"]))
         tables["modes"] = modes_table(paper, ours["hybrid"], step)
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", tables["modes"]))
-        flight = flight_report.flight_sections("bundled:paper", "bundled:flight", out, step)
-        for name, (title, text) in zip(("flight", "flight_hybrid_on_top", None), flight):
-            if name is not None:  # the last section is the figure
-                tables[name] = text
-            sections.append((title, text))
+        if flight is not None:
+            from . import flight_report
+
+            flight_sections = flight_report.flight_sections(*flight, out, step)
+            tables["flight"], tables["flight_hybrid_on_top"] = (body for _, body in flight_sections[:2])
+            sections += flight_sections
 
     figures = plotting.report_figures(ours, out, "recommended choices", paper=True)
     figures_printed = plotting.report_figures(printed_runs, out / "as_printed", "as printed", paper=True)
@@ -165,7 +176,7 @@ def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str]
         mc = cont.metrics()
         rows.append(
             f"| {scheme} | continuous | - | {report._vec(mc['tracking_error_after'])} | "
-            f"{report._vec(mc['deflection_late'])} | {report._vec(mc['vibration_late'])} | - | {cont.status or 'ok'} |"
+            f"{report._vec(mc['deflection_late'])} | {report._vec(mc['vibration_late'])} | - | {report.cell(cont.status or 'ok')} |"
         )
         for rate in SAMPLED_RATES:
             dt = min(paper.simulation.dt, 1.0 / rate)
@@ -178,7 +189,7 @@ def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str]
             diff = report._vec(np.max(np.abs(qs[:k] - cont["q"][:k, :3]), axis=0))
             rows.append(
                 f"| {scheme} | sampled | {rate:g} Hz | {report._vec(m['tracking_error_after'])} | "
-                f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {diff} | {res.status or 'ok'} |"
+                f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {diff} | {report.cell(res.status or 'ok')} |"
             )
     return "\n".join(rows)
 
@@ -198,7 +209,7 @@ def modes_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) 
         m = res.metrics()
         rows.append(
             f"| {n} | {sc.simulation.dt:g} | {report._vec(m['tracking_error_after'])} | "
-            f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {res.status or 'ok'} |"
+            f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {report.cell(res.status or 'ok')} |"
         )
     return "\n".join(rows)
 

@@ -25,6 +25,11 @@ def _fmt(x: float) -> str:
     return f"{x:.3g}" if x == x else "n/a"
 
 
+def cell(text: str) -> str:
+    """Text for a markdown table cell: a status such as "max |e| = ..." must not split the row."""
+    return str(text).replace("|", "\\|")
+
+
 def _vec(v) -> str:
     return ", ".join(_fmt(float(x)) for x in v)
 
@@ -73,7 +78,7 @@ def scheme_table(metrics: Mapping[str, Mapping[str, Any]], statuses: Mapping[str
     for scheme, m in metrics.items():  # every mode: with n = 3..6 the higher ones matter too
         out.append(
             f"| {SCHEME_TITLES.get(scheme, scheme)} | {_vec(m['tracking_error_after'])} | {_vec(m['deflection_late'])} | "
-            f"{_vec(m['vibration_late'])} | {_vec(m['vibration_early'])} | {_vec(m['peak_torque'])} | {statuses.get(scheme) or 'ok'} |"
+            f"{_vec(m['vibration_late'])} | {_vec(m['vibration_early'])} | {_vec(m['peak_torque'])} | {cell(statuses.get(scheme) or 'ok')} |"
         )
     return "\n".join(out)
 

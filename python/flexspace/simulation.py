@@ -134,7 +134,8 @@ def compute_metrics(
     deflection_late: max |eta_i| for t >= t_late (envelope, includes the quasi-static bending).
     deflection_max, peak_torque: max |eta_i|, max |tau_i| over the whole run.
     vibration_late / vibration_early: max |eta_i - moving average over `window`| for t >= t_late /
-    t <= 1 s: the oscillation about the quasi-static deflection (docs/conventions.md, C6). Only samples whose whole
+    t <= 1 s: the oscillation about the quasi-static deflection (docs/conventions.md, C6). Only
+    samples whose whole
     averaging window lies inside the run count: a one-sided average at the ends would read the
     slope of the quasi-static deflection as vibration.
     tip_deflection_max: max |u(l2)| over the run, given `tip_shape` = phi_i(l2) (else NaN).

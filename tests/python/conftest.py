@@ -7,10 +7,10 @@ import pytest  # noqa: E402
 
 @pytest.fixture(scope="session")
 def paper_run(tmp_path_factory):
-    """One full `flexspace paper` run (about 10-20 s), shared by the tests that read its report,
-    tables and figures."""
-    from flexspace.cli import main
+    """One `flexspace paper` run without its flight table (about 10-20 s; the flight table's
+    designs take minutes), shared by the tests that read its report, tables and figures."""
+    from flexspace import paper
 
     out = tmp_path_factory.mktemp("paper")
-    assert main(["paper", "--out", str(out), "--quiet"]) == 0
+    paper.write(paper.reproduce(out, flight=None), out)
     return out

@@ -28,10 +28,17 @@ CHAOTIC = {
 }
 
 
+# Tables of the full run that the fixture leaves out (their designs take minutes): on the page
+# they are checked with `flexspace fill-docs docs/reproduction.md --from FULL_RUN --check`.
+SLOW_TABLES = {"flight", "flight_hybrid_on_top"}
+
+
 def test_every_generated_block_matches_a_fresh_run(paper_run):
     tables = docblocks.load_tables(paper_run)
     text = DOC.read_text()
-    assert set(docblocks.blocks(text)) == set(tables), "every table of the report is on the page"
+    on_page = docblocks.blocks(text)
+    assert set(on_page) - SLOW_TABLES == set(tables), "every table of the report is on the page, and only those"
+    tables |= {name: body for name, body in on_page.items() if name in SLOW_TABLES}
     problems = docblocks.differences(text, tables, CHAOTIC)
     assert not problems, (
         "docs/reproduction.md is stale; run `flexspace paper --out R` and "

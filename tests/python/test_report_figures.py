@@ -75,3 +75,15 @@ def test_scheme_tables_show_every_mode(tmp_path):
     row = report.scheme_table({"computed_torque": m}, {}).splitlines()[2].split("|")
     assert "eta1..4" in report.scheme_table({"computed_torque": m}, {})
     assert len(row[3].split(",")) == 4 and len(row[4].split(",")) == 4 and len(row[5].split(",")) == 4
+
+
+def test_a_status_with_a_pipe_does_not_split_its_table_row():
+    import re
+
+    from flexspace import report
+
+    m = {k: [1.0, 2.0] for k in ("deflection_late", "vibration_late", "vibration_early")}
+    m |= {"tracking_error_after": [1.0, 2.0, 3.0], "peak_torque": [1.0, 2.0, 3.0]}
+    table = report.scheme_table({"rbf": m}, {"rbf": "tracking_lost: max |e| after settling = 9.9 rad > 0.05 rad"})
+    header, _, row = table.splitlines()
+    assert len(re.findall(r"(?<!\\)\|", row)) == len(re.findall(r"(?<!\\)\|", header))
