@@ -63,6 +63,22 @@ std::vector<double> to_vector_2d(const Array& a, const char* name, py::ssize_t c
   return std::vector<double>(a.data(), a.data() + a.size());
 }
 
+// A gain schedule from NumPy: axes (N1,), (N2,) and gains (N1, N2, 3, m), C order = node-major.
+void assign_gain_schedule(const Array& theta1, const Array& theta2, const Array& gains, const char* m,
+                          std::vector<double>& axis1, std::vector<double>& axis2, std::vector<double>& flat) {
+  if (theta1.ndim() != 1 || theta2.ndim() != 1 || gains.ndim() != 4 || gains.shape(0) != theta1.shape(0) ||
+      gains.shape(1) != theta2.shape(0) || gains.shape(2) != kNumRigid) {
+    throw py::value_error(std::string("set_gain_schedule: gains must have shape (len(theta1), len(theta2), 3, ") + m +
+                          ")");
+  }
+  for (py::ssize_t k = 0; k < gains.size(); ++k) {
+    if (!std::isfinite(gains.data()[k])) throw py::value_error("set_gain_schedule: gains contain NaN or inf");
+  }
+  axis1.assign(theta1.data(), theta1.data() + theta1.size());
+  axis2.assign(theta2.data(), theta2.data() + theta2.size());
+  flat.assign(gains.data(), gains.data() + gains.size());
+}
+
 RowMatrix as_matrix(const std::vector<double>& v, py::ssize_t cols) {
   if (cols <= 0 || v.size() % static_cast<std::size_t>(cols) != 0) {
     RowMatrix m(1, static_cast<Eigen::Index>(v.size()));
@@ -442,16 +458,7 @@ void expose_control(py::module_& m) {
       .def(
           "set_gain_schedule",
           [](HybridConfig& c, const Array& theta1, const Array& theta2, const Array& gains) {
-            if (theta1.ndim() != 1 || theta2.ndim() != 1 || gains.ndim() != 4 || gains.shape(0) != theta1.shape(0) ||
-                gains.shape(1) != theta2.shape(0) || gains.shape(2) != kNumRigid) {
-              throw py::value_error("set_gain_schedule: gains must have shape (len(theta1), len(theta2), 3, 2n+6)");
-            }
-            for (py::ssize_t k = 0; k < gains.size(); ++k) {
-              if (!std::isfinite(gains.data()[k])) throw py::value_error("set_gain_schedule: gains contain NaN or inf");
-            }
-            c.schedule_theta1.assign(theta1.data(), theta1.data() + theta1.size());
-            c.schedule_theta2.assign(theta2.data(), theta2.data() + theta2.size());
-            c.K_F.assign(gains.data(), gains.data() + gains.size());  // C order: node-major, then 3 x (2n+6)
+            assign_gain_schedule(theta1, theta2, gains, "2n+6", c.schedule_theta1, c.schedule_theta2, c.K_F);
           },
           py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
           "K_F per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
@@ -490,16 +497,7 @@ void expose_control(py::module_& m) {
       .def(
           "set_gain_schedule",
           [](ObserverLqrConfig& c, const Array& theta1, const Array& theta2, const Array& gains) {
-            if (theta1.ndim() != 1 || theta2.ndim() != 1 || gains.ndim() != 4 || gains.shape(0) != theta1.shape(0) ||
-                gains.shape(1) != theta2.shape(0) || gains.shape(2) != kNumRigid) {
-              throw py::value_error("set_gain_schedule: gains must have shape (len(theta1), len(theta2), 3, 2n+9)");
-            }
-            for (py::ssize_t k = 0; k < gains.size(); ++k) {
-              if (!std::isfinite(gains.data()[k])) throw py::value_error("set_gain_schedule: gains contain NaN or inf");
-            }
-            c.schedule_theta1.assign(theta1.data(), theta1.data() + theta1.size());
-            c.schedule_theta2.assign(theta2.data(), theta2.data() + theta2.size());
-            c.K.assign(gains.data(), gains.data() + gains.size());
+            assign_gain_schedule(theta1, theta2, gains, "2n+9", c.schedule_theta1, c.schedule_theta2, c.K);
           },
           py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
           "K per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "flexspace/dynamics/dynamics.hpp"
@@ -199,26 +200,29 @@ TEST_P(ClosedLoopAllocations, HybridRbfStepsAllocateNothing) {
   }
 }
 
+// 10,000 controller steps on a slowly moving measured state: (status, heap allocations).
+std::pair<fs::Status, std::int64_t> controller_step_allocations(fs::Controller& controller, int n,
+                                                                fs::ControllerOutput& out) {
+  controller.reset();
+  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
+  fs::Status status = fs::Status::kOk;
+  AllocationScope scope;
+  [[maybe_unused]] EigenNoMalloc guard;
+  for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+    const double t = 1e-3 * k;
+    q(1) = 1.5 + 0.1 * std::sin(t);
+    qd(1) = 0.1 * std::cos(t);
+    status = controller.step(t, q, qd, fs::Vector3::Zero(), 1e-3, out);
+  }
+  return {status, scope.total()};
+}
+
 TEST_P(ClosedLoopAllocations, ControllerStepAllocatesNothing) {
   // The flight-software entry point on its own: measured (q, qd) in, tau out, no plant.
   const int n = GetParam();
   fs::Controller controller(fs::testing::hybrid_rbf_config(n), n);
-  controller.reset();
-  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
   fs::ControllerOutput out;
-  fs::Status status = fs::Status::kOk;
-  std::int64_t allocations = 0;
-  {
-    AllocationScope scope;
-    [[maybe_unused]] EigenNoMalloc guard;
-    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
-      const double t = 1e-3 * k;
-      q(1) = 1.5 + 0.1 * std::sin(t);
-      qd(1) = 0.1 * std::cos(t);
-      status = controller.step(t, q, qd, fs::Vector3::Zero(), 1e-3, out);
-    }
-    allocations = scope.total();
-  }
+  const auto [status, allocations] = controller_step_allocations(controller, n, out);
   EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
   EXPECT_EQ(allocations, 0);
   EXPECT_TRUE(out.tau.allFinite());
@@ -229,22 +233,8 @@ TEST_P(ClosedLoopAllocations, ObserverLqrFlightStepAllocatesNothing) {
   // smooth start), alone and inside the sampled closed loop.
   const int n = GetParam();
   fs::Controller controller(fs::testing::observer_lqr_config(n), n);
-  controller.reset();
-  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
   fs::ControllerOutput out;
-  fs::Status status = fs::Status::kOk;
-  std::int64_t allocations = 0;
-  {
-    AllocationScope scope;
-    [[maybe_unused]] EigenNoMalloc guard;
-    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
-      const double t = 1e-3 * k;
-      q(1) = 1.5 + 0.1 * std::sin(t);
-      qd(1) = 0.1 * std::cos(t);
-      status = controller.step(t, q, qd, fs::Vector3::Zero(), 1e-3, out);
-    }
-    allocations = scope.total();
-  }
+  auto [status, allocations] = controller_step_allocations(controller, n, out);
   EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
   EXPECT_EQ(allocations, 0);
   EXPECT_TRUE(out.tau.allFinite());
