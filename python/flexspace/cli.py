@@ -83,9 +83,14 @@ def _warn_if_unstable(result: Result) -> None:
     from . import flight as fl
     from .specs import controller_spec, core_controller_config, initial_state
 
-    sc = result.scenario
+    # the design the run used, rebuilt from its recorded choices (the first candidate is then it)
+    sc = result.scenario.replace(
+        "flight",
+        bandwidth=flight["bandwidth_rad_s"],
+        observer_gain=flight["observer_gain"],
+        modal=flight["modal_weight"],
+    )
     spec = controller_spec(sc, check=False)
-    spec.flight.observer_gain, spec.flight.prediction = flight["observer_gain"], flight["prediction"]
     q0, qd0 = initial_state(sc)
     s = sc.simulation
     chk = fl.stability_check(

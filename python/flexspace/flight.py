@@ -247,6 +247,7 @@ class StabilityCheck:
     radius: np.ndarray  # spectral radius of its Jacobian at each time
     period: float
     diverged_at: float | None = None  # [s] when the nonlinear loop itself left the state bounds
+    late_error: float = float("nan")  # [rad] max |th - th_d| after t_settle along the checked run
 
     @property
     def max_radius(self) -> float:
@@ -357,11 +358,14 @@ def stability_check(
     saturation=(math.inf, math.inf, math.inf),
     points: int = 24,
     stop_when_unstable: bool = False,
+    desired=None,
+    t_settle: float = 4.0,
 ) -> StabilityCheck:
     """Spectral radius of the linearized one-period closed-loop map at `points` times of the run
     (plant `plant_params`, the controller built from `controller_config` with its own update rule).
     The run stops early if the loop diverges, or with `stop_when_unstable` at the first point
-    whose radius reaches 1 (the verdict is then known); the points reached are kept."""
+    whose radius reaches 1 (the verdict is then known); the points reached are kept. With
+    `desired` (a DesiredTrajectory) the run's max |th - th_d| after `t_settle` is recorded too."""
     loop = SampledLoop(plant_params, controller_config, period, dt, integrator, saturation)
     samples = int(round(duration / period))
     check_at = set(np.unique(np.linspace(1, samples - 1, points).round().astype(int)).tolist())
@@ -370,8 +374,11 @@ def stability_check(
     c = loop.ctl.packed_state
     times, radius = [], []
     diverged_at = None
+    late = 0.0 if desired is not None else math.nan
     for k in range(samples):
         t = k * period
+        if desired is not None and t >= t_settle:
+            late = max(late, float(np.max(np.abs(q[:3] - desired.evaluate(t)[0]))))
         if k in check_at:
             radius.append(loop.jacobian_radius(t, q, qd, c))
             times.append(t)
@@ -385,7 +392,9 @@ def stability_check(
         if not (np.all(np.isfinite(q)) and np.abs(q).max() < 1e3 and np.abs(qd).max() < 1e6):
             diverged_at = t
             break
-    return StabilityCheck(np.asarray(times), np.asarray(radius), period, diverged_at)
+    if diverged_at is not None or len(times) < len(check_at):
+        late = math.nan  # the run did not reach its end: no late figure
+    return StabilityCheck(np.asarray(times), np.asarray(radius), period, diverged_at, late)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -402,11 +411,13 @@ class FlightDesign:
     prediction: str
     check: StabilityCheck | None
     tried: list[str]  # one line per candidate tried, in order
+    modal: float = 1e8  # the modal LQR weight used ([flight].modal or a candidate)
 
     def to_dict(self) -> dict:
         d = {
             "period": self.design.period,
             "bandwidth_rad_s": self.bandwidth,
+            "modal_weight": self.modal,
             "observer_gain": self.observer_gain,
             "prediction": self.prediction,
             "design_model": self.design.model,
@@ -428,27 +439,31 @@ class FlightDesignError(ValueError):
     """No candidate design passed the sampled-data stability check."""
 
 
-def weights_for(bandwidth: float, settings) -> ObserverLqrWeights:
-    """LQR weights for an integral-error bandwidth (rad/s) and the scenario's [flight] factors."""
+def weights_for(bandwidth: float, settings, modal: float | None = None) -> ObserverLqrWeights:
+    """LQR weights for an integral-error bandwidth (rad/s) and the scenario's [flight] factors
+    (`modal` replaces [flight].modal when given)."""
     r = 1e-6
     return ObserverLqrWeights(
         integral=bandwidth**6 * r,
         error=settings.error_factor * bandwidth**4 * r,
-        modal=settings.modal * r,
+        modal=(settings.modal if modal is None else modal) * r,
         rate=settings.rate_factor * bandwidth**2 * r,
         modal_rate=settings.modal_rate * r,
         control=r,
     )
 
 
-def candidate_settings(period: float, bandwidth, observer_gain) -> list[tuple[float, float]]:
-    """(bandwidth, observer gain) candidates in order of preference. The bandwidth scales as
-    T^-0.4 from 100 rad/s at 1 ms (measured on the paper's arm: 100 rad/s holds n = 2 and 4 at
-    1 ms, 50-65 rad/s holds n = 2 at 4 ms); lower observer gains follow for stiffer plants."""
+def candidate_settings(period: float, bandwidth, observer_gain, modal: float) -> list[tuple[float, float, float]]:
+    """(bandwidth, observer gain, modal weight) candidates in order of preference. The bandwidth
+    scales as T^-0.4 from 100 rad/s at 1 ms. Measured on the paper's arm: 100 rad/s with gain 1
+    holds n = 2 and 4 at 1 ms and 50-65 rad/s n = 2 at 4 ms; n = 6 at 1 ms needs a faster loop
+    (200-300 rad/s), a slower observer (0.2) and 100 times the modal weight, which in turn costs
+    n = 2 torque (140 N m) and tracking: hence a list, not one rule, with the check as arbiter."""
     base = 100.0 * (1e-3 / period) ** 0.4
-    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base]
-    gains = [float(observer_gain)] if observer_gain != "auto" else [1.0, 0.3, 0.1]
-    return [(b, g) for g in gains for b in bws]
+    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base, 3.0 * base, 2.0 * base]
+    gains = [float(observer_gain)] if observer_gain != "auto" else [1.0, 0.3, 0.2, 0.1]
+    modals = [modal, 100.0 * modal] if bandwidth == "auto" or observer_gain == "auto" else [modal]
+    return [(b, g, m) for m in modals for g in gains for b in bws]
 
 
 def trajectory_range(scenario, samples: int = 2001) -> tuple[np.ndarray, np.ndarray]:
@@ -475,7 +490,12 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
     th0 = float(initial_state(scenario)[0][0])
     tried: list[str] = []
     q0, qd0 = initial_state(scenario)
-    for bandwidth, gain in candidate_settings(period, fl.bandwidth, fl.observer_gain):
+    from .specs import core_trajectory
+
+    desired = core_trajectory(scenario.trajectory)
+    goal = scenario.status.tracking_error / 10.0  # accept the first stable candidate this good
+    best: FlightDesign | None = None
+    for bandwidth, gain, modal in candidate_settings(period, fl.bandwidth, fl.observer_gain, fl.modal):
         try:
             design = design_observer_lqr(
                 scenario.nominal_params,
@@ -484,14 +504,14 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
                 t1,
                 t2,
                 th0=th0,
-                weights=weights_for(bandwidth, fl),
+                weights=weights_for(bandwidth, fl, modal),
                 model=fl.design_model,
                 integrator=sim.integrator,
             )
         except ValueError as exc:
-            tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: {exc}")
+            tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}: {exc}")
             continue
-        result = FlightDesign(design, bandwidth, gain, fl.prediction, None, tried)
+        result = FlightDesign(design, bandwidth, gain, fl.prediction, None, tried, modal)
         if not check or controller_config_for is None:
             return result
         cfg = controller_config_for(result)
@@ -507,12 +527,23 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             saturation=sim.torque_saturation,
             points=fl.check_points,
             stop_when_unstable=True,
+            desired=desired,
+            t_settle=scenario.status.t_settle,
         )
-        verdict = f"max radius {chk.max_radius:.6f}" if chk.stable else chk.summary().split(": ", 1)[1]
-        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: {verdict}")
+        verdict = (
+            f"max radius {chk.max_radius:.6f}, late error on the nominal plant {chk.late_error:.3g} rad"
+            if chk.stable
+            else chk.summary().split(": ", 1)[1]
+        )
+        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}: {verdict}")
         if chk.stable:
             result.check = chk
-            return result
+            if best is None or chk.late_error < best.check.late_error:
+                best = result
+            if chk.late_error <= goal:
+                return result
+    if best is not None:  # stable, though none reached the goal: the most accurate one
+        return best
     raise FlightDesignError(
         f"no flight design for control_period = {period:g} s and n_modes = {scenario.plant.n_modes} passed the "
         "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried)
@@ -573,10 +604,10 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
         control_period=scenario.simulation.control_period,
         dt=scenario.simulation.dt,
     )
-    doc["flight"] = dict(doc.get("flight", {}), bandwidth=f.bandwidth, observer_gain=f.observer_gain)
+    doc["flight"] = dict(doc.get("flight", {}), bandwidth=f.bandwidth, observer_gain=f.observer_gain, modal=f.modal)
     header = (
         f"Scenario as designed by `flexspace design` for T = {f.design.period:g} s, n = {scenario.plant.n_modes}:\n"
-        f"bandwidth {f.bandwidth:.4g} rad/s, observer gain {f.observer_gain:g}, "
+        f"bandwidth {f.bandwidth:.4g} rad/s, observer gain {f.observer_gain:g}, modal weight {f.modal:g}, "
         f"stability check max spectral radius {f.check.max_radius:.6f}."
     )
     (out / "scenario.toml").write_text(dumps_toml(doc, header))

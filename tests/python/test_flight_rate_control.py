@@ -265,3 +265,13 @@ def test_normalized_rbf_holds_joint_2_at_1_ms_where_the_paper_rbf_does_not():
     r = flight_run('controller.scheme="rbf_normalized"')
     assert r.ok, r.status
     assert np.max(r.metrics()["tracking_error_after"]) <= 1e-3
+
+
+@pytest.mark.parametrize("n", [4, 6])
+def test_more_modes_hold_1e4_rad_at_1_ms_with_a_checked_design(n):
+    r = flight_run(f"plant.n_modes={n}")
+    m = r.metrics()
+    assert r.ok, r.status
+    assert r.design["flight"]["check_max_radius"] < 1.0
+    assert np.all(m["tracking_error_after"] <= 1e-4), m["tracking_error_after"]
+    assert np.all(m["peak_torque"] <= 200.0), m["peak_torque"]
