@@ -151,9 +151,9 @@ def compute_metrics(
     dt = float(t[1] - t[0]) if t.size > 1 else float("nan")
     vib = eta - moving_average(eta, round(window / dt) if t.size > 1 else 1)
     settle, late, early, every = t >= t_settle, t >= t_late, t <= 1.0, np.ones(t.shape, dtype=bool)
-    if t.size:
-        interior = (t >= t[0] + 0.5 * window) & (t <= t[-1] - 0.5 * window)
-        late, early = late & interior, early & interior
+    # the vibration windows keep only samples whose whole averaging window is inside the run
+    interior = (t >= t[0] + 0.5 * window) & (t <= t[-1] - 0.5 * window) if t.size else every
+    vib_late, vib_early = late & interior, early & interior
 
     def amax(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
         return np.abs(x[mask]).max(axis=0) if mask.any() else np.full(x.shape[1], np.nan)
@@ -167,8 +167,8 @@ def compute_metrics(
         "tracking_error_rms_after": rms(e, settle),
         "deflection_late": amax(eta, late),
         "deflection_max": amax(eta, every),
-        "vibration_late": amax(vib, late),
-        "vibration_early": amax(vib, early),
+        "vibration_late": amax(vib, vib_late),
+        "vibration_early": amax(vib, vib_early),
         "peak_torque": amax(tau, every),
         "tip_deflection_max": float(np.abs(eta @ tip_shape).max())
         if tip_shape is not None and t.size
