@@ -685,9 +685,14 @@ BUNDLED_PREFIX = "bundled:"
 
 
 def bundled_names() -> list[str]:
-    """Names of the scenarios shipped with the package (``flexspace/scenarios/NAME.toml``)."""
+    """Names of the scenarios shipped with the package (``flexspace/scenarios/NAME.toml``; the
+    sweep files beside them, which have ``[parameters.*]`` tables, are not scenarios)."""
     folder = resources.files("flexspace") / "scenarios"
-    return sorted(f.name[: -len(".toml")] for f in folder.iterdir() if f.name.endswith(".toml"))
+    return sorted(
+        f.name[: -len(".toml")]
+        for f in folder.iterdir()
+        if f.name.endswith(".toml") and "\n[parameters." not in "\n" + f.read_text()
+    )
 
 
 def bundled_scenario(name: str) -> Path:

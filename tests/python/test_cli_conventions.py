@@ -91,3 +91,10 @@ def test_paper_progress_without_a_terminal_is_one_line_per_run(tmp_path):
         text=True,
     )
     assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def test_bundled_names_are_scenarios_only():
+    names = bundled_names()
+    assert "monte_carlo_payload_stiffness" not in names  # a sweep file, not a scenario
+    for name in names:
+        load_scenario(name)
