@@ -107,7 +107,7 @@ constexpr Range kScheduleAngle{1e-300, 100.0, true, true, "rad"};
 constexpr Range kControlPeriod{1e-6, 10.0, false, false, "s"};
 constexpr Range kObserverGain{1e-6, 1.0, false, false, "-"};
 constexpr Range kObserverLqrGain{1e-300, 1e12, true, true, "rad/s^2 per state unit"};
-constexpr Range kBlendTime{1e-300, 1e4, false, true, "s"};
+constexpr Range kBlendTime{1e-6, 1e4, false, true, "s"};  // 0 = off; below 1 us the blend overflows
 constexpr Range kAngle{1e-300, 1e3, true, true, "rad"};
 constexpr Range kRate{1e-300, 1e4, true, true, "rad/s"};
 constexpr Range kAcceleration{1e-300, 1e6, true, true, "rad/s^2"};
@@ -504,6 +504,13 @@ Status first_evaluation(Controller& controller, const DesiredTrajectory& traject
       const ControllerState s = controller.initial_state();
       ControllerState ds = s;
       st = controller.evaluate(0.0, q, qd, d.acceleration, s, out, ds);
+      // The flight entry too: step() applies what evaluate() does not (the start blend).
+      constexpr double kProbePeriod = 1e-3;  // [s] any period is valid for this structure
+      controller.reset();
+      for (int k = 0; k < 2 && st == Status::kOk; ++k) {
+        st = controller.step(k * kProbePeriod, q, qd, d.acceleration, kProbePeriod, out);
+      }
+      controller.reset();
     }
     if (st != Status::kOk) return st;
   }
@@ -662,6 +669,7 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
        }},
       {"rbf.max_weight_norm", with_projection, &kWeightNorm, [&](const Entry& e) { r.max_weight_norm = rd.scalar(e); }},
       {"rbf.sigma", with_sigma, &kSigma, [&](const Entry& e) { r.sigma = rd.scalar(e); }},
+      {"rbf.normalized_update", kOptional, nullptr, [&](const Entry& e) { r.normalized_update = rd.boolean(e); }},
       {"rbf.initial_weights", kOptional, &kWeight, keep(e_weights, r.initial_weights, rd)},
       {"hybrid.enabled", always, nullptr, [&](const Entry& e) { c.hybrid.enabled = rd.boolean(e); }},
       {"hybrid.a", with_hybrid, &kGeneratorDamping, [&](const Entry& e) { c.hybrid.a = rd.vector3(e); }},
@@ -883,6 +891,7 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
   put(os, "rbf.bound", bound_name(r.bound));
   put(os, "rbf.max_weight_norm", r.max_weight_norm);
   put(os, "rbf.sigma", r.sigma);
+  if (r.normalized_update) put(os, "rbf.normalized_update", "true");
   put_rows(os, "rbf.initial_weights", r.initial_weights, kNumRigid);
 
   os << "\n# Hybrid trajectory: e_h'' + a e_h' + b e_h = F, F = -K_F z, z = (eta, e, eta', e')\n";

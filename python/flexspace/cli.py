@@ -25,11 +25,17 @@ import numpy as np
 
 from . import __version__, _core, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, bundled_names, bundled_scenario, load_scenario  # noqa: F401
-from .outputs import results_folder
+from .outputs import results_folder, write_text_atomic
+from .overrides import load_with_overrides
 from .paper import PAPER_SCHEMES, run_and_save  # noqa: F401  (re-exported: older imports)
 from .simulation import Result, load_result
 
 log = logging.getLogger("flexspace")
+EXIT_INTERRUPTED = 130  # the shell's code for a run ended by SIGINT
+
+
+def _interrupted(result: Result) -> bool:
+    return result.status.startswith("interrupted")
 
 
 class Progress:
@@ -65,16 +71,12 @@ def _setup_logging(quiet: bool) -> None:
     log.propagate = False
 
 
-EXIT_INTERRUPTED = 130  # the shell's code for a run ended by SIGINT
-
-
-def _interrupted(result: Result) -> bool:
-    return result.status.startswith("interrupted")
-
-
 def _warn_if_unstable(result: Result) -> None:
     """A flight design is verified on the nominal plant when it is made; warn when its sampled
     closed loop on the plant the run used has a spectral radius >= 1 somewhere along the run."""
+    radius = result.design.get("sampled_check_max_radius")
+    if radius is not None and not radius < 1.0:
+        log.warning("the sampled closed loop's spectral radius reaches %.6f: predicted to lose the trajectory", radius)
     flight = result.design.get("flight")
     if not flight:
         return
@@ -105,7 +107,6 @@ def _warn_if_unstable(result: Result) -> None:
 
 def cmd_design(args: argparse.Namespace) -> int:
     from . import flight as fl
-    from .overrides import load_with_overrides
 
     sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
     sets.append('simulation.mode="sampled"')
@@ -129,8 +130,6 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .overrides import load_with_overrides
-
     scenario, _ = load_with_overrides(args.scenario, args.set)
     scheme = args.scheme or scenario.controller.scheme
     with results_folder(args.out, "run") as out:
@@ -141,6 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     result = run_and_save(scenario, scheme, out)
+    _warn_if_unstable(result)
     try:
         figures = plotting.run_figures(result.signals, out, scheme)
     except ValueError as exc:  # too few samples to draw: the report is written regardless
@@ -155,7 +155,7 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     ]
     report.write_report(out / "report.md", sections)
     print(
-        f"{scheme}: status {result.status or 'ok'}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
+        f"{scheme}: status {result.status}; max |e| after 4 s = {np.round(m['tracking_error_after'], 6).tolist()} rad"
     )
     return 0 if result.ok else EXIT_INTERRUPTED if _interrupted(result) else 3
 
@@ -169,7 +169,6 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def _paper_into(args: argparse.Namespace, out: Path) -> int:
     from . import paper as job
-    from .overrides import load_with_overrides
 
     paper, _ = load_with_overrides(args.scenario, args.set)
     printed, _ = load_with_overrides(args.as_printed, args.set)
@@ -248,7 +247,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         + "\n".join(f"![{p.stem}]({p.name})" for p in plots)
         + "\n"
     )
-    (out / "summary.md").write_text(text)
+    write_text_atomic(out / "summary.md", text)
     print(summary)
     log.info("wrote %s, %s and %d plots", out / "results.csv", out / "summary.md", len(plots))
     return 0
@@ -280,6 +279,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 SCENARIO_HELP = "a scenario TOML path, bundled:NAME or a bundled NAME (bundled: {})"
+SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 
 
 def build_parser() -> argparse.ArgumentParser:

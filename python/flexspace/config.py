@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -23,9 +23,10 @@ except ModuleNotFoundError:  # Python < 3.11
 from .params import PlantParams
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
-# Sampled-data flight structures: disturbance observer + discrete integral LQR (docs/controllers.md),
-# alone or under the paper's hybrid trajectory.
-FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr")
+# Sampled-data flight structures (docs/flight.md): disturbance observer + discrete integral LQR,
+# alone or under the paper's hybrid trajectory; the paper's RBF with a normalized weight update at
+# the sampling instants and PD gains set from the rate.
+FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr", "rbf_normalized")
 SCHEMES = PAPER_SCHEMES + FLIGHT_SCHEMES
 RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
 # [simulation] keys of the sensor model (all >= 0, 0 = off)
@@ -719,22 +720,32 @@ def scenario_path(ref: str | Path, base_dir: Path | None = None) -> Path:
     return path
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     """Read and validate a scenario: a TOML file path, ``bundled:NAME`` or a bundled name
-    (``load_scenario("paper")``; ``bundled_names()`` lists them)."""
+    (``load_scenario("paper")``; ``bundled_names()`` lists them). `overrides` are
+    ``SECTION.KEY=VALUE`` strings applied to the document before validation (``--set``)."""
+    return scenario_and_document(path, overrides)[0]
+
+
+def scenario_and_document(path: str | Path, overrides: Sequence[str] = ()) -> tuple[Scenario, dict[str, Any]]:
+    """(validated scenario, the TOML document it came from, with the overrides applied)."""
+    from .overrides import apply_overrides
+
     path = scenario_path(path)
     _, data = read_toml(path, "scenario")
+    data = apply_overrides(data, overrides)
+    where = f"{path} (with --set {', '.join(overrides)})" if overrides else str(path)
     try:
         scenario = scenario_from_mapping(data)
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
+        raise ConfigError(f"{where}: {exc}") from exc
     except RecursionError:
-        raise ConfigError(f"{path}: values nested too deeply") from None
+        raise ConfigError(f"{where}: values nested too deeply") from None
     missing = [what for key, what in (("name", "name = ..."), ("plant", "a [plant] table")) if key not in data]
     if missing:
         raise ConfigError(
-            f"{path}: {'is empty (or only comments)' if not data else 'lacks ' + ' and '.join(missing)}: a scenario "
+            f"{where}: {'is empty (or only comments)' if not data else 'lacks ' + ' and '.join(missing)}: a scenario "
             "file must at least name itself (name = ...) and its plant ([plant]); every other section may be left "
             "to its defaults"
         )
-    return scenario
+    return scenario, data

@@ -319,14 +319,18 @@ class SampledLoop:
             zp[i] += h
             zm[i] -= h
             J[:, i] = (f(zp) - f(zm)) / (2 * h)
-        if self.nW and rbf_alpha is not None:
-            J = _reduce_weights(J, 2 * nd, self.nW, rbf_alpha)
+        if self.nW:
+            if rbf_alpha is None:  # the activations at this point, from the controller itself
+                self.map(t, q, qd, c)
+                rbf_alpha = self.ctl.rbf_activations
+            J = _reduce_weights(J, 2 * nd, self.nW, np.asarray(rbf_alpha))
         return float(np.max(np.abs(np.linalg.eigvals(J))))
 
 
 def _reduce_weights(J: np.ndarray, n_plant: int, nW: int, alpha: np.ndarray) -> np.ndarray:
     """Restrict J to the plant states + the 3 weight directions W = a f^T (a = alpha / |alpha|):
-    weight changes orthogonal to the activations leave f_hat unchanged and only add eigenvalues 1."""
+    weight changes orthogonal to the activations leave f_hat unchanged and only add eigenvalues
+    exactly 1 (neutral directions of the weight law), which say nothing about the loop."""
     a = alpha / max(np.linalg.norm(alpha), 1e-300)
     nodes = nW // 3
     m = J.shape[0]
@@ -352,10 +356,12 @@ def stability_check(
     integrator: str = "rk4",
     saturation=(math.inf, math.inf, math.inf),
     points: int = 24,
+    stop_when_unstable: bool = False,
 ) -> StabilityCheck:
     """Spectral radius of the linearized one-period closed-loop map at `points` times of the run
     (plant `plant_params`, the controller built from `controller_config` with its own update rule).
-    The run stops early if the loop diverges; the points reached are kept."""
+    The run stops early if the loop diverges, or with `stop_when_unstable` at the first point
+    whose radius reaches 1 (the verdict is then known); the points reached are kept."""
     loop = SampledLoop(plant_params, controller_config, period, dt, integrator, saturation)
     samples = int(round(duration / period))
     check_at = set(np.unique(np.linspace(1, samples - 1, points).round().astype(int)).tolist())
@@ -369,6 +375,8 @@ def stability_check(
         if k in check_at:
             radius.append(loop.jacobian_radius(t, q, qd, c))
             times.append(t)
+            if stop_when_unstable and radius[-1] >= 1.0:
+                break
         try:
             q, qd, c = loop.map(t, q, qd, c)
         except (RuntimeError, ValueError):
@@ -438,7 +446,7 @@ def candidate_settings(period: float, bandwidth, observer_gain) -> list[tuple[fl
     T^-0.4 from 100 rad/s at 1 ms (measured on the paper's arm: 100 rad/s holds n = 2 and 4 at
     1 ms, 50-65 rad/s holds n = 2 at 4 ms); lower observer gains follow for stiffer plants."""
     base = 100.0 * (1e-3 / period) ** 0.4
-    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base, 0.35 * base]
+    bws = [float(bandwidth)] if bandwidth != "auto" else [base, 1.5 * base, 0.6 * base]
     gains = [float(observer_gain)] if observer_gain != "auto" else [1.0, 0.3, 0.1]
     return [(b, g) for g in gains for b in bws]
 
@@ -498,8 +506,10 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             integrator=sim.integrator,
             saturation=sim.torque_saturation,
             points=fl.check_points,
+            stop_when_unstable=True,
         )
-        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: max radius {chk.max_radius:.6f}")
+        verdict = f"max radius {chk.max_radius:.6f}" if chk.stable else chk.summary().split(": ", 1)[1]
+        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}: {verdict}")
         if chk.stable:
             result.check = chk
             return result
@@ -509,15 +519,32 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
     )
 
 
+def check_scenario(scenario, controller_config, plant_params=None) -> StabilityCheck:
+    """The stability check of a controller config on the scenario's sampled loop (the nominal
+    plant by default), with the scenario's period, step, integrator, saturation and points."""
+    from .specs import initial_state
+
+    s = scenario.simulation
+    return stability_check(
+        plant_params or scenario.nominal_params,
+        controller_config,
+        *initial_state(scenario),
+        s.control_period,
+        s.dt,
+        s.duration,
+        integrator=s.integrator,
+        saturation=s.torque_saturation,
+        points=scenario.flight.check_points,
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # `flexspace design`
 
 
 def design_scenario(scenario):
     """The scenario as a flight design target: a flight scheme in sampled mode."""
-    from .config import FLIGHT_SCHEMES
-
-    if scenario.controller.scheme not in FLIGHT_SCHEMES:
+    if scenario.controller.scheme not in ("observer_lqr", "hybrid_observer_lqr"):
         scenario = scenario.with_scheme("observer_lqr")
     if scenario.simulation.mode != "sampled":
         scenario = scenario.replace("simulation", mode="sampled")
