@@ -448,6 +448,14 @@ class RbfConfig:
     def n_nodes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def normalized_update(self) -> bool:
+        """
+        step(): W += T W' / (1 + T gamma |alpha|^2 |P B|) instead of W += T W'
+        """
+    @normalized_update.setter
+    def normalized_update(self, arg0: bool) -> None:
+        ...
+    @property
     def sigma(self) -> float:
         """
         sigma-modification gain (bound = 'sigma')
@@ -735,6 +743,11 @@ class Controller:
     @packed_state.setter
     def packed_state(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
+    @property
+    def rbf_activations(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        alpha of the last evaluation (n_nodes,); empty without RBF
+        """
     @property
     def weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
