@@ -242,13 +242,19 @@ class PlantCore:
         """
     @property
     def damping(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
+        """
+        (n, n) [N m s] modal damping matrix
+        """
     @property
     def n_dof(self) -> int:
-        ...
+        """
+        3 + n
+        """
     @property
     def n_modes(self) -> int:
-        ...
+        """
+        assumed modes n
+        """
     @property
     def shape_first_moment(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
@@ -256,19 +262,29 @@ class PlantCore:
         """
     @property
     def shape_gram(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
+        """
+        (n, n) [m] int phi_i phi_j dx
+        """
     @property
     def shape_integral(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-        ...
+        """
+        (n,) [m] int phi_i dx
+        """
     @property
     def stiffness(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
+        """
+        (n, n) [N m] K_ij = EI int phi_i'' phi_j'' dx
+        """
     @property
     def total_mass(self) -> float:
-        ...
+        """
+        [kg] m0 + m1 + rho l2
+        """
     @property
     def wavenumbers(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-        ...
+        """
+        (n,) [rad/m] cantilever wavenumbers b_i (NaN for other families)
+        """
 class DesiredTrajectory:
     """
     Desired joint-space trajectory th_d(t) = (th0d, th1d, th2d) with derivatives.
@@ -312,7 +328,9 @@ class DesiredTrajectory:
         """
     @property
     def constant_position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        ...
+        """
+        (3,) [rad] the held position (kind 'constant')
+        """
     @property
     def kind(self) -> str:
         """
@@ -320,13 +338,19 @@ class DesiredTrajectory:
         """
     @property
     def quintic_spec(self) -> dict:
-        ...
+        """
+        dict of (3,) start, goal [rad], t_start, duration [s] (kind 'quintic')
+        """
     @property
     def sinusoid_spec(self) -> dict:
-        ...
+        """
+        dict of (3,) offset [rad], amplitude [rad], angular_frequency [rad/s], phase [rad]
+        """
     @property
     def table_spec(self) -> dict:
-        ...
+        """
+        dict of time (N,) [s], position, velocity, acceleration (N, 3) [rad, rad/s, rad/s^2] (kind 'table')
+        """
 class NominalModelConfig:
     """
     Controller's model: D0 = mass_scale D_req(params), C0 = bias_scale C_req(params).
@@ -533,13 +557,17 @@ class HybridConfig:
         ...
     @property
     def a(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        ...
+        """
+        (3,) [1/s] command-generator damping (diagonal)
+        """
     @a.setter
     def a(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
     @property
     def b(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        ...
+        """
+        (3,) [1/s^2] command-generator stiffness (diagonal)
+        """
     @b.setter
     def b(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
@@ -553,10 +581,14 @@ class HybridConfig:
         ...
     @property
     def schedule_theta1(self) -> list[float]:
-        ...
+        """
+        [rad] gain-schedule axis of th1 (empty: none)
+        """
     @property
     def schedule_theta2(self) -> list[float]:
-        ...
+        """
+        [rad] gain-schedule axis of th2 (empty: none)
+        """
 class ObserverLqrConfig:
     """
     Sampled-data flight structure: disturbance observer + discrete integral LQR at a fixed period (see observer_lqr.hpp).
@@ -604,15 +636,18 @@ class ObserverLqrConfig:
         ...
     @property
     def schedule_theta1(self) -> list[float]:
-        ...
+        """
+        [rad] gain-schedule axis of th1 (empty: none)
+        """
     @property
     def schedule_theta2(self) -> list[float]:
-        ...
+        """
+        [rad] gain-schedule axis of th2 (empty: none)
+        """
 class ControllerConfig:
     """
     Computed torque + optional RBF compensation + optional hybrid.
     """
-    observer_lqr: ObserverLqrConfig
     def __init__(self) -> None:
         """
         Computed torque on the paper's nominal model, kp = 1, kv = 3.
@@ -627,13 +662,17 @@ class ControllerConfig:
         ...
     @property
     def kp(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        ...
+        """
+        (3,) [1/s^2] proportional gains of e'' + kv e' + kp e = 0
+        """
     @kp.setter
     def kp(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
     @property
     def kv(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        ...
+        """
+        (3,) [1/s] derivative gains
+        """
     @kv.setter
     def kv(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
@@ -644,6 +683,14 @@ class ControllerConfig:
         """
     @nominal.setter
     def nominal(self, arg0: NominalModelConfig) -> None:
+        ...
+    @property
+    def observer_lqr(self) -> ObserverLqrConfig:
+        """
+        ObserverLqrConfig (structure 'observer_lqr')
+        """
+    @observer_lqr.setter
+    def observer_lqr(self, arg0: ObserverLqrConfig) -> None:
         ...
     @property
     def rbf(self) -> RbfConfig:
@@ -760,13 +807,18 @@ class SimulationConfig:
     """
     Closed-loop run settings (see closed_loop.hpp).
     """
-    acceleration_source: str
-    integrator: str
-    mode: str
     def __init__(self) -> None:
         """
         Defaults of closed_loop.hpp: 8 s at dt = 1 ms, RK4, continuous mode.
         """
+    @property
+    def acceleration_source(self) -> str:
+        """
+        th'' fed to the RBF: 'previous' or 'finite_difference' (docs/conventions.md, E7)
+        """
+    @acceleration_source.setter
+    def acceleration_source(self, arg1: str) -> None:
+        ...
     @property
     def control_period(self) -> float:
         """
@@ -792,6 +844,14 @@ class SimulationConfig:
     def duration(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def integrator(self) -> str:
+        """
+        'rk4' or 'semi_implicit_euler'
+        """
+    @integrator.setter
+    def integrator(self, arg1: str) -> None:
+        ...
+    @property
     def max_abs_state(self) -> float:
         """
         divergence guard on max |q|, |q'|
@@ -814,6 +874,14 @@ class SimulationConfig:
         """
     @max_energy.setter
     def max_energy(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def mode(self) -> str:
+        """
+        'continuous' (the law at every integrator stage) or 'sampled' (torque held over control_period)
+        """
+    @mode.setter
+    def mode(self, arg1: str) -> None:
         ...
     @property
     def noise_angle_std(self) -> float:

@@ -288,9 +288,11 @@ void expose_control(py::module_& m) {
                                out["angular_frequency"] = Eigen::Vector3d(s.angular_frequency);
                                out["phase"] = Eigen::Vector3d(s.phase);
                                return out;
-                             })
+                             },
+                             "dict of (3,) offset [rad], amplitude [rad], angular_frequency [rad/s], phase [rad]")
       .def_property_readonly("constant_position",
-                             [](const DesiredTrajectory& d) { return Eigen::Vector3d(d.constant_position()); })
+                             [](const DesiredTrajectory& d) { return Eigen::Vector3d(d.constant_position()); },
+                             "(3,) [rad] the held position (kind 'constant')")
       .def_property_readonly("quintic_spec",
                              [](const DesiredTrajectory& d) {
                                const QuinticSpec& s = d.quintic_spec();
@@ -300,7 +302,8 @@ void expose_control(py::module_& m) {
                                out["t_start"] = s.t_start;
                                out["duration"] = s.duration;
                                return out;
-                             })
+                             },
+                             "dict of (3,) start, goal [rad], t_start, duration [s] (kind 'quintic')")
       .def_property_readonly("table_spec", [](const DesiredTrajectory& d) {
         const TableSpec& s = d.table_spec();
         const auto rows = static_cast<Eigen::Index>(s.time.size());
@@ -316,7 +319,8 @@ void expose_control(py::module_& m) {
         out["velocity"] = V;
         out["acceleration"] = A;
         return out;
-      })
+      },
+      "dict of time (N,) [s], position, velocity, acceleration (N, 3) [rad, rad/s, rad/s^2] (kind 'table')")
       .def("__repr__", [](const DesiredTrajectory& d) { return std::string("DesiredTrajectory(kind='") + d.kind_name() + "')"; });
 
   // ---- nominal model
@@ -418,10 +422,12 @@ void expose_control(py::module_& m) {
       .def_readwrite("enabled", &HybridConfig::enabled, "hybrid trajectory on/off")
       .def_property(
           "a", [](const HybridConfig& c) { return Eigen::Vector3d(c.a); },
-          [](HybridConfig& c, const Array& v) { c.a = vec3(v, "HybridConfig.a"); })
+          [](HybridConfig& c, const Array& v) { c.a = vec3(v, "HybridConfig.a"); },
+          "(3,) [1/s] command-generator damping (diagonal)")
       .def_property(
           "b", [](const HybridConfig& c) { return Eigen::Vector3d(c.b); },
-          [](HybridConfig& c, const Array& v) { c.b = vec3(v, "HybridConfig.b"); })
+          [](HybridConfig& c, const Array& v) { c.b = vec3(v, "HybridConfig.b"); },
+          "(3,) [1/s^2] command-generator stiffness (diagonal)")
       .def_property(
           "K_F",
           [](const HybridConfig& c) {
@@ -437,8 +443,8 @@ void expose_control(py::module_& m) {
             c.K_F.assign(K.data(), K.data() + K.size());
           },
           "(3, 2n + 6) LQR gain, z = (eta, e, eta', e').")
-      .def_readonly("schedule_theta1", &HybridConfig::schedule_theta1)
-      .def_readonly("schedule_theta2", &HybridConfig::schedule_theta2)
+      .def_readonly("schedule_theta1", &HybridConfig::schedule_theta1, "[rad] gain-schedule axis of th1 (empty: none)")
+      .def_readonly("schedule_theta2", &HybridConfig::schedule_theta2, "[rad] gain-schedule axis of th2 (empty: none)")
       .def(
           "set_gain_schedule",
           [](HybridConfig& c, const Array& theta1, const Array& theta2, const Array& gains) {
@@ -473,8 +479,8 @@ void expose_control(py::module_& m) {
             else throw py::value_error("ObserverLqrConfig.prediction = '" + v + "' is not one of commanded, nominal_now");
           },
           "what the observer compares the measured mean acceleration with")
-      .def_readonly("schedule_theta1", &ObserverLqrConfig::schedule_theta1)
-      .def_readonly("schedule_theta2", &ObserverLqrConfig::schedule_theta2)
+      .def_readonly("schedule_theta1", &ObserverLqrConfig::schedule_theta1, "[rad] gain-schedule axis of th1 (empty: none)")
+      .def_readonly("schedule_theta2", &ObserverLqrConfig::schedule_theta2, "[rad] gain-schedule axis of th2 (empty: none)")
       .def_property_readonly(
           "K", [](const ObserverLqrConfig& c) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(c.K.data(), c.K.size())); },
           "every gain, flat: node-major, each 3 x (2n + 9) row-major")
@@ -510,10 +516,12 @@ void expose_control(py::module_& m) {
       .def_readwrite("trajectory", &ControllerConfig::trajectory, "DesiredTrajectory")
       .def_property(
           "kp", [](const ControllerConfig& c) { return Eigen::Vector3d(c.kp); },
-          [](ControllerConfig& c, const Array& v) { c.kp = vec3(v, "ControllerConfig.kp"); })
+          [](ControllerConfig& c, const Array& v) { c.kp = vec3(v, "ControllerConfig.kp"); },
+          "(3,) [1/s^2] proportional gains of e'' + kv e' + kp e = 0")
       .def_property(
           "kv", [](const ControllerConfig& c) { return Eigen::Vector3d(c.kv); },
-          [](ControllerConfig& c, const Array& v) { c.kv = vec3(v, "ControllerConfig.kv"); })
+          [](ControllerConfig& c, const Array& v) { c.kv = vec3(v, "ControllerConfig.kv"); },
+          "(3,) [1/s] derivative gains")
       .def_readwrite("use_rbf", &ControllerConfig::use_rbf, "RBF compensation on/off")
       .def_readwrite("rbf", &ControllerConfig::rbf, "RbfConfig")
       .def_readwrite("hybrid", &ControllerConfig::hybrid, "HybridConfig")
@@ -528,7 +536,7 @@ void expose_control(py::module_& m) {
             else throw py::value_error("ControllerConfig.structure = '" + v + "' is not one of paper, observer_lqr");
           },
           "'paper' (computed torque [+ RBF] [+ hybrid]) or 'observer_lqr' (sampled-data flight structure)")
-      .def_readwrite("observer_lqr", &ControllerConfig::observer_lqr)
+      .def_readwrite("observer_lqr", &ControllerConfig::observer_lqr, "ObserverLqrConfig (structure 'observer_lqr')")
       .def_property(
           "start_blend_time", [](const ControllerConfig& c) { return c.start_blend.time; },
           [](ControllerConfig& c, double v) { c.start_blend.time = v; },
@@ -639,14 +647,17 @@ void expose_control(py::module_& m) {
       .def_readwrite("dt", &SimulationConfig::dt, "[s] plant step")
       .def_property(
           "integrator", [](const SimulationConfig& c) { return std::string(integrator_name(c.integrator)); },
-          [](SimulationConfig& c, const std::string& s) { c.integrator = parse_sim_integrator(s); })
+          [](SimulationConfig& c, const std::string& s) { c.integrator = parse_sim_integrator(s); },
+          "'rk4' or 'semi_implicit_euler'")
       .def_property(
           "mode", [](const SimulationConfig& c) { return std::string(mode_name(c.mode)); },
-          [](SimulationConfig& c, const std::string& s) { c.mode = parse_mode(s); })
+          [](SimulationConfig& c, const std::string& s) { c.mode = parse_mode(s); },
+          "'continuous' (the law at every integrator stage) or 'sampled' (torque held over control_period)")
       .def_readwrite("control_period", &SimulationConfig::control_period, "[s] controller period (sampled mode), a multiple of dt")
       .def_property(
           "acceleration_source", [](const SimulationConfig& c) { return std::string(source_name(c.acceleration_source)); },
-          [](SimulationConfig& c, const std::string& s) { c.acceleration_source = parse_source(s); })
+          [](SimulationConfig& c, const std::string& s) { c.acceleration_source = parse_source(s); },
+          "th'' fed to the RBF: 'previous' or 'finite_difference' (docs/conventions.md, E7)")
       .def_readwrite("record_every", &SimulationConfig::record_every, "record one sample every N plant steps")
       .def_property(
           "torque_saturation", [](const SimulationConfig& c) { return Eigen::Vector3d(c.torque_saturation); },

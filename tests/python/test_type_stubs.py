@@ -52,3 +52,14 @@ def test_every_bound_method_has_a_docstring_with_its_shapes():
         doc = getattr(_core.PlantCore, method).__doc__
         assert "(n_dof" in doc or "(3" in doc, method
         assert "[" in doc.split("\n", 1)[1], f"{method}: no units"
+
+
+def test_every_bound_property_has_a_docstring():
+    missing = [
+        f"{cname}.{pname}"
+        for cname, cls in vars(_core).items()
+        if inspect.isclass(cls) and cname != "ShapeFamily"  # enum members come from pybind11
+        for pname, member in vars(cls).items()
+        if isinstance(member, property) and not pname.startswith("_") and not (member.__doc__ or "").strip()
+    ]
+    assert not missing, f"bound properties without a docstring: {missing}"
