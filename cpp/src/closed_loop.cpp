@@ -26,9 +26,11 @@ void check_positive(double v, const char* field, bool allow_inf) {
 const SimulationConfig& validated(const SimulationConfig& s) {
   check_positive(s.duration, "duration", false);
   check_positive(s.dt, "dt", false);
-  if (s.integrator != Integrator::kRK4 && s.integrator != Integrator::kSemiImplicitEuler) {
+  if (s.integrator != Integrator::kRK4 && s.integrator != Integrator::kSemiImplicitEuler &&
+      s.integrator != Integrator::kGeneralizedAlpha) {
     fail("integrator = " + std::to_string(static_cast<int>(s.integrator)) + " is unknown");
   }
+  if (!(s.rho_inf >= 0.0 && s.rho_inf <= 1.0)) fail("rho_inf = " + detail::format_number(s.rho_inf) + " must be in [0, 1]");
   if (s.mode != ControlMode::kContinuous && s.mode != ControlMode::kSampled) {
     fail("mode = " + std::to_string(static_cast<int>(s.mode)) + " is unknown");
   }
@@ -123,6 +125,9 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
     ds_[i] = controller_.initial_state();
   }
   s_stage_ = controller_.initial_state();
+  GeneralizedAlphaOptions ga;
+  ga.rho_inf = sim_.rho_inf;
+  ws_.set_generalized_alpha(ga);
 }
 
 void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
@@ -149,6 +154,7 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
   qdd_prev_.setZero();
   thd_prev_ = qd0.head<kNumRigid>();
   tau_held_.setZero();
+  ws_.restart();
   rng_state_ = sim_.noise_seed;
   draw_sensor_noise();
   s_stage_ = controller_.initial_state();
@@ -244,9 +250,17 @@ Status ClosedLoop::continuous_step() noexcept {
   Status st = plant_acceleration(q_, qd_, tau_held_);
   if (st != Status::kOk) return st;
   const Vector3 first_stage_acceleration = data_.acceleration.head<kNumRigid>();
-  if (sim_.integrator == Integrator::kSemiImplicitEuler) {
-    qd_stage_ = qd_ + h * data_.acceleration;
-    q_stage_ = q_ + h * qd_stage_;
+  if (sim_.integrator != Integrator::kRK4) {
+    if (sim_.integrator == Integrator::kGeneralizedAlpha) {
+      q_stage_ = q_;
+      qd_stage_ = qd_;
+      kqd_[0] = data_.acceleration;  // q''(q_, qd_, tau_held_): the step need not evaluate it again
+      st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, &kqd_[0]);
+      if (st != Status::kOk) return st;
+    } else {
+      qd_stage_ = qd_ + h * data_.acceleration;
+      q_stage_ = q_ + h * qd_stage_;
+    }
     s_stage_.W = s.W + h * ds_[0].W;
     s_stage_.ehd = s.ehd + h * ds_[0].ehd;
     s_stage_.eh = s.eh + h * s_stage_.ehd;
@@ -293,8 +307,9 @@ Status ClosedLoop::sampled_step() noexcept {
   const Status st = integrator_step(plant_, data_, ws_, sim_.integrator, q_, qd_, tau_held_, sim_.dt);
   if (st != Status::kOk) return st;
   // The plant's rigid acceleration at the start of this plant step (RK4 keeps stage 1 in k_qd[0]).
-  qdd_prev_ = sim_.integrator == Integrator::kRK4 ? Vector3(ws_.k_qd[0].head<kNumRigid>())
-                                                  : Vector3(data_.acceleration.head<kNumRigid>());
+  qdd_prev_ = sim_.integrator == Integrator::kRK4                 ? Vector3(ws_.k_qd[0].head<kNumRigid>())
+              : sim_.integrator == Integrator::kGeneralizedAlpha ? Vector3(ws_.ga_start_acceleration.head<kNumRigid>())
+                                                                 : Vector3(data_.acceleration.head<kNumRigid>());
   return Status::kOk;
 }
 

@@ -16,6 +16,7 @@ const char* to_string(Status status) noexcept {
     case Status::kNonFiniteState: return "state became non-finite (NaN or inf)";
     case Status::kDiverged: return "diverged (a configured limit was exceeded)";
     case Status::kBadSize: return "input has the wrong size for this model";
+    case Status::kNotConverged: return "implicit integrator: Newton iteration did not converge (step too large?)";
   }
   return "unknown status";
 }

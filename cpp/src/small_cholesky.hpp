@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <utility>
 
 namespace flexspace::detail {
 
@@ -44,6 +45,48 @@ inline void backward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
     double s = b(i);
     for (int k = i + 1; k < n; ++k) s -= L(k, i) * b(k);
     b(i) = s * L(i, i);
+  }
+}
+
+// LU with partial pivoting of the leading n x n block in place (unit lower factor below the
+// diagonal, U on and above it, row i swapped with piv[i] at step i), for the small
+// non-symmetric iteration matrices of the implicit integrator. Returns false if a pivot is zero or
+// not finite.
+template <typename Matrix>
+inline bool lu_in_place(Matrix& A, int n, int* piv) noexcept {
+  for (int j = 0; j < n; ++j) {
+    int p = j;
+    for (int i = j + 1; i < n; ++i) {
+      if (std::abs(A(i, j)) > std::abs(A(p, j))) p = i;
+    }
+    piv[j] = p;
+    if (!(std::abs(A(p, j)) > 0.0) || !std::isfinite(A(p, j))) return false;
+    if (p != j) {
+      for (int k = 0; k < n; ++k) std::swap(A(j, k), A(p, k));
+    }
+    const double inv = 1.0 / A(j, j);
+    for (int i = j + 1; i < n; ++i) {
+      const double l = A(i, j) * inv;
+      A(i, j) = l;
+      for (int k = j + 1; k < n; ++k) A(i, k) -= l * A(j, k);
+    }
+  }
+  return true;
+}
+
+// b <- A^-1 b with the factors of lu_in_place.
+template <typename Matrix, typename Vector>
+inline void lu_solve(const Matrix& LU, int n, const int* piv, Vector&& b) noexcept {
+  for (int i = 0; i < n; ++i) {
+    if (piv[i] != i) std::swap(b(i), b(piv[i]));
+    double s = b(i);
+    for (int k = 0; k < i; ++k) s -= LU(i, k) * b(k);
+    b(i) = s;
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double s = b(i);
+    for (int k = i + 1; k < n; ++k) s -= LU(i, k) * b(k);
+    b(i) = s / LU(i, i);
   }
 }
 

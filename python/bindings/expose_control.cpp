@@ -121,12 +121,17 @@ WeightBound parse_bound(const std::string& s) {
   throw py::value_error("RbfConfig.bound = '" + s + "' is unknown: use 'none', 'projection' or 'sigma'");
 }
 const char* integrator_name(Integrator i) {
-  return i == Integrator::kRK4 ? "rk4" : i == Integrator::kSemiImplicitEuler ? "semi_implicit_euler" : "unknown";
+  return i == Integrator::kRK4                 ? "rk4"
+         : i == Integrator::kSemiImplicitEuler ? "semi_implicit_euler"
+         : i == Integrator::kGeneralizedAlpha  ? "generalized_alpha"
+                                               : "unknown";
 }
 Integrator parse_sim_integrator(const std::string& s) {
   if (s == "rk4") return Integrator::kRK4;
   if (s == "semi_implicit_euler") return Integrator::kSemiImplicitEuler;
-  throw py::value_error("SimulationConfig.integrator = '" + s + "' is unknown: use 'rk4' or 'semi_implicit_euler'");
+  if (s == "generalized_alpha") return Integrator::kGeneralizedAlpha;
+  throw py::value_error("SimulationConfig.integrator = '" + s +
+                        "' is unknown: use 'rk4', 'semi_implicit_euler' or 'generalized_alpha'");
 }
 const char* mode_name(ControlMode m) {
   return m == ControlMode::kContinuous ? "continuous" : m == ControlMode::kSampled ? "sampled" : "unknown";
@@ -551,6 +556,7 @@ void expose_control(py::module_& m) {
       .def_property(
           "integrator", [](const SimulationConfig& c) { return std::string(integrator_name(c.integrator)); },
           [](SimulationConfig& c, const std::string& s) { c.integrator = parse_sim_integrator(s); })
+      .def_readwrite("rho_inf", &SimulationConfig::rho_inf)
       .def_property(
           "mode", [](const SimulationConfig& c) { return std::string(mode_name(c.mode)); },
           [](SimulationConfig& c, const std::string& s) { c.mode = parse_mode(s); })

@@ -17,7 +17,21 @@ namespace {
 Integrator parse_integrator(const std::string& name) {
   if (name == "rk4") return Integrator::kRK4;
   if (name == "semi_implicit_euler") return Integrator::kSemiImplicitEuler;
-  throw py::value_error("integrator = '" + name + "' is unknown: use 'rk4' or 'semi_implicit_euler'");
+  if (name == "generalized_alpha") return Integrator::kGeneralizedAlpha;
+  throw py::value_error("integrator = '" + name +
+                        "' is unknown: use 'rk4', 'semi_implicit_euler' or 'generalized_alpha'");
+}
+
+// The generalized-alpha spectral radius of the handle's workspace (a ValueError naming rho_inf).
+void set_rho_inf(IntegratorWorkspace& ws, double rho_inf) {
+  if (ws.generalized_alpha().rho_inf == rho_inf) return;  // keeps the history of a continued run
+  GeneralizedAlphaOptions o = ws.generalized_alpha();
+  o.rho_inf = rho_inf;
+  try {
+    ws.set_generalized_alpha(o);
+  } catch (const std::invalid_argument& e) {
+    throw py::value_error(e.what());
+  }
 }
 
 JointCondition parse_joints(const std::string& name) {
@@ -209,21 +223,24 @@ void expose_dynamics(py::module_& m) {
       .def(
           "step",
           [](PlantHandle& p, const py::object& q, const py::object& qd, const Array& tau, double dt,
-             const std::string& integrator) {
+             const std::string& integrator, double rho_inf) {
             auto qm = in_place_state(q, "q", p.nd());
             auto qdm = in_place_state(qd, "qd", p.nd());
             checked_vector(tau, "tau", 3);
             check_dt(dt);
+            set_rho_inf(p.ws, rho_inf);
             raise_on(integrator_step(p.model, p.data, p.ws, parse_integrator(integrator), qm, qdm,
                                      Eigen::Map<const Eigen::Vector3d>(tau.data()), dt),
                      "step");
           },
           py::arg("q"), py::arg("qd"), py::arg("tau"), py::arg("dt"), py::arg("integrator") = "rk4",
-          "Advance q, qd (float64 arrays, modified in place) by dt with tau held.")
+          py::arg("rho_inf") = 1.0,
+          "Advance q, qd (float64 arrays, modified in place) by dt with tau held. rho_inf: the "
+          "generalized-alpha spectral radius in [0, 1] (1: no numerical dissipation).")
       .def(
           "_rollout",
           [](PlantHandle& p, const Array& q0, const Array& qd0, const Array& tau, int steps, double dt,
-             const std::string& integrator) {
+             const std::string& integrator, double rho_inf) {
             const auto q0v = checked_vector(q0, "q0", p.nd());
             const auto qd0v = checked_vector(qd0, "qd0", p.nd());
             if (steps < 0) throw py::value_error("steps = " + std::to_string(steps) + " is invalid: must be >= 0");
@@ -236,6 +253,8 @@ void expose_dynamics(py::module_& m) {
               if (!std::isfinite(tau.data()[k])) throw py::value_error("tau contains NaN or inf at flat index " + std::to_string(k));
             }
             const Integrator method = parse_integrator(integrator);
+            set_rho_inf(p.ws, rho_inf);
+            p.ws.restart();  // a rollout starts afresh from q0, qd0
             RowMatrix Q(steps + 1, p.nd()), QD(steps + 1, p.nd());
             RolloutResult r;
             {
@@ -246,7 +265,8 @@ void expose_dynamics(py::module_& m) {
             return py::make_tuple(RowMatrix(Q.topRows(rows)), RowMatrix(QD.topRows(rows)), r.steps_completed,
                                   std::string(r.status == Status::kOk ? "" : to_string(r.status)));
           },
-          py::arg("q0"), py::arg("qd0"), py::arg("tau"), py::arg("steps"), py::arg("dt"), py::arg("integrator") = "rk4");
+          py::arg("q0"), py::arg("qd0"), py::arg("tau"), py::arg("steps"), py::arg("dt"), py::arg("integrator") = "rk4",
+          py::arg("rho_inf") = 1.0);
 }
 
 }  // namespace flexspace::py_bindings

@@ -22,6 +22,7 @@ except ModuleNotFoundError:  # Python < 3.11
 from .params import PlantParams
 
 SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
+INTEGRATORS = ("rk4", "semi_implicit_euler", "generalized_alpha")
 RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
 # [simulation] keys of the sensor model (all >= 0, 0 = off)
 SENSOR_FIELDS = (
@@ -167,6 +168,7 @@ class SimulationSettings:
     duration: float = 8.0
     dt: float = 1e-3
     integrator: str = "rk4"
+    rho_inf: float = 1.0  # generalized_alpha only: spectral radius at infinite frequency, in [0, 1]
     mode: str = "continuous"
     control_period: float = 1e-3
     acceleration_source: str = "previous"
@@ -412,7 +414,8 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     return SimulationSettings(
         duration=_number(w, "duration", t.get("duration", d.duration), positive=True),
         dt=dt,
-        integrator=_choice(w, "integrator", t.get("integrator", "rk4"), ("rk4", "semi_implicit_euler")),
+        integrator=_choice(w, "integrator", t.get("integrator", "rk4"), INTEGRATORS),
+        rho_inf=_rho_inf(t.get("rho_inf", d.rho_inf)),
         mode=_choice(w, "mode", t.get("mode", "continuous"), ("continuous", "sampled")),
         control_period=period,
         acceleration_source=_choice(
@@ -426,6 +429,13 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
         **{k: _number(w, k, t.get(k, 0.0), nonneg=True) for k in SENSOR_FIELDS},
         noise_seed=_seed(w, t.get("noise_seed", 1)),
     )
+
+
+def _rho_inf(value: Any) -> float:
+    rho = _number("simulation", "rho_inf", value, nonneg=True)
+    if rho > 1.0:
+        raise ConfigError(f"[simulation].rho_inf = {value!r} must be in [0, 1] (1: no numerical dissipation)")
+    return rho
 
 
 def _seed(where: str, value: Any) -> int:

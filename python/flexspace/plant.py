@@ -56,14 +56,19 @@ class Plant(_core.PlantCore):
         steps: int,
         dt: float,
         integrator: str = "rk4",
+        rho_inf: float = 1.0,
     ) -> Trajectory:
         """Integrate ``steps`` fixed steps in C++ (GIL released) with tau of shape (3,) held
         throughout or (steps, 3) per step. A failure (non-finite state) ends the run early and
-        is reported in ``Trajectory.status``; what was computed up to then is kept."""
+        is reported in ``Trajectory.status``; what was computed up to then is kept.
+
+        integrator: "rk4", "semi_implicit_euler" or "generalized_alpha" (implicit, second order;
+        rho_inf in [0, 1] is its spectral radius at infinite frequency, 1 = no numerical dissipation).
+        """
         if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, numbers.Integral):
             raise ValueError(f"steps = {steps!r} is invalid: must be a non-negative integer")
         tau = np.asarray(tau, dtype=float)
-        q, qd, done, status = self._rollout(q0, qd0, tau, int(steps), float(dt), integrator)
+        q, qd, done, status = self._rollout(q0, qd0, tau, int(steps), float(dt), integrator, float(rho_inf))
         t = dt * np.arange(q.shape[0])
         return Trajectory(t=t, q=q, qd=qd, status=status, steps_completed=done)
 

@@ -236,6 +236,7 @@ def core_simulation_config(scenario: Scenario):
     c.duration = s.duration
     c.dt = s.dt
     c.integrator = s.integrator
+    c.rho_inf = s.rho_inf
     c.mode = s.mode
     c.control_period = s.control_period
     c.acceleration_source = s.acceleration_source

@@ -139,6 +139,42 @@ TEST_P(PlantAllocations, SemiImplicitEulerAndRolloutAllocateNothing) {
   EXPECT_EQ(allocations, 0);
 }
 
+TEST_P(PlantAllocations, GeneralizedAlphaStepsAllocateNothing) {
+  // 1 ms steps (beyond RK4's limit for n >= 5), a torque that changes every step (a fresh start
+  // acceleration each step) and rho_inf < 1, so that every branch of the Newton loop is run.
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  params.damping_ratio.fill(0.01);
+  const fs::Model model(params);
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  fs::GeneralizedAlphaOptions options;
+  options.rho_inf = 0.8;
+  ws.set_generalized_alpha(options);
+  const int nd = model.n_dof();
+  fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  q.head<3>() << 0.1, 1.5, -0.5;
+  fs::Vector3 tau;
+  fs::Status status = fs::Status::kOk;
+  std::int64_t allocations = 0;
+  int jacobians = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      const double t = 1e-3 * k;
+      tau << 0.0, 0.1 * std::sin(t), -0.001 * std::cos(t);
+      status = fs::integrator_step(model, data, ws, fs::Integrator::kGeneralizedAlpha, q, qd, tau, 1e-3);
+      jacobians += ws.ga_jacobians;
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " generalized-alpha steps, n_modes = " << GetParam();
+  EXPECT_GE(jacobians, 1);
+  EXPECT_TRUE(q.allFinite());
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, PlantAllocations, ::testing::Range(1, fs::kMaxModes + 1),
                          [](const auto& info) { return "n" + std::to_string(info.param); });
 
@@ -148,8 +184,10 @@ class ClosedLoopAllocations : public ::testing::TestWithParam<int> {};
 TEST_P(ClosedLoopAllocations, HybridRbfStepsAllocateNothing) {
   const int n = GetParam();
   for (const fs::ControlMode mode : {fs::ControlMode::kContinuous, fs::ControlMode::kSampled}) {
+   for (const fs::Integrator integrator : {fs::Integrator::kRK4, fs::Integrator::kGeneralizedAlpha}) {
     fs::SimulationConfig sim = fs::testing::short_simulation(kSteps);
     sim.mode = mode;
+    sim.integrator = integrator;
     if (mode == fs::ControlMode::kSampled) {
       sim.dt = 5e-4;
       sim.control_period = 1e-3;
@@ -172,9 +210,10 @@ TEST_P(ClosedLoopAllocations, HybridRbfStepsAllocateNothing) {
     EXPECT_EQ(steps, kSteps);
     EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps
                               << " closed-loop steps, n_modes = " << n << ", mode "
-                              << static_cast<int>(mode);
+                              << static_cast<int>(mode) << ", integrator " << static_cast<int>(integrator);
     EXPECT_EQ(news, 0);
     EXPECT_GT(loop.last_output().weight_norm, 0.0) << "the RBF did not adapt: not the hot path tested";
+   }
   }
 }
 

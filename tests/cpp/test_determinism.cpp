@@ -34,8 +34,12 @@ class Determinism : public ::testing::TestWithParam<fs::ControlMode> {};
 
 TEST_P(Determinism, TwoIdenticalRunsAreBitIdentical) {
   for (const int n : {2, 6}) {
+   // generalized-alpha keeps a history (its algorithmic acceleration, its Newton matrix) that
+   // reset() must clear for the rerun below to repeat bit for bit.
+   for (const fs::Integrator integrator : {fs::Integrator::kRK4, fs::Integrator::kGeneralizedAlpha}) {
     fs::SimulationConfig sim = fs::testing::short_simulation(3000);
     sim.mode = GetParam();
+    sim.integrator = integrator;
     if (sim.mode == fs::ControlMode::kSampled) {
       sim.dt = 5e-4;
       sim.control_period = 1e-3;
@@ -62,6 +66,7 @@ TEST_P(Determinism, TwoIdenticalRunsAreBitIdentical) {
     a.reset(q0, qd0);
     a.run();
     expect_identical(first, a.record());
+   }
   }
 }
 

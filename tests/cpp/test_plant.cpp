@@ -178,7 +178,7 @@ TEST(PlantStatus, FailedIntegratorStepLeavesStateUnchanged) {
   q.head<3>() << 0.1, 1.5, -0.5;
   const fs::VectorX q0 = q, qd0 = qd;
   const fs::Vector3 bad_tau(0.0, std::numeric_limits<double>::quiet_NaN(), 0.0);
-  for (const auto method : {fs::Integrator::kRK4, fs::Integrator::kSemiImplicitEuler}) {
+  for (const auto method : {fs::Integrator::kRK4, fs::Integrator::kSemiImplicitEuler, fs::Integrator::kGeneralizedAlpha}) {
     EXPECT_EQ(fs::integrator_step(model, data, ws, method, q, qd, bad_tau, 1e-3),
               fs::Status::kNonFiniteInput);
     EXPECT_EQ(q, q0);
@@ -192,8 +192,50 @@ TEST(PlantStatus, FailedIntegratorStepLeavesStateUnchanged) {
   EXPECT_EQ(qd, qd0);
 }
 
+TEST(PlantStatus, NewtonNotConvergedIsReportedAndLeavesStateUnchanged) {
+  // One Newton iteration cannot meet a 1e-14 tolerance from a torque step: kNotConverged, with the
+  // state untouched; the default settings converge from the same state.
+  const fs::Model model(fs::PlantParams::paper());
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  fs::GeneralizedAlphaOptions strict;
+  strict.tolerance = 1e-14;
+  strict.max_iterations = 1;
+  ws.set_generalized_alpha(strict);
+  const int nd = model.n_dof();
+  fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  q.head<3>() << 0.1, 1.5, -0.5;
+  qd.head<3>() << 0.0, 1.0, -1.0;
+  q(3) = 5e-3;
+  const fs::VectorX q0 = q, qd0 = qd;
+  const fs::Vector3 tau(0.0, 1.0, 0.1);
+  EXPECT_EQ(fs::integrator_step(model, data, ws, fs::Integrator::kGeneralizedAlpha, q, qd, tau, 1e-3),
+            fs::Status::kNotConverged);
+  EXPECT_EQ(ws.ga_iterations, 1);
+  EXPECT_EQ(q, q0);
+  EXPECT_EQ(qd, qd0);
+  ws.set_generalized_alpha(fs::GeneralizedAlphaOptions{});
+  EXPECT_EQ(fs::integrator_step(model, data, ws, fs::Integrator::kGeneralizedAlpha, q, qd, tau, 1e-3),
+            fs::Status::kOk);
+  EXPECT_GT(ws.ga_iterations, 1);
+  EXPECT_NE(q, q0);
+}
+
+TEST(PlantStatus, GeneralizedAlphaOptionsAreValidated) {
+  const fs::Model model(fs::PlantParams::paper());
+  fs::IntegratorWorkspace ws(model);
+  for (const double rho : {-0.1, 1.1, std::numeric_limits<double>::quiet_NaN()}) {
+    fs::GeneralizedAlphaOptions o;
+    o.rho_inf = rho;
+    EXPECT_THROW(ws.set_generalized_alpha(o), std::invalid_argument);
+  }
+  fs::GeneralizedAlphaOptions o;
+  o.max_iterations = 0;
+  EXPECT_THROW(ws.set_generalized_alpha(o), std::invalid_argument);
+}
+
 TEST(PlantStatus, EveryStatusHasAName) {
-  for (int i = 0; i <= 5; ++i) {
+  for (int i = 0; i <= 6; ++i) {
     const char* name = fs::to_string(static_cast<fs::Status>(i));
     ASSERT_NE(name, nullptr);
     EXPECT_STRNE(name, "unknown status");

@@ -35,6 +35,7 @@ enum class Status : int {
   kNonFiniteState = 3,     // the integrated state became NaN or inf
   kDiverged = 4,           // a configured limit (energy, state norm, torque) was exceeded
   kBadSize = 5,            // an input's length does not match the model
+  kNotConverged = 6,       // the implicit integrator's Newton iteration missed its tolerance
 };
 
 const char* to_string(Status status) noexcept;

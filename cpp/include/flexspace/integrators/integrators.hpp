@@ -8,6 +8,17 @@ namespace flexspace {
 enum class Integrator : int {
   kRK4 = 0,                //!< classical 4th-order Runge-Kutta (default)
   kSemiImplicitEuler = 1,  //!< symplectic Euler: qd += dt qdd(q, qd); q += dt qd. One evaluation.
+  kGeneralizedAlpha = 2,   //!< implicit generalized-alpha (Chung-Hulbert), 2nd order, rho_inf set by the user
+};
+
+//! Settings of the generalized-alpha integrator (docs/model.md, section 9).
+struct GeneralizedAlphaOptions {
+  //! Spectral radius at infinite frequency, in [0, 1]: 1 = no numerical dissipation (the
+  //! trapezoidal rule), 0 = the highest modes annihilated in one step.
+  double rho_inf = 1.0;
+  //! Newton stops when |dx|_inf <= tolerance * max(1, |x|_inf), x the end-of-step acceleration.
+  double tolerance = 1e-10;
+  int max_iterations = 20;  //!< more than this: Status::kNotConverged, state unchanged
 };
 
 //! Stage buffers for the integrators (one per thread, sized once).
@@ -15,11 +26,49 @@ struct IntegratorWorkspace {
   explicit IntegratorWorkspace(const Model& model);
   VectorX q_stage, qd_stage;
   VectorX k_q[4], k_qd[4];
+
+  //! Throws std::invalid_argument naming the field for rho_inf outside [0, 1], a tolerance that
+  //! is not positive and finite, or max_iterations < 1.
+  void set_generalized_alpha(const GeneralizedAlphaOptions& options);
+  const GeneralizedAlphaOptions& generalized_alpha() const noexcept { return ga_options_; }
+  //! Forget the generalized-alpha history (the algorithmic acceleration): the next step restarts
+  //! from the state it is given. A step from a state other than the last step's result restarts
+  //! by itself; this is for runs that begin again at the same state.
+  void restart() noexcept {
+    ga_history_ = false;
+    ga_jacobian_valid_ = false;  // so that a run repeated from the same state repeats bit for bit
+  }
+
+  // Generalized-alpha state and scratch (filled by generalized_alpha_step).
+  VectorX ga_start_acceleration;  //!< q'' at the start of the last step (with its torque)
+  VectorX ga_end_acceleration;    //!< q'' at the end of the last step
+  VectorX ga_algorithmic;         //!< the algorithmic acceleration a at the end of the last step
+  int ga_iterations = 0;          //!< Newton iterations of the last step
+  int ga_jacobians = 0;           //!< iteration matrices formed in the last step
+
+  // Scratch of generalized_alpha_step (not part of the API).
+  GeneralizedAlphaOptions ga_options_;
+  bool ga_history_ = false;            // ga_algorithmic and ga_end_acceleration belong to (ga_q_end_, ga_qd_end_)
+  VectorX ga_q_end_, ga_qd_end_, ga_qhat_, ga_vhat_, ga_x_, ga_residual_;
+  Vector3 ga_tau_end_ = Vector3::Zero();
+  VectorX ga_bias_plus_, q_stage2_, qd_stage2_;
+  MatrixX ga_iteration_lu_;            // LU factors of the Newton iteration matrix
+  bool ga_jacobian_valid_ = false;
+  double ga_jacobian_dt_ = 0.0;        // the step ga_iteration_lu_ was formed for
+  int ga_pivots_[kMaxDof] = {};
 };
 
 //! Advances (q, qd) in place by dt with tau held constant. On failure (q, qd) are left unchanged.
 Status integrator_step(const Model& model, Data& data, IntegratorWorkspace& ws, Integrator method,
                        VectorRef q, VectorRef qd, const ConstVectorRef& tau, double dt) noexcept;
+
+//! One generalized-alpha step (the kGeneralizedAlpha branch of integrator_step). If
+//! start_acceleration is given it must be q''(q, qd, tau) (e.g. from a forward dynamics the caller
+//! already evaluated), which saves one evaluation. Returns kNotConverged if Newton did not meet
+//! the tolerance within max_iterations; (q, qd) are then unchanged.
+Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q, VectorRef qd,
+                              const ConstVectorRef& tau, double dt,
+                              const VectorX* start_acceleration = nullptr) noexcept;
 
 //! N steps from (q0, qd0). tau is either 3 values (held for the whole run) or 3*N values
 //! (row-major, one row per step). Writes N+1 rows of q and qd (row-major, n_dof columns).

@@ -8,7 +8,9 @@
 // Continuous mode in detail. The augmented state (q, q', W, e_h, e_h') is advanced by classical
 // RK4 with the controller evaluated at each of the 4 stages at the stage time and stage state
 // (Integrator::kSemiImplicitEuler: one evaluation, q' += dt q''; q += dt q'; W += dt W';
-// e_h' += dt e_h''; e_h += dt e_h'). The th'' fed to the RBF (model-spec erratum 7) is held over
+// e_h' += dt e_h''; e_h += dt e_h'; Integrator::kGeneralizedAlpha: the same one evaluation at the
+// start of the step, its torque held while the plant takes one implicit step, the controller
+// states advanced as with kSemiImplicitEuler). The th'' fed to the RBF (model-spec erratum 7) is held over
 // the step: with AccelerationSource::kPreviousComputed it is the plant's rigid acceleration
 // computed at the FIRST stage of the PREVIOUS step (zero at step 0); with kFiniteDifference it
 // is (th'_k - th'_{k-1}) / dt (zero at step 0). Saturation clips each stage's torque. With the
@@ -55,6 +57,9 @@ struct SimulationConfig {
   double duration = 8.0;  //!< [s] run length: round(duration / dt) steps (ceil if not a multiple)
   double dt = 1e-3;       //!< [s] plant integration step
   Integrator integrator = Integrator::kRK4;
+  //! kGeneralizedAlpha only: spectral radius at infinite frequency in [0, 1] (1: no numerical
+  //! dissipation, the right choice to verify a controller, since dissipation can hide spillover).
+  double rho_inf = 1.0;
   ControlMode mode = ControlMode::kContinuous;
   double control_period = 1e-3;  //!< [s] sampled mode only; an integer multiple of dt (1e-9 rel.)
   AccelerationSource acceleration_source = AccelerationSource::kPreviousComputed;
