@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <exception>
 #include <thread>
@@ -22,6 +23,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
     const double dt = sim.dt;
     const Vector3 sat = sim.torque_saturation;
     bool settled = false, late = false;
+    const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < loop.total_steps(); ++k) {
       const Vector3 tau = loop.last_output().tau.cwiseMax(-sat).cwiseMin(sat);  // applied over this step
       const Vector3 rate = loop.qd().head<kNumRigid>();
@@ -46,6 +48,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
         late = true;
       }
     }
+    m.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     m.t_stop = loop.time();
   } catch (const std::exception& e) {
     m.error = e.what();

@@ -1,6 +1,7 @@
 #include "flexspace/sim/closed_loop.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstdlib>
@@ -250,17 +251,42 @@ Status ClosedLoop::continuous_step() noexcept {
   Status st = plant_acceleration(q_, qd_, tau_held_);
   if (st != Status::kOk) return st;
   const Vector3 first_stage_acceleration = data_.acceleration.head<kNumRigid>();
-  if (sim_.integrator != Integrator::kRK4) {
-    if (sim_.integrator == Integrator::kGeneralizedAlpha) {
-      q_stage_ = q_;
-      qd_stage_ = qd_;
-      kqd_[0] = data_.acceleration;  // q''(q_, qd_, tau_held_): the step need not evaluate it again
-      st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, &kqd_[0]);
-      if (st != Status::kOk) return st;
-    } else {
-      qd_stage_ = qd_ + h * data_.acceleration;
-      q_stage_ = q_ + h * qd_stage_;
-    }
+  if (sim_.integrator == Integrator::kGeneralizedAlpha) {
+    // Predictor-corrector (Heun) over the controller: a trial implicit step with the torque held
+    // gives the end state; the controller evaluated there gives the end torque and the end
+    // derivatives of its states; the plant step is then taken again with the torque varying over
+    // the step (start torque at t, end torque at t + h) and the controller states advanced by
+    // the trapezoidal rule. Two controller evaluations per step (RK4: four). Holding the torque
+    // over the step instead (one evaluation) is a half-step delay that the paper's gains do not
+    // tolerate at 1 ms (measured: th2 ran away).
+    GeneralizedAlphaStepInputs in;
+    kqd_[0] = data_.acceleration;  // q''(q_, qd_, tau_held_): the step need not evaluate it again
+    in.start_acceleration = &kqd_[0];
+    in.update_history = false;
+    q_stage_ = q_;
+    qd_stage_ = qd_;
+    st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, in);
+    if (st != Status::kOk) return st;
+    axpy(s_stage_, s, h, ds_[0]);
+    st = controller_.evaluate(t_ + h, measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_, s_stage_, stage_out_,
+                              ds_[1]);
+    if (st != Status::kOk) return st;
+    st = check_torque(stage_out_.tau);
+    if (st != Status::kOk) return st;
+    const Vector3 tau_end = saturate(stage_out_.tau);
+    in.end_torque = &tau_end;
+    in.update_history = true;
+    q_stage_ = q_;
+    qd_stage_ = qd_;
+    st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, in);
+    if (st != Status::kOk) return st;
+    const double w = 0.5 * h;
+    s_stage_.W = s.W + w * (ds_[0].W + ds_[1].W);
+    s_stage_.eh = s.eh + w * (ds_[0].eh + ds_[1].eh);
+    s_stage_.ehd = s.ehd + w * (ds_[0].ehd + ds_[1].ehd);
+  } else if (sim_.integrator == Integrator::kSemiImplicitEuler) {
+    qd_stage_ = qd_ + h * data_.acceleration;
+    q_stage_ = q_ + h * qd_stage_;
     s_stage_.W = s.W + h * ds_[0].W;
     s_stage_.ehd = s.ehd + h * ds_[0].ehd;
     s_stage_.eh = s.eh + h * s_stage_.ehd;
@@ -338,8 +364,10 @@ Status ClosedLoop::step() noexcept {
 }
 
 RunResult ClosedLoop::run() noexcept {
+  const auto start = std::chrono::steady_clock::now();
   while (status_ == Status::kOk && steps_ < total_steps_) step();
   RunResult r;
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.status = status_;
   r.steps_completed = steps_;
   r.t_stop = t_;

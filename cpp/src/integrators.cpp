@@ -99,7 +99,7 @@ bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, c
 }  // namespace
 
 Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q, VectorRef qd,
-                              const ConstVectorRef& tau, double dt, const VectorX* start_acceleration) noexcept {
+                              const ConstVectorRef& tau, double dt, const GeneralizedAlphaStepInputs& in) noexcept {
   const int nd = model.n_dof();
   if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
   if (!q.allFinite() || !qd.allFinite() || !tau.allFinite() || !std::isfinite(dt)) return Status::kNonFiniteInput;
@@ -110,8 +110,8 @@ Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspac
 
   // Start of the step: q''_n (with this step's torque) and a_n, from the last step when it ended here.
   const bool continues = ws.ga_history_ && same(q, ws.ga_q_end_) && same(qd, ws.ga_qd_end_);
-  if (start_acceleration != nullptr) {
-    ws.ga_start_acceleration = *start_acceleration;
+  if (in.start_acceleration != nullptr) {
+    ws.ga_start_acceleration = *in.start_acceleration;
   } else if (continues && (tau.array() == ws.ga_tau_end_.array()).all()) {
     ws.ga_start_acceleration = ws.ga_end_acceleration;
   } else {
@@ -120,6 +120,8 @@ Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspac
     ws.ga_start_acceleration = data.acceleration;
   }
   const VectorX& qdd0 = ws.ga_start_acceleration;
+  const Vector3 tau_end = in.end_torque != nullptr ? *in.end_torque : Vector3(tau);
+  if (!tau_end.allFinite()) return Status::kNonFiniteInput;
   const VectorX& a0 = continues ? ws.ga_algorithmic : qdd0;
   // a_{n+1} = a_c + ratio x with a_c = (af q''_n - am a_n) / (1 - am).
   ws.q_stage = (c.af * qdd0 - c.am * a0) / (1.0 - c.am);  // a_c
@@ -147,10 +149,10 @@ Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspac
     mass_matrix_and_bias(model, data, ws.k_q[0], ws.qd_stage);
     r = data.bias_forces;
     r.noalias() += data.mass_matrix * x;
-    r.head<kNumRigid>() -= tau;
+    r.head<kNumRigid>() -= tau_end;
     const bool formed = refresh;
     if (refresh) {
-      if (!iteration_matrix(model, data, ws, tau, bp, gp)) {
+      if (!iteration_matrix(model, data, ws, tau_end, bp, gp)) {
         ws.ga_jacobian_valid_ = false;
         return Status::kSingularMassMatrix;
       }
@@ -183,11 +185,12 @@ Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspac
   if (!ws.k_q[0].allFinite() || !ws.qd_stage.allFinite()) return Status::kNonFiniteState;
   q = ws.k_q[0];
   qd = ws.qd_stage;
+  if (!in.update_history) return Status::kOk;
   ws.ga_algorithmic = ws.q_stage + ratio * x;
   ws.ga_end_acceleration = x;
   ws.ga_q_end_ = q;
   ws.ga_qd_end_ = qd;
-  ws.ga_tau_end_ = tau;
+  ws.ga_tau_end_ = tau_end;
   ws.ga_history_ = true;
   return Status::kOk;
 }

@@ -38,7 +38,7 @@ void expose_batch(py::module_& m) {
         }
         const auto n = static_cast<py::ssize_t>(res.size());
         RowMatrix err(n, 3), peak(n, 3), defl(n, kMaxModes);
-        Eigen::VectorXd t_stop(n), energy(n);
+        Eigen::VectorXd t_stop(n), energy(n), wall(n);
         py::list status;
         for (py::ssize_t i = 0; i < n; ++i) {
           const auto& r = res[static_cast<std::size_t>(i)];
@@ -47,6 +47,7 @@ void expose_batch(py::module_& m) {
           for (int k = 0; k < kMaxModes; ++k) defl(i, k) = r.deflection_late[static_cast<std::size_t>(k)];
           t_stop(i) = r.t_stop;
           energy(i) = r.energy_used;
+          wall(i) = r.wall_time_s;
           status.append(!r.error.empty() ? "invalid: " + r.error : (r.status == Status::kOk ? "" : to_string(r.status)));
         }
         py::dict out;
@@ -56,6 +57,7 @@ void expose_batch(py::module_& m) {
         out["peak_torque"] = peak;
         out["deflection_late"] = defl;
         out["energy_used"] = energy;
+        out["wall_time_s"] = wall;
         return out;
       },
       py::arg("items"), py::arg("threads") = 1, py::arg("t_settle") = 4.0, py::arg("t_late") = 7.0,

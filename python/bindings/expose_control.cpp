@@ -599,16 +599,19 @@ void expose_control(py::module_& m) {
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {
             const py::ssize_t nd = c.plant().n_dof();
             c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
+            RunResult r;
             {
               py::gil_scoped_release release;
-              c.run();
+              r = c.run();
             }
-            return record_dict(c);
+            py::dict out = record_dict(c);
+            out["wall_time_s"] = r.wall_time_s;  // measured in C++ around the stepping loop
+            return out;
           },
           py::arg("q0"), py::arg("qd0"),
           "Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of "
           "arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status "
-          "('' if ok), steps_completed, t_stop. On failure the rows up to it are kept.")
+          "('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.")
       .def(
           "reset",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {

@@ -65,7 +65,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     sections = [
         ("", f"# flexspace run: {scenario.name} ({scheme})\n\n{scenario.description}"),
         ("Result", report.scheme_table({scheme: m}, {scheme: result.status})),
-        ("Choices", report.choices_table(scenario)),
+        ("Choices", report.choices_table(result.scenario)),
         ("Figures", "\n".join(f"![{p.stem}]({p.name})" for p in figures)),
     ]
     report.write_report(out / "report.md", sections)

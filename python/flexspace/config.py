@@ -166,7 +166,7 @@ class LqrSettings:
 @dataclasses.dataclass(frozen=True)
 class SimulationSettings:
     duration: float = 8.0
-    dt: float = 1e-3
+    dt: float | str = 1e-3  # [s] or "auto": chosen by step_choice.choose_step (docs/model.md, section 9)
     integrator: str = "rk4"
     rho_inf: float = 1.0  # generalized_alpha only: spectral radius at infinite frequency, in [0, 1]
     mode: str = "continuous"
@@ -402,11 +402,18 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     _check_keys(t, {f.name for f in dataclasses.fields(SimulationSettings)}, "simulation")
     w = "simulation"
     d = SimulationSettings()
-    dt = _number(w, "dt", t.get("dt", d.dt), positive=True)
-    period = _number(w, "control_period", t.get("control_period", dt), positive=True)
-    ratio = period / dt
-    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-        raise ConfigError(f"[simulation].control_period = {period} must be an integer multiple of dt = {dt}")
+    raw_dt = t.get("dt", d.dt)
+    if raw_dt == "auto":  # the step is chosen per plant at run time as control_period / k
+        dt: float | str = "auto"
+        period = _number(w, "control_period", t.get("control_period", 1e-3), positive=True)
+    else:
+        if isinstance(raw_dt, str):
+            raise ConfigError(f'[simulation].dt = {raw_dt!r} must be a number [s] or "auto"')
+        dt = _number(w, "dt", raw_dt, positive=True)
+        period = _number(w, "control_period", t.get("control_period", dt), positive=True)
+        ratio = period / dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ConfigError(f"[simulation].control_period = {period} must be an integer multiple of dt = {dt}")
     rec = t.get("record_every", 1)
     if isinstance(rec, bool) or not isinstance(rec, int) or rec < 1:
         raise ConfigError(f"[simulation].record_every = {rec!r} must be a positive integer")

@@ -16,6 +16,7 @@ import numpy as np
 from . import _core
 from .config import Scenario
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
+from .step_choice import resolve_step
 
 SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 
@@ -29,6 +30,8 @@ class Result:
     status: str  # "" when the run reached its duration, else why it stopped
     t_stop: float
     design: dict[str, Any]  # mu, LQR eigenvalues, P ... (JSON-serialisable)
+    wall_time_s: float = float("nan")  # [s] the C++ stepping loop, measured in C++
+    dt_rule: str = "fixed"  # how the plant step was set ("fixed" or the "auto" rule applied)
 
     @property
     def ok(self) -> bool:
@@ -54,12 +57,25 @@ class Result:
             "status": self.status,
             "t_stop": self.t_stop,
             "n_modes": self.n_modes,
+            **run_metadata(self.scenario, self.wall_time_s, self.dt_rule),
             "design": self.design,
             "plant": self.scenario.plant.to_dict(),
         }
         np.savez_compressed(path.with_suffix(".npz"), **self.signals, metadata=json.dumps(meta))
         write_csv(self.signals, path.with_suffix(".csv"), self.n_modes)
         return path.with_suffix(".npz")
+
+
+def run_metadata(scenario: Scenario, wall_time_s: float, dt_rule: str) -> dict[str, Any]:
+    """What every result records about how it was integrated."""
+    sim = scenario.simulation
+    meta: dict[str, Any] = {"integrator": sim.integrator, "dt": sim.dt, "dt_rule": dt_rule, "mode": sim.mode}
+    if sim.integrator == "generalized_alpha":
+        meta["rho_inf"] = sim.rho_inf
+    if sim.mode == "sampled":
+        meta["control_period"] = sim.control_period
+    meta["wall_time_s"] = wall_time_s
+    return meta
 
 
 def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:
@@ -123,6 +139,7 @@ def run(scenario: Scenario, scheme: str | None = None) -> Result:
     """Design and run one scenario (optionally with another scheme) in the C++ closed loop."""
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
+    scenario, dt_rule = resolve_step(scenario)
     spec = controller_spec(scenario)
     loop = _core.ClosedLoop(scenario.plant.to_cpp(), core_controller_config(spec), core_simulation_config(scenario))
     q0, qd0 = initial_state(scenario)
@@ -137,7 +154,15 @@ def run(scenario: Scenario, scheme: str | None = None) -> Result:
             "lqr_closed_loop_max_real_eig": float(np.max(h.closed_loop_eigenvalues.real)),
             "design_point": None if h.q_design is None else h.q_design.tolist(),
         }
-    return Result(scenario=scenario, signals=signals, status=out["status"], t_stop=float(out["t_stop"]), design=design)
+    return Result(
+        scenario=scenario,
+        signals=signals,
+        status=out["status"],
+        t_stop=float(out["t_stop"]),
+        design=design,
+        wall_time_s=float(out["wall_time_s"]),
+        dt_rule=dt_rule,
+    )
 
 
 def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

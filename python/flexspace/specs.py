@@ -231,6 +231,10 @@ def core_controller_config(spec: ControllerSpec):
 
 
 def core_simulation_config(scenario: Scenario):
+    if scenario.simulation.dt == "auto":
+        from .step_choice import resolve_step  # imports Plant; only needed for an "auto" step
+
+        scenario = resolve_step(scenario)[0]
     s = scenario.simulation
     c = _core.SimulationConfig()
     c.duration = s.duration

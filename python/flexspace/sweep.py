@@ -273,7 +273,8 @@ def _items(sweep: Sweep, values: np.ndarray, rows: Iterable[int]) -> tuple[list,
             sc = sc.with_scheme(scheme)
             spec = controller_spec(sc)
             q0, qd0 = initial_state(sc)
-            items.append((sc.plant.to_cpp(), core_controller_config(spec), core_simulation_config(sc), q0, qd0))
+            sim = core_simulation_config(sc)  # resolves dt = "auto" for this plant
+            items.append((sc.plant.to_cpp(), core_controller_config(spec), sim, q0, qd0))
             errors.append("")
         except (ValueError, np.linalg.LinAlgError) as exc:  # a drawn point with no valid design
             items.append(None)
@@ -298,6 +299,9 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         "status": np.array(errors, dtype=object),
         "t_stop": np.full(n, np.nan),
         "energy_used": np.full(n, np.nan),
+        "integrator": np.array([sweep.scenario.simulation.integrator] * n),
+        "dt": np.full(n, np.nan),
+        "wall_time_s": np.full(n, np.nan),
     }
     for k in ("tracking_error_after", "peak_torque"):
         out[k] = np.full((n, 3), np.nan)
@@ -309,6 +313,8 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         out["status"][i] = batch["status"][j]
         out["t_stop"][i] = batch["t_stop"][j]
         out["energy_used"][i] = batch["energy_used"][j]
+        out["dt"][i] = it[2].dt
+        out["wall_time_s"][i] = batch["wall_time_s"][j]
         out["tracking_error_after"][i] = batch["tracking_error_after"][j]
         out["peak_torque"][i] = batch["peak_torque"][j]
         out["deflection_late"][i] = batch["deflection_late"][j][: sweep.scenario.plant.n_modes]
@@ -372,7 +378,7 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for i, name in enumerate(header):
         col = [r[i] for r in rows]
-        if name in ("scheme", "status"):
+        if name in ("scheme", "status", "integrator"):
             out[name] = np.array(col, dtype=object)
         elif name in ("run",):
             out[name] = np.array(col, dtype=np.int64)
@@ -408,6 +414,9 @@ def execute(
     stop_after: int | None = None,
 ) -> dict[str, np.ndarray]:
     """Runs every chunk not yet on disk, writes it atomically, returns the whole table.
+
+    Writes results.csv (every column but wall_time_s) and timings.csv (run, scheme, integrator,
+    dt [s], wall_time_s: the C++ stepping loop of each run, measured in C++).
 
     `stop_after` (chunks) simulates an interruption, for tests of --resume."""
     out = Path(out)
@@ -467,7 +476,11 @@ def execute(
     files = sorted(chunks_dir.glob("chunk_*.csv"))
     table = concat([read_table(f) for f in files])
     if table and len(files) == len(bounds):
-        write_table_atomic(table, out / "results.csv")
+        # The C++ loop times go beside the results, so that results.csv stays reproducible byte for byte.
+        write_table_atomic({k: v for k, v in table.items() if k != "wall_time_s"}, out / "results.csv")
+        write_table_atomic(
+            {k: table[k] for k in ("run", "scheme", "integrator", "dt", "wall_time_s")}, out / "timings.csv"
+        )
     return table
 
 

@@ -160,7 +160,10 @@ def test_runs_are_bit_identical():
         a = loop.run(Q0, QD0)
         b = loop.run(Q0, QD0)  # same object, reset by run
         c = _core.ClosedLoop(_core.PlantParamsCpp(), cfg_factory(), sim_config(duration=3.0, **sim)).run(Q0, QD0)
+        assert a["wall_time_s"] > 0.0  # a measurement, not a result: the only key that may differ
         for k, v in a.items():
+            if k == "wall_time_s":
+                continue
             if isinstance(v, np.ndarray):
                 assert np.array_equal(v, b[k]) and np.array_equal(v, c[k]), k
             else:

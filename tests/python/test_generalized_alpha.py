@@ -159,8 +159,8 @@ def test_scenario_rho_inf_is_validated(rho) -> None:
 
 def test_scenario_runs_on_generalized_alpha_and_tracks_like_rk4() -> None:
     # The paper scenario (continuous mode, 8 s) with computed torque: generalized-alpha with the
-    # controller evaluated once per 1 ms step against RK4 with 4 evaluations per step. Measured
-    # 8.2e-3 rad (semi-implicit Euler, also one evaluation per step: 4.2e-3 rad).
+    # controller coupled by Heun (two evaluations per 1 ms step) against RK4 (four). Measured
+    # 4.0e-4 rad.
     from flexspace import simulation
     from flexspace.config import scenario_from_mapping
 
@@ -170,4 +170,4 @@ def test_scenario_runs_on_generalized_alpha_and_tracks_like_rk4() -> None:
         runs[integrator] = simulation.run(sc, "computed_torque")
         assert runs[integrator].ok, runs[integrator].status
     d = np.abs(runs["rk4"]["q"][:, :3] - runs["generalized_alpha"]["q"][:, :3]).max()
-    assert d < 0.02  # [rad]
+    assert d < 1.2e-3  # [rad]

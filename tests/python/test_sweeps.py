@@ -48,7 +48,10 @@ def _sweep(tmp_path, runs=6, chunk=2, duration=0.4, name="s.toml"):
 
 def _same(a, b):
     assert a.keys() == b.keys()
+    assert np.all(a["wall_time_s"][~a["diverged"]] > 0.0)
     for k in a:
+        if k == "wall_time_s":  # a measurement of the C++ loop, not a result
+            continue
         if a[k].dtype == object:
             assert list(a[k]) == list(b[k]), k
         else:
@@ -163,3 +166,24 @@ def test_bad_sweep_files_name_the_key(tmp_path, old, new, needle):
 def test_bad_parameters_name_the_problem(table, needle):
     with pytest.raises(ConfigError, match=needle):
         sw.sweep_from_mapping({"scenario": {}, "parameters": {"p": table}})
+
+
+def test_auto_step_is_chosen_per_plant_and_timings_are_written(tmp_path):
+    # A stiffness sweep on RK4 with dt = "auto": the stiffer plant gets the smaller step
+    # (omega_max dt <= 0.5), and timings.csv records integrator, dt and the C++ loop time.
+    path = tmp_path / "auto.toml"
+    path.write_text(
+        SWEEP.format(runs=1, chunk=4, duration=0.1)
+        .replace("duration = 0.1", 'duration = 0.1\ndt = "auto"')
+        .split("[parameters.payload]")[0]
+        + '[parameters.stiffness]\ntarget = "plant.EI"\ndistribution = "grid"\nvalues = [40.0, 400.0]\n'
+    )
+    table = sw.execute(sw.load_sweep(path), tmp_path / "out", threads=1)
+    assert not table["diverged"].any(), table["status"]
+    dt = {ei: table["dt"][table["param_stiffness"] == ei][0] for ei in (40.0, 400.0)}
+    assert dt[40.0] == pytest.approx(1e-3)  # omega_max = 478 rad/s
+    assert dt[400.0] == pytest.approx(1e-3 / 4)  # sqrt(10) x stiffer modes: 1513 rad/s
+    timings = sw.read_table(tmp_path / "out" / "timings.csv")
+    assert list(timings["integrator"]) == ["rk4"] * len(timings["run"])
+    assert np.all(timings["wall_time_s"] > 0.0)
+    assert "wall_time_s" not in (tmp_path / "out" / "results.csv").read_text().splitlines()[0]

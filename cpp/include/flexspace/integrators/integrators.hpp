@@ -62,13 +62,24 @@ struct IntegratorWorkspace {
 Status integrator_step(const Model& model, Data& data, IntegratorWorkspace& ws, Integrator method,
                        VectorRef q, VectorRef qd, const ConstVectorRef& tau, double dt) noexcept;
 
-//! One generalized-alpha step (the kGeneralizedAlpha branch of integrator_step). If
-//! start_acceleration is given it must be q''(q, qd, tau) (e.g. from a forward dynamics the caller
-//! already evaluated), which saves one evaluation. Returns kNotConverged if Newton did not meet
-//! the tolerance within max_iterations; (q, qd) are then unchanged.
+//! Optional inputs of generalized_alpha_step, for callers that evaluate the torque themselves.
+struct GeneralizedAlphaStepInputs {
+  //! q''(q, qd, tau) if the caller already evaluated it (saves one forward dynamics).
+  const VectorX* start_acceleration = nullptr;
+  //! The torque at the end of the step (default: tau, held). With a different end torque the step
+  //! is the trapezoidal (rho_inf = 1) / alpha-weighted rule for a torque varying over the step.
+  const Vector3* end_torque = nullptr;
+  //! false: a trial step; the history (a_n) is left as it was, so the step can be taken again
+  //! from the same state (the closed loop's predictor-corrector does this).
+  bool update_history = true;
+};
+
+//! One generalized-alpha step (the kGeneralizedAlpha branch of integrator_step). Returns
+//! kNotConverged if Newton did not meet the tolerance within max_iterations; (q, qd) are then
+//! unchanged.
 Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q, VectorRef qd,
                               const ConstVectorRef& tau, double dt,
-                              const VectorX* start_acceleration = nullptr) noexcept;
+                              const GeneralizedAlphaStepInputs& inputs = GeneralizedAlphaStepInputs{}) noexcept;
 
 //! N steps from (q0, qd0). tau is either 3 values (held for the whole run) or 3*N values
 //! (row-major, one row per step). Writes N+1 rows of q and qd (row-major, n_dof columns).

@@ -33,6 +33,7 @@ struct BatchMetrics {
   std::array<double, kMaxModes> deflection_late{};  //!< max |eta_i| (NaN if never reached)
   Vector3 peak_torque = Vector3::Zero();            //!< max |tau_i| applied
   double energy_used = 0.0;                          //!< [J] integral of |tau . th'| dt
+  double wall_time_s = 0.0;                          //!< [s] steady-clock time of the stepping loop
 };
 
 //! Runs every item; results in item order. Never throws for a bad item: its `error` says why.

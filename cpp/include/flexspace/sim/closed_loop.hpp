@@ -8,9 +8,10 @@
 // Continuous mode in detail. The augmented state (q, q', W, e_h, e_h') is advanced by classical
 // RK4 with the controller evaluated at each of the 4 stages at the stage time and stage state
 // (Integrator::kSemiImplicitEuler: one evaluation, q' += dt q''; q += dt q'; W += dt W';
-// e_h' += dt e_h''; e_h += dt e_h'; Integrator::kGeneralizedAlpha: the same one evaluation at the
-// start of the step, its torque held while the plant takes one implicit step, the controller
-// states advanced as with kSemiImplicitEuler). The th'' fed to the RBF (model-spec erratum 7) is held over
+// e_h' += dt e_h''; e_h += dt e_h'; Integrator::kGeneralizedAlpha: Heun over the controller, a
+// trial implicit plant step with the first-stage torque held, the controller evaluated at its end
+// state, then the plant step taken again with the torque going from the first-stage to that end
+// torque, and the controller states advanced by the trapezoidal rule: two evaluations). The th'' fed to the RBF (model-spec erratum 7) is held over
 // the step: with AccelerationSource::kPreviousComputed it is the plant's rigid acceleration
 // computed at the FIRST stage of the PREVIOUS step (zero at step 0); with kFiniteDifference it
 // is (th'_k - th'_{k-1}) / dt (zero at step 0). Saturation clips each stage's torque. With the
@@ -98,6 +99,7 @@ struct RunResult {
   Status status = Status::kOk;
   int steps_completed = 0;
   double t_stop = 0.0;  //!< [s] time reached
+  double wall_time_s = 0.0;  //!< [s] steady-clock time of run()'s stepping loop
 };
 
 class ClosedLoop {

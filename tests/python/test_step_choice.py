@@ -1,0 +1,76 @@
+"""`[simulation] dt = "auto"`: the documented rule, and what every result records.
+
+Rule (docs/model.md, section 9): dt = T / k, T the control period (sampled) or 1 ms
+(continuous), k the smallest integer with omega_max dt <= 0.5 (explicit integrators) or
+omega_1 dt <= 0.11 (generalized-alpha), frequencies of the free-joint modal analysis at q0.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import flexspace
+import numpy as np
+import pytest
+from flexspace import simulation
+from flexspace.config import ConfigError, scenario_from_mapping
+from flexspace.specs import core_simulation_config, initial_state
+from flexspace.step_choice import choose_step, resolve_step
+
+
+def scenario(n: int, integrator: str, **sim):
+    return scenario_from_mapping(
+        {"plant": {"n_modes": n}, "simulation": {"dt": "auto", "integrator": integrator, **sim}}
+    )
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 6])
+@pytest.mark.parametrize(("integrator", "bound", "pick"), [("rk4", 0.5, max), ("generalized_alpha", 0.11, min)])
+def test_auto_step_is_the_largest_divisor_of_the_period_meeting_the_bound(n, integrator, bound, pick):
+    for mode, period in (("continuous", 1e-3), ("sampled", 2e-3)):
+        sc = scenario(n, integrator, mode=mode, control_period=period)
+        dt, rule = choose_step(sc)
+        omega = pick(flexspace.Plant(sc.plant).natural_frequencies(initial_state(sc)[0], "free"))
+        k = round(period / dt)
+        assert math.isclose(k * dt, period, rel_tol=1e-12)
+        assert omega * dt <= bound * (1 + 1e-12)
+        assert k == 1 or omega * period / (k - 1) > bound  # no larger step would do
+        assert rule.startswith("auto:")
+        resolved, _ = resolve_step(sc)
+        assert resolved.simulation.dt == dt
+        assert math.isclose(core_simulation_config(sc).dt, dt)
+        if mode == "sampled":
+            assert resolved.simulation.control_period == period
+
+
+def test_auto_step_values_for_the_paper_arm():
+    # RK4: 1 ms for n = 2 (omega_max = 478 rad/s), 1/9 ms for n = 6 (4084 rad/s); the implicit
+    # integrator keeps 1 ms for both (omega_1 = 102 rad/s).
+    assert choose_step(scenario(2, "rk4"))[0] == pytest.approx(1e-3)
+    assert choose_step(scenario(6, "rk4"))[0] == pytest.approx(1e-3 / 9)
+    assert choose_step(scenario(6, "generalized_alpha"))[0] == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize("bad", ["fast", "", [1e-3]])
+def test_dt_must_be_a_number_or_auto(bad):
+    with pytest.raises(ConfigError, match=r"\[simulation\]\.dt"):
+        scenario_from_mapping({"simulation": {"dt": bad}})
+
+
+def test_result_metadata_records_integrator_step_and_loop_time(tmp_path):
+    sc = scenario(2, "generalized_alpha", duration=0.5, rho_inf=0.9)
+    result = simulation.run(sc, "computed_torque")
+    assert result.ok, result.status
+    assert result.scenario.simulation.dt == pytest.approx(1e-3)
+    assert result.wall_time_s > 0.0
+    _, meta = simulation.load_result(result.save(tmp_path / "r"))
+    assert meta["integrator"] == "generalized_alpha"
+    assert meta["rho_inf"] == 0.9
+    assert meta["dt"] == pytest.approx(1e-3)
+    assert meta["dt_rule"].startswith("auto: omega_1 dt <= 0.11")
+    assert 0.0 < meta["wall_time_s"] < 60.0
+    json.dumps(meta)
+    fixed = simulation.run(scenario_from_mapping({"simulation": {"duration": 0.2}}), "computed_torque")
+    assert fixed.dt_rule == "fixed"
+    assert np.all(np.diff(fixed["t"]) > 0)
