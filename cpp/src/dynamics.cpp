@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "flexspace/dynamics/mode_shapes.hpp"
+#include "dynamics_kernels.hpp"
 #include "small_cholesky.hpp"
 
 namespace flexspace {
@@ -27,11 +28,17 @@ inline double cross(const Vector2& a, const Vector2& b) { return a.x() * b.y() -
 // and the relative-angle quantities are D = T^T D_abs T, h = T^T h_abs with the constant
 // T = d psi / d q (lower-triangular ones on the rigid block): suffix sums over rigid rows/columns.
 // Writing the sparse sums out keeps one evaluation at a few hundred flops (n = 2).
-void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstVectorRef& qd, bool with_mass,
-              bool with_bias) {
+//
+// Instantiated for each n (dynamics_kernels.hpp): N, the loops' bounds and the blocks' sizes are
+// compile-time constants, and the dynamic-size storage of Model and Data is viewed through
+// fixed-size maps (each is sized n_dof x n_dof, column-major, so the layout is the same).
+template <int N>
+void assemble(const Model& model, Data& d, const double* q_data, const double* qd_data, bool with_mass,
+              bool with_bias) noexcept {
+  constexpr int ND = kNumRigid + N, c = N + 2;  // c: index of the link-1 centroid in Gt
   const PlantParams& p = model.params();
-  const int n = model.n_modes(), c = model.n_basis();  // c: index of the link-1 centroid in Gt
-  const auto& G = model.effective_gram();
+  const Eigen::Map<const Eigen::Matrix<double, N + 3, N + 3>> G(model.effective_gram().data());
+  const Eigen::Map<const Eigen::Matrix<double, ND, 1>> q(q_data);
   const double l0 = p.l0, l1 = p.l1, a1 = p.a1;
   const double phi0 = q(0), phi1 = phi0 + q(1), phi2 = phi1 + q(2);
   const double s0 = std::sin(phi0), c0 = std::cos(phi0), s1 = std::sin(phi1), c1 = std::cos(phi1);
@@ -42,15 +49,15 @@ void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstV
   const double c12 = c1 * c2 + s1 * s2;  // n1.n2
   const double s02 = s2 * c0 - c2 * s0;  // sin(phi2 - phi0) = n0.e2
   const double s12 = s2 * c1 - c2 * s1;  // n1.e2
-  const auto eta = q.tail(n);
+  const auto eta = q.template tail<N>();
 
   if (with_mass) {
-    auto& D = d.mass_matrix;
+    Eigen::Map<Eigen::Matrix<double, ND, ND>> D(d.mass_matrix.data());
     D(0, 0) = l0 * l0 * (G(0, 0) + 2.0 * G(0, c) + G(c, c)) + p.J0;
     D(0, 1) = l0 * c01 * (l1 * (G(0, 0) + G(0, c)) + a1 * (G(0, c) + G(c, c)));
     D(1, 1) = l1 * l1 * G(0, 0) + 2.0 * l1 * a1 * G(0, c) + a1 * a1 * G(c, c) + p.J1;
     double v0 = 0.0, v1 = 0.0, d22 = G(1, 1);
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < N; ++i) {
       const int ki = 2 + i;
       const double g0 = G(0, ki) + G(c, ki), g1 = l1 * G(0, ki) + a1 * G(c, ki);
       v0 += g0 * eta(i);
@@ -58,7 +65,7 @@ void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstV
       D(0, 3 + i) = l0 * g0 * c02;
       D(1, 3 + i) = g1 * c12;
       D(2, 3 + i) = G(1, ki);
-      for (int j = 0; j < n; ++j) {
+      for (int j = 0; j < N; ++j) {
         D(3 + i, 3 + j) = G(ki, 2 + j);
         d22 += G(ki, 2 + j) * eta(i) * eta(j);
       }
@@ -67,8 +74,8 @@ void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstV
     D(1, 2) = (l1 * G(0, 1) + a1 * G(c, 1)) * c12 - v1 * s12;
     D(2, 2) = d22;
     // To relative angles: rows then columns, suffix sums over the rigid block.
-    for (int j = 0; j < d.n_dof; ++j) {
-      for (int i = j; i < d.n_dof; ++i) D(i, j) = D(j, i);  // fill the lower triangle first
+    for (int j = 0; j < ND; ++j) {
+      for (int i = j; i < ND; ++i) D(i, j) = D(j, i);  // fill the lower triangle first
     }
     D.row(1) += D.row(2);
     D.row(0) += D.row(1);
@@ -77,27 +84,29 @@ void assemble(const Model& model, Data& d, const ConstVectorRef& q, const ConstV
   }
 
   if (with_bias) {
+    const Eigen::Map<const Eigen::Matrix<double, ND, 1>> qd(qd_data);
     const double w0 = qd(0), w1 = w0 + qd(1), w2 = w1 + qd(2);
-    const auto etad = qd.tail(n);
-    Vector2 b[kMaxBasis + 1];
+    const auto etad = qd.template tail<N>();
+    Vector2 b[N + 3];
     b[0] = -l0 * w0 * w0 * e0 - l1 * w1 * w1 * e1;
     b[1] = -w2 * w2 * e2;
-    for (int i = 0; i < n; ++i) b[2 + i] = -2.0 * etad(i) * w2 * e2 - eta(i) * w2 * w2 * n2;
+    for (int i = 0; i < N; ++i) b[2 + i] = -2.0 * etad(i) * w2 * e2 - eta(i) * w2 * w2 * n2;
     b[c] = -l0 * w0 * w0 * e0 - a1 * w1 * w1 * e1;
-    Vector2 B[kMaxBasis + 1];
+    Vector2 B[N + 3];
     for (int k = 0; k <= c; ++k) {
       Vector2 acc = Vector2::Zero();
       for (int l = 0; l <= c; ++l) acc += G(k, l) * b[l];
       B[k] = acc;
     }
-    auto& h = d.bias_forces;
+    Eigen::Map<Eigen::Matrix<double, ND, 1>> h(d.bias_forces.data());
     h(0) = l0 * n0.dot(B[0] + B[c]);
     h(1) = n1.dot(l1 * B[0] + a1 * B[c]);
     Vector2 rot = Vector2::Zero();
-    for (int i = 0; i < n; ++i) rot += eta(i) * B[2 + i];
+    for (int i = 0; i < N; ++i) rot += eta(i) * B[2 + i];
     h(2) = n2.dot(B[1]) - e2.dot(rot);
-    for (int j = 0; j < n; ++j) h(3 + j) = n2.dot(B[2 + j]);
-    h.tail(n).noalias() += model.stiffness() * eta + model.damping() * etad;
+    for (int j = 0; j < N; ++j) h(3 + j) = n2.dot(B[2 + j]);
+    const Eigen::Map<const Eigen::Matrix<double, N, N>> K(model.stiffness().data()), C(model.damping().data());
+    h.template tail<N>().noalias() += K * eta + C * etad;
     h(1) += h(2);
     h(0) += h(1);
   }
@@ -108,19 +117,19 @@ bool all_finite(const ConstVectorRef& v) { return v.allFinite(); }
 }  // namespace
 
 const MatrixX& mass_matrix(const Model& model, Data& data, const ConstVectorRef& q) noexcept {
-  assemble(model, data, q, q, true, false);
+  model.kernels().assemble(model, data, q.data(), q.data(), true, false);
   return data.mass_matrix;
 }
 
 const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef& q,
                            const ConstVectorRef& qd) noexcept {
-  assemble(model, data, q, qd, false, true);
+  model.kernels().assemble(model, data, q.data(), qd.data(), false, true);
   return data.bias_forces;
 }
 
 void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
                           const ConstVectorRef& qd) noexcept {
-  assemble(model, data, q, qd, true, true);
+  model.kernels().assemble(model, data, q.data(), qd.data(), true, true);
 }
 
 namespace {
@@ -129,50 +138,71 @@ namespace {
 // it is the modal block of the effective Gram), so its Cholesky factor L_f is the Model's; per call
 // only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed and factored.
 // Fills data.flexible_solve (Y), data.reduced_mass (D_req) and data.reduced_factor.
+template <int N>
 bool schur_complement(const Model& model, Data& data) noexcept {
-  const int n = model.n_modes();
-  const auto& Lf = model.flexible_mass_factor();
-  const auto& D = data.mass_matrix;
-  data.flexible_solve = D.bottomLeftCorner(n, kNumRigid);
-  for (int c = 0; c < kNumRigid; ++c) detail::forward_substitute(Lf, n, data.flexible_solve.col(c));
-  data.reduced_mass = D.topLeftCorner<kNumRigid, kNumRigid>();
-  data.reduced_mass.noalias() -= data.flexible_solve.transpose() * data.flexible_solve;
-  data.reduced_factor = data.reduced_mass;
+  constexpr int ND = kNumRigid + N;
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> Lf(model.flexible_mass_factor().data());
+  const Eigen::Map<const Eigen::Matrix<double, ND, ND>> D(data.mass_matrix.data());
+  Eigen::Map<Eigen::Matrix<double, N, kNumRigid>> Y(data.flexible_solve.data());
+  Y = D.template bottomLeftCorner<N, kNumRigid>();
+  for (int c = 0; c < kNumRigid; ++c) detail::forward_substitute(Lf, N, Y.col(c));
+  Eigen::Map<Eigen::Matrix<double, kNumRigid, kNumRigid>> Dreq(data.reduced_mass.data());
+  Dreq = D.template topLeftCorner<kNumRigid, kNumRigid>();
+  Dreq.noalias() -= Y.transpose() * Y;
+  data.reduced_factor = Dreq;
   return detail::cholesky_in_place(data.reduced_factor, kNumRigid);
 }
 
 // q'' for D q'' = [tau; 0] - h with D, h in data and schur_complement done.
-Status solve_for_acceleration(const Model& model, Data& data, const ConstVectorRef& tau) noexcept {
-  const int n = model.n_modes();
-  const auto& Lf = model.flexible_mass_factor();
-  auto& a = data.acceleration;
+template <int N>
+Status solve_for_acceleration(const Model& model, Data& data, const double* tau_data) noexcept {
+  constexpr int ND = kNumRigid + N;
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> Lf(model.flexible_mass_factor().data());
+  const Eigen::Map<const Eigen::Matrix<double, ND, ND>> D(data.mass_matrix.data());
+  const Eigen::Map<const Eigen::Matrix<double, ND, 1>> h(data.bias_forces.data());
+  const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> Y(data.flexible_solve.data());
+  const Eigen::Map<const Vector3> tau(tau_data);
+  Eigen::Map<Eigen::Matrix<double, ND, 1>> a(data.acceleration.data());
   // y = L_f^-1 b_f with b_f = -h_f, then the rigid block: D_req a_r = b_r - Y^T y.
-  data.flexible_rhs = -data.bias_forces.tail(n);
-  detail::forward_substitute(Lf, n, data.flexible_rhs);
-  Vector3 ar = tau - data.bias_forces.head<kNumRigid>();
-  ar.noalias() -= data.flexible_solve.transpose() * data.flexible_rhs;
+  Eigen::Matrix<double, N, 1> y = -h.template tail<N>();
+  detail::forward_substitute(Lf, N, y);
+  Vector3 ar = tau - h.template head<kNumRigid>();
+  ar.noalias() -= Y.transpose() * y;
   detail::forward_substitute(data.reduced_factor, kNumRigid, ar);
   detail::backward_substitute(data.reduced_factor, kNumRigid, ar);
-  a.head<kNumRigid>() = ar;
+  a.template head<kNumRigid>() = ar;
   // Flexible block: D_ff a_f = b_f - D_fr a_r.
-  auto af = a.tail(n);
-  af = -data.bias_forces.tail(n);
-  af.noalias() -= data.mass_matrix.bottomLeftCorner(n, kNumRigid) * ar;
-  detail::forward_substitute(Lf, n, af);
-  detail::backward_substitute(Lf, n, af);
+  Eigen::Matrix<double, N, 1> af = -h.template tail<N>();
+  af.noalias() -= D.template bottomLeftCorner<N, kNumRigid>() * ar;
+  detail::forward_substitute(Lf, N, af);
+  detail::backward_substitute(Lf, N, af);
+  a.template tail<N>() = af;
+  Eigen::Map<Eigen::Matrix<double, N, 1>>(data.flexible_rhs.data()) = y;
   return a.allFinite() ? Status::kOk : Status::kNonFiniteState;
 }
 
+template <int N>
+constexpr DynamicsKernels kernels_for() noexcept {
+  return {&assemble<N>, &schur_complement<N>, &solve_for_acceleration<N>};
+}
+
+constexpr DynamicsKernels kKernels[kMaxModes] = {kernels_for<1>(), kernels_for<2>(), kernels_for<3>(),
+                                                 kernels_for<4>(), kernels_for<5>(), kernels_for<6>()};
+static_assert(kMaxModes == 6, "instantiate the kernels for every supported n");
+
 }  // namespace
+
+const DynamicsKernels& dynamics_kernels(int n_modes) noexcept { return kKernels[n_modes - 1]; }
 
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                         const ConstVectorRef& qd, const ConstVectorRef& tau) noexcept {
   const int nd = model.n_dof();
   if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
   if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) return Status::kNonFiniteInput;
-  mass_matrix_and_bias(model, data, q, qd);
-  if (!schur_complement(model, data)) return Status::kSingularMassMatrix;
-  return solve_for_acceleration(model, data, tau);
+  const DynamicsKernels& k = model.kernels();
+  k.assemble(model, data, q.data(), qd.data(), true, true);
+  if (!k.schur_complement(model, data)) return Status::kSingularMassMatrix;
+  return k.solve_for_acceleration(model, data, tau.data());
 }
 
 Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
@@ -184,8 +214,9 @@ Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass
   if (!all_finite(tau)) return Status::kNonFiniteInput;
   data.mass_matrix = mass_matrix;
   data.bias_forces = bias_forces;
-  if (!schur_complement(model, data)) return Status::kSingularMassMatrix;
-  return solve_for_acceleration(model, data, tau);
+  const DynamicsKernels& k = model.kernels();
+  if (!k.schur_complement(model, data)) return Status::kSingularMassMatrix;
+  return k.solve_for_acceleration(model, data, tau.data());
 }
 
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
@@ -193,7 +224,7 @@ void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
   const int n = model.n_modes();
   mass_matrix_and_bias(model, data, q, qd);
   // D_req = D_rr - Y^T Y (Y = L_f^-1 D_fr) and C_req = h_r - Y^T y (y = L_f^-1 h_f).
-  if (!schur_complement(model, data)) {
+  if (!model.kernels().schur_complement(model, data)) {
     data.reduced_bias.setConstant(std::numeric_limits<double>::quiet_NaN());
     return;
   }

@@ -11,7 +11,48 @@
 
 namespace flexspace {
 
-IntegratorWorkspace::IntegratorWorkspace(const Model& model) {
+namespace {
+
+// Classical RK4 with the stage vectors viewed at their fixed size ND (the workspace holds them at
+// the model's n_dof), so the stage combinations are unrolled.
+template <int N>
+Status rk4_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q_ref, VectorRef qd_ref,
+                const ConstVectorRef& tau, double dt) noexcept {
+  constexpr int ND = kNumRigid + N;
+  using V = Eigen::Matrix<double, ND, 1>;
+  using M = Eigen::Map<V>;
+  if (q_ref.size() != ND || qd_ref.size() != ND || tau.size() != kNumRigid) return Status::kBadSize;
+  M q(q_ref.data()), qd(qd_ref.data()), qs(ws.q_stage.data()), qds(ws.qd_stage.data());
+  M kq[4] = {M(ws.k_q[0].data()), M(ws.k_q[1].data()), M(ws.k_q[2].data()), M(ws.k_q[3].data())};
+  M kqd[4] = {M(ws.k_qd[0].data()), M(ws.k_qd[1].data()), M(ws.k_qd[2].data()), M(ws.k_qd[3].data())};
+  const Eigen::Map<const V> acc(data.acceleration.data());
+  const double c[3] = {0.5 * dt, 0.5 * dt, dt};
+  Status s = forward_dynamics(model, data, q_ref, qd_ref, tau);
+  if (s != Status::kOk) return s;
+  kq[0] = qd;
+  kqd[0] = acc;
+  for (int i = 1; i < 4; ++i) {
+    qs = q + c[i - 1] * kq[i - 1];
+    qds = qd + c[i - 1] * kqd[i - 1];
+    s = forward_dynamics(model, data, ws.q_stage, ws.qd_stage, tau);
+    if (s != Status::kOk) return s;
+    kq[i] = qds;
+    kqd[i] = acc;
+  }
+  qs = q + (dt / 6.0) * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3]);
+  qds = qd + (dt / 6.0) * (kqd[0] + 2.0 * kqd[1] + 2.0 * kqd[2] + kqd[3]);
+  if (!qs.allFinite() || !qds.allFinite()) return Status::kNonFiniteState;
+  q = qs;
+  qd = qds;
+  return Status::kOk;
+}
+
+constexpr Rk4Kernel kRk4[kMaxModes] = {&rk4_step<1>, &rk4_step<2>, &rk4_step<3>,
+                                      &rk4_step<4>, &rk4_step<5>, &rk4_step<6>};
+
+}  // namespace
+
+IntegratorWorkspace::IntegratorWorkspace(const Model& model) : rk4(kRk4[model.n_modes() - 1]) {
   const int nd = model.n_dof(), n = model.n_modes();
   q_stage = VectorX::Zero(nd);
   qd_stage = VectorX::Zero(nd);
@@ -208,25 +249,7 @@ Status integrator_step(const Model& model, Data& data, IntegratorWorkspace& ws, 
     qd = ws.qd_stage;
     return Status::kOk;
   }
-  const double c[3] = {0.5 * dt, 0.5 * dt, dt};
-  Status s = forward_dynamics(model, data, q, qd, tau);
-  if (s != Status::kOk) return s;
-  ws.k_q[0] = qd;
-  ws.k_qd[0] = data.acceleration;
-  for (int i = 1; i < 4; ++i) {
-    ws.q_stage = q + c[i - 1] * ws.k_q[i - 1];
-    ws.qd_stage = qd + c[i - 1] * ws.k_qd[i - 1];
-    s = forward_dynamics(model, data, ws.q_stage, ws.qd_stage, tau);
-    if (s != Status::kOk) return s;
-    ws.k_q[i] = ws.qd_stage;
-    ws.k_qd[i] = data.acceleration;
-  }
-  ws.q_stage = q + (dt / 6.0) * (ws.k_q[0] + 2.0 * ws.k_q[1] + 2.0 * ws.k_q[2] + ws.k_q[3]);
-  ws.qd_stage = qd + (dt / 6.0) * (ws.k_qd[0] + 2.0 * ws.k_qd[1] + 2.0 * ws.k_qd[2] + ws.k_qd[3]);
-  if (!ws.q_stage.allFinite() || !ws.qd_stage.allFinite()) return Status::kNonFiniteState;
-  q = ws.q_stage;
-  qd = ws.qd_stage;
-  return Status::kOk;
+  return ws.rk4(model, data, ws, q, qd, tau, dt);
 }
 
 RolloutResult rollout(const Model& model, Data& data, IntegratorWorkspace& ws, Integrator method,

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "flexspace/dynamics/mode_shapes.hpp"
+#include "dynamics_kernels.hpp"
 #include "small_cholesky.hpp"
 
 namespace flexspace {
@@ -138,6 +139,7 @@ Model::Model(const PlantParams& params) : params_(params) {
   first_moment.head(nb) = beam_moment_;
   first_moment(nb) = params.m1;
   effective_gram_.noalias() -= (1.0 / total_mass_) * first_moment * first_moment.transpose();
+  kernels_ = &dynamics_kernels(n);
   flexible_mass_factor_ = effective_gram_.block(2, 2, n, n);
   if (!detail::cholesky_in_place(flexible_mass_factor_, n)) {
     throw std::invalid_argument("the flexible block of the mass matrix is not positive definite (degenerate shapes)");

@@ -10,6 +10,8 @@
 
 namespace flexspace {
 
+struct DynamicsKernels;  // the dynamics instantiated for this model's n_modes (dynamics.cpp)
+
 using BasisMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxBasis, kMaxBasis>;
 using BasisVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxBasis, 1>;
 using ExtendedBasisMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxBasis + 1, kMaxBasis + 1>;
@@ -50,7 +52,12 @@ class Model {
   //! rho * int beta_k dx.
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
+  //! The fixed-size instantiation of the dynamics for n_modes(), chosen once at construction so
+  //! that no call dispatches on n (internal).
+  const DynamicsKernels& kernels() const noexcept { return *kernels_; }
+
  private:
+  const DynamicsKernels* kernels_ = nullptr;
   PlantParams params_;
   double total_mass_ = 0.0;
   ModalVector wavenumbers_;

@@ -21,9 +21,15 @@ struct GeneralizedAlphaOptions {
   int max_iterations = 20;  //!< more than this: Status::kNotConverged, state unchanged
 };
 
+struct IntegratorWorkspace;
+//! One RK4 step instantiated for a fixed n (chosen once, when the workspace is built).
+using Rk4Kernel = Status (*)(const Model&, Data&, IntegratorWorkspace&, VectorRef, VectorRef, const ConstVectorRef&,
+                             double) noexcept;
+
 //! Stage buffers for the integrators (one per thread, sized once).
 struct IntegratorWorkspace {
   explicit IntegratorWorkspace(const Model& model);
+  Rk4Kernel rk4 = nullptr;  //!< the RK4 step for the model's n (internal)
   VectorX q_stage, qd_stage;
   VectorX k_q[4], k_qd[4];
 
