@@ -30,3 +30,8 @@ target_link_libraries(peer_mujoco INTERFACE ${MUJOCO_LIB})
 add_executable(flexspace_peers peers.cpp)
 target_link_libraries(flexspace_peers PRIVATE flexspace::core peer_pinocchio peer_mujoco benchmark::benchmark)
 set_target_properties(flexspace_peers PROPERTIES BUILD_RPATH "${CMEEL_PREFIX}/lib;${MUJOCO_DIR}")
+# The generalized-alpha closed-loop benchmarks (off to build this file against an older tree).
+option(FLEXSPACE_PEERS_GENERALIZED_ALPHA "benchmark the generalized-alpha closed loop" ON)
+if(FLEXSPACE_PEERS_GENERALIZED_ALPHA)
+  target_compile_definitions(flexspace_peers PRIVATE FLEXSPACE_PEERS_GENERALIZED_ALPHA=1)
+endif()

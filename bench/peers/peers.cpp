@@ -92,30 +92,46 @@ void BM_flexspace_mass_matrix_n2(benchmark::State& st) {
 }
 BENCHMARK(BM_flexspace_mass_matrix_n2);
 
-void BM_flexspace_closed_loop_step_hybrid_rbf_n2(benchmark::State& st) {
+// hybrid + RBF for n modes: 7 nodes over the angles, rates and the modal coordinates and rates.
+flexspace::ControllerConfig hybrid_rbf(int n) {
   flexspace::ControllerConfig cfg;
+  cfg.nominal.params.n_modes = n;
   cfg.use_rbf = true;
   cfg.rbf.n_nodes = 7;
-  cfg.rbf.input_indices = {0, 1, 2, 3, 4, 5, 9, 10, 11, 12};
-  cfg.rbf.input_offset.assign(10, 0.0);
-  cfg.rbf.input_scale = {1, 1, 1, 1, 1, 1, 0.03, 0.03, 3, 3};
+  cfg.rbf.input_indices = {0, 1, 2, 3, 4, 5};
+  cfg.rbf.input_scale = {1, 1, 1, 1, 1, 1};
+  for (int i = 0; i < 2 * n; ++i) {
+    cfg.rbf.input_indices.push_back(9 + i);
+    cfg.rbf.input_scale.push_back(i < n ? 0.03 : 3.0);
+  }
+  const int inputs = static_cast<int>(cfg.rbf.input_indices.size());
+  cfg.rbf.input_offset.assign(static_cast<std::size_t>(inputs), 0.0);
   for (int j = 0; j < 7; ++j)
-    for (int i = 0; i < 10; ++i) cfg.rbf.centres.push_back(-1.0 + j / 3.0);
+    for (int i = 0; i < inputs; ++i) cfg.rbf.centres.push_back(-1.0 + j / 3.0);
   cfg.rbf.widths.assign(7, 4.0);
   cfg.rbf.gamma = 300;
   cfg.rbf.P.assign(36, 0.0);
   for (int i = 0; i < 6; ++i) cfg.rbf.P[static_cast<std::size_t>(7 * i)] = 20.0;
   cfg.hybrid.enabled = true;
-  cfg.hybrid.K_F.assign(30, 0.01);
+  cfg.hybrid.K_F.assign(static_cast<std::size_t>(3 * (2 * n + 6)), 0.01);
+  return cfg;
+}
+
+void closed_loop_step(benchmark::State& st, int n, flexspace::Integrator integrator) {
+  flexspace::PlantParams p = kP;
+  p.n_modes = n;
   flexspace::SimulationConfig sim;
   sim.duration = 1e5;  // 1e8 steps: more than any benchmark run takes
   sim.record_every = 10000000;
-  flexspace::ClosedLoop loop(kP, cfg, sim);
-  Eigen::VectorXd q0(5), qd0 = Eigen::VectorXd::Zero(5);
-  q0 << 0.1, 1.5, -0.5, 0, 0;
+  sim.integrator = integrator;
+  flexspace::ClosedLoop loop(p, hybrid_rbf(n), sim);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(3 + n), qd0 = Eigen::VectorXd::Zero(3 + n);
+  q0.head<3>() << 0.1, 1.5, -0.5;
   loop.reset(q0, qd0);
   for (auto _ : st) benchmark::DoNotOptimize(loop.step());
 }
+
+void BM_flexspace_closed_loop_step_hybrid_rbf_n2(benchmark::State& st) { closed_loop_step(st, 2, flexspace::Integrator::kRK4); }
 BENCHMARK(BM_flexspace_closed_loop_step_hybrid_rbf_n2);
 
 void BM_pinocchio_aba_rigid_equivalent(benchmark::State& st) {
@@ -201,6 +217,38 @@ void BM_flexspace_rk4_plant_step_n2(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_flexspace_rk4_plant_step_n2);
+
+void BM_flexspace_forward_dynamics_n6(benchmark::State& st) {
+  flexspace::PlantParams p = kP;
+  p.n_modes = 6;
+  flexspace::Model model(p);
+  flexspace::Data data(model);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(9), qd = Eigen::VectorXd::Zero(9), tau(3);
+  q.head<5>() << 0.1, 1.5, -0.5, 3e-3, -1e-4;
+  qd.head<5>() << 0.05, 0.3, -0.2, 0.1, 0.01;
+  tau << 0.1, 0.2, 0.01;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(flexspace::forward_dynamics(model, data, q, qd, tau));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_flexspace_forward_dynamics_n6);
+
+void BM_flexspace_closed_loop_step_hybrid_rbf_n6(benchmark::State& st) { closed_loop_step(st, 6, flexspace::Integrator::kRK4); }
+BENCHMARK(BM_flexspace_closed_loop_step_hybrid_rbf_n6);
+
+#ifdef FLEXSPACE_PEERS_GENERALIZED_ALPHA
+// One closed-loop step of 1 ms on generalized-alpha (Heun over the controller: two evaluations,
+// two implicit plant steps). At n = 6 RK4 needs 1 ms / 9 steps for its stability margin.
+void BM_flexspace_closed_loop_step_hybrid_rbf_ga_n2(benchmark::State& st) {
+  closed_loop_step(st, 2, flexspace::Integrator::kGeneralizedAlpha);
+}
+BENCHMARK(BM_flexspace_closed_loop_step_hybrid_rbf_ga_n2);
+void BM_flexspace_closed_loop_step_hybrid_rbf_ga_n6(benchmark::State& st) {
+  closed_loop_step(st, 6, flexspace::Integrator::kGeneralizedAlpha);
+}
+BENCHMARK(BM_flexspace_closed_loop_step_hybrid_rbf_ga_n6);
+#endif
 
 }  // namespace
 
