@@ -19,6 +19,7 @@ import numpy as np
 from . import __version__, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, load_scenario
 from .simulation import Result, load_result, run
+from .step_choice import resolve_step
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 
@@ -95,7 +96,8 @@ def _relative_change(a: list[float], b: list[float]) -> float:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     out = Path(args.out)
-    paper = load_scenario(args.scenario or bundled_scenario("paper"))
+    # A step of "auto" is fixed here once, so that the step-size check below can halve it.
+    paper = resolve_step(load_scenario(args.scenario or bundled_scenario("paper")))[0]
     printed = load_scenario(args.as_printed or bundled_scenario("paper_as_printed"))
     extra_runs = 0 if args.quick else 9
     progress = Progress(2 * len(PAPER_SCHEMES) + extra_runs, "flexspace paper")

@@ -86,3 +86,17 @@ def test_metadata_is_json(tmp_path):
     with np.load(tmp_path / "o" / "hybrid.npz") as data:
         meta = json.loads(str(data["metadata"]))
     assert meta["design"]["mu"] > 0 and len(meta["design"]["K_F"]) == 3
+
+
+def test_run_with_an_automatic_step_records_it(tmp_path):
+    # n = 4 on RK4 with dt = "auto": omega_max = 1833 rad/s, so dt = 1 ms / 4; the report and the
+    # metadata say which step was used and how it was chosen.
+    cfg = tmp_path / "s.toml"
+    text = SHORT.format(scheme="computed_torque").replace("dt = 0.001", 'dt = "auto"')
+    cfg.write_text(text + "[plant]\nn_modes = 4\n")
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    _, meta = load_result(tmp_path / "o" / "computed_torque.npz")
+    assert meta["integrator"] == "rk4" and meta["dt"] == pytest.approx(2.5e-4)
+    assert meta["dt_rule"].startswith("auto: omega_max dt <= 0.5")
+    assert meta["wall_time_s"] > 0.0
+    assert "dt = 0.00025 s" in (tmp_path / "o" / "report.md").read_text()
