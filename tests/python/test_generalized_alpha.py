@@ -171,3 +171,13 @@ def test_scenario_runs_on_generalized_alpha_and_tracks_like_rk4() -> None:
         assert runs[integrator].ok, runs[integrator].status
     d = np.abs(runs["rk4"]["q"][:, :3] - runs["generalized_alpha"]["q"][:, :3]).max()
     assert d < 1.2e-3  # [rad]
+
+
+def test_closed_loop_refuses_rho_inf_outside_the_unit_interval() -> None:
+    from flexspace import _core
+
+    sim = _core.SimulationConfig()
+    sim.integrator = "generalized_alpha"
+    sim.rho_inf = 1.5
+    with pytest.raises(ValueError, match=r"SimulationConfig\.rho_inf = 1\.5 must be in \[0, 1\]"):
+        _core.ClosedLoop(_core.PlantParamsCpp(), _core.ControllerConfig(), sim)
