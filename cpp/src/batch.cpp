@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <exception>
 #include <thread>
@@ -30,6 +31,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
       tip_shape[static_cast<std::size_t>(i)] = shape_function(item.plant.shapes, i + 1, item.plant.l2, item.plant.l2);
     }
     bool settled = false, late = false;
+    const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < loop.total_steps(); ++k) {
       const Vector3 tau = loop.last_output().tau.cwiseMax(-sat).cwiseMin(sat);  // applied over this step
       const Vector3 rate = loop.qd().head<kNumRigid>();
@@ -61,6 +63,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
         late = true;
       }
     }
+    m.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     m.t_stop = loop.time();
   } catch (const std::exception& e) {
     m.error = e.what();

@@ -3,6 +3,7 @@
 #include "flexspace/sim/stop.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstdlib>
@@ -28,9 +29,11 @@ void check_positive(double v, const char* field, bool allow_inf) {
 const SimulationConfig& validated(const SimulationConfig& s) {
   check_positive(s.duration, "duration", false);
   check_positive(s.dt, "dt", false);
-  if (s.integrator != Integrator::kRK4 && s.integrator != Integrator::kSemiImplicitEuler) {
+  if (s.integrator != Integrator::kRK4 && s.integrator != Integrator::kSemiImplicitEuler &&
+      s.integrator != Integrator::kGeneralizedAlpha) {
     fail("integrator = " + std::to_string(static_cast<int>(s.integrator)) + " is unknown");
   }
+  if (!(s.rho_inf >= 0.0 && s.rho_inf <= 1.0)) fail("rho_inf = " + detail::format_number(s.rho_inf) + " must be in [0, 1]");
   if (s.mode != ControlMode::kContinuous && s.mode != ControlMode::kSampled) {
     fail("mode = " + std::to_string(static_cast<int>(s.mode)) + " is unknown");
   }
@@ -135,6 +138,9 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
     ds_[i] = controller_.initial_state();
   }
   s_stage_ = controller_.initial_state();
+  GeneralizedAlphaOptions ga;
+  ga.rho_inf = sim_.rho_inf;
+  ws_.set_generalized_alpha(ga);
 }
 
 void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
@@ -161,6 +167,7 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
   qdd_prev_.setZero();
   thd_prev_ = qd0.head<kNumRigid>();
   tau_held_.setZero();
+  ws_.restart();
   rng_state_ = sim_.noise_seed;
   draw_sensor_noise();
   s_stage_ = controller_.initial_state();
@@ -256,7 +263,40 @@ Status ClosedLoop::continuous_step() noexcept {
   Status st = plant_acceleration(q_, qd_, tau_held_);
   if (st != Status::kOk) return st;
   const Vector3 first_stage_acceleration = data_.acceleration.head<kNumRigid>();
-  if (sim_.integrator == Integrator::kSemiImplicitEuler) {
+  if (sim_.integrator == Integrator::kGeneralizedAlpha) {
+    // Predictor-corrector (Heun) over the controller: a trial implicit step with the torque held
+    // gives the end state; the controller evaluated there gives the end torque and the end
+    // derivatives of its states; the plant step is then taken again with the torque varying over
+    // the step (start torque at t, end torque at t + h) and the controller states advanced by
+    // the trapezoidal rule. Two controller evaluations per step (RK4: four). Holding the torque
+    // over the step instead (one evaluation) is a half-step delay that the paper's gains do not
+    // tolerate at 1 ms (measured: th2 ran away).
+    GeneralizedAlphaStepInputs in;
+    kqd_[0] = data_.acceleration;  // q''(q_, qd_, tau_held_): the step need not evaluate it again
+    in.start_acceleration = &kqd_[0];
+    in.update_history = false;
+    q_stage_ = q_;
+    qd_stage_ = qd_;
+    st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, in);
+    if (st != Status::kOk) return st;
+    axpy(s_stage_, s, h, ds_[0]);
+    st = controller_.evaluate(t_ + h, measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_, s_stage_, stage_out_,
+                              ds_[1]);
+    if (st != Status::kOk) return st;
+    st = check_torque(stage_out_.tau);
+    if (st != Status::kOk) return st;
+    const Vector3 tau_end = saturate(stage_out_.tau);
+    in.end_torque = &tau_end;
+    in.update_history = true;
+    q_stage_ = q_;
+    qd_stage_ = qd_;
+    st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, in);
+    if (st != Status::kOk) return st;
+    const double w = 0.5 * h;
+    s_stage_.W = s.W + w * (ds_[0].W + ds_[1].W);
+    s_stage_.eh = s.eh + w * (ds_[0].eh + ds_[1].eh);
+    s_stage_.ehd = s.ehd + w * (ds_[0].ehd + ds_[1].ehd);
+  } else if (sim_.integrator == Integrator::kSemiImplicitEuler) {
     qd_stage_ = qd_ + h * data_.acceleration;
     q_stage_ = q_ + h * qd_stage_;
     s_stage_.W = s.W + h * ds_[0].W;
@@ -305,8 +345,9 @@ Status ClosedLoop::sampled_step() noexcept {
   const Status st = integrator_step(plant_, data_, ws_, sim_.integrator, q_, qd_, tau_held_, sim_.dt);
   if (st != Status::kOk) return st;
   // The plant's rigid acceleration at the start of this plant step (RK4 keeps stage 1 in k_qd[0]).
-  qdd_prev_ = sim_.integrator == Integrator::kRK4 ? Vector3(ws_.k_qd[0].head<kNumRigid>())
-                                                  : Vector3(data_.acceleration.head<kNumRigid>());
+  qdd_prev_ = sim_.integrator == Integrator::kRK4                 ? Vector3(ws_.k_qd[0].head<kNumRigid>())
+              : sim_.integrator == Integrator::kGeneralizedAlpha ? Vector3(ws_.ga_start_acceleration.head<kNumRigid>())
+                                                                 : Vector3(data_.acceleration.head<kNumRigid>());
   return Status::kOk;
 }
 
@@ -335,6 +376,7 @@ Status ClosedLoop::step() noexcept {
 }
 
 RunResult ClosedLoop::run() noexcept {
+  const auto start = std::chrono::steady_clock::now();
   while (status_ == Status::kOk && steps_ < total_steps_) {
     step();
     if (steps_ % kStopPollSteps == 0 && status_ == Status::kOk && steps_ < total_steps_ && stop_requested()) {
@@ -343,6 +385,7 @@ RunResult ClosedLoop::run() noexcept {
     }
   }
   RunResult r;
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.status = status_;
   r.steps_completed = steps_;
   r.t_stop = t_;

@@ -18,6 +18,7 @@ const char* to_string(Status status) noexcept {
     case Status::kBadSize: return "input has the wrong size for this model";
     case Status::kBadPeriod: return "control period differs from the period the controller was designed for";
     case Status::kInterrupted: return "interrupted (stop request, e.g. Ctrl-C)";
+    case Status::kNotConverged: return "implicit integrator: Newton iteration did not converge (step too large?)";
   }
   return "unknown status";
 }

@@ -40,7 +40,7 @@ void expose_batch(py::module_& m) {
         }
         const auto n = static_cast<py::ssize_t>(res.size());
         RowMatrix err(n, 3), peak(n, 3), defl(n, kMaxModes);
-        Eigen::VectorXd t_stop(n), energy(n), tip(n);
+        Eigen::VectorXd t_stop(n), energy(n), tip(n), wall(n);
         py::list status;
         for (py::ssize_t i = 0; i < n; ++i) {
           const auto& r = res[static_cast<std::size_t>(i)];
@@ -50,6 +50,7 @@ void expose_batch(py::module_& m) {
           t_stop(i) = r.t_stop;
           energy(i) = r.energy_used;
           tip(i) = r.tip_deflection_max;
+          wall(i) = r.wall_time_s;
           status.append(!r.error.empty() ? "invalid: " + r.error : (r.status == Status::kOk ? "" : to_string(r.status)));
         }
         py::dict out;
@@ -60,6 +61,7 @@ void expose_batch(py::module_& m) {
         out["deflection_late"] = defl;
         out["energy_used"] = energy;
         out["tip_deflection_max"] = tip;
+        out["wall_time_s"] = wall;
         return out;
       },
       py::arg("items"), py::arg("threads") = 1, py::arg("t_settle") = 4.0, py::arg("t_late") = 7.0,

@@ -139,12 +139,17 @@ WeightBound parse_bound(const std::string& s) {
   throw py::value_error("RbfConfig.bound = '" + s + "' is unknown: use 'none', 'projection' or 'sigma'");
 }
 const char* integrator_name(Integrator i) {
-  return i == Integrator::kRK4 ? "rk4" : i == Integrator::kSemiImplicitEuler ? "semi_implicit_euler" : "unknown";
+  return i == Integrator::kRK4                 ? "rk4"
+         : i == Integrator::kSemiImplicitEuler ? "semi_implicit_euler"
+         : i == Integrator::kGeneralizedAlpha  ? "generalized_alpha"
+                                               : "unknown";
 }
 Integrator parse_sim_integrator(const std::string& s) {
   if (s == "rk4") return Integrator::kRK4;
   if (s == "semi_implicit_euler") return Integrator::kSemiImplicitEuler;
-  throw py::value_error("SimulationConfig.integrator = '" + s + "' is unknown: use 'rk4' or 'semi_implicit_euler'");
+  if (s == "generalized_alpha") return Integrator::kGeneralizedAlpha;
+  throw py::value_error("SimulationConfig.integrator = '" + s +
+                        "' is unknown: use 'rk4', 'semi_implicit_euler' or 'generalized_alpha'");
 }
 const char* mode_name(ControlMode m) {
   return m == ControlMode::kContinuous ? "continuous" : m == ControlMode::kSampled ? "sampled" : "unknown";
@@ -646,7 +651,9 @@ void expose_control(py::module_& m) {
       .def_property(
           "integrator", [](const SimulationConfig& c) { return std::string(integrator_name(c.integrator)); },
           [](SimulationConfig& c, const std::string& s) { c.integrator = parse_sim_integrator(s); },
-          "'rk4' or 'semi_implicit_euler'")
+          "'rk4', 'semi_implicit_euler' or 'generalized_alpha'")
+      .def_readwrite("rho_inf", &SimulationConfig::rho_inf,
+                     "generalized_alpha: spectral radius at infinite frequency in [0, 1] (1: no dissipation)")
       .def_property(
           "mode", [](const SimulationConfig& c) { return std::string(mode_name(c.mode)); },
           [](SimulationConfig& c, const std::string& s) { c.mode = parse_mode(s); },
@@ -703,17 +710,20 @@ void expose_control(py::module_& m) {
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {
             const py::ssize_t nd = c.plant().n_dof();
             c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
+            RunResult r;
             {
               const StopOnSigint ctrl_c;  // Ctrl-C ends the run with status 'interrupted ...'
               py::gil_scoped_release release;
-              c.run();
+              r = c.run();
             }
-            return record_dict(c);
+            py::dict out = record_dict(c);
+            out["wall_time_s"] = r.wall_time_s;  // measured in C++ around the stepping loop
+            return out;
           },
           py::arg("q0"), py::arg("qd0"),
           "Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of "
           "arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status "
-          "('' if ok), steps_completed, t_stop. On failure the rows up to it are kept.")
+          "('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.")
       .def(
           "reset",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {

@@ -155,7 +155,7 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     sections = [
         ("", f"# flexspace run: {scenario.name} ({scheme})\n\n{scenario.description}"),
         ("Result", report.scheme_table({scheme: m}, {scheme: result.status})),
-        ("Choices", report.choices_table(scenario)),
+        ("Choices", report.choices_table(result.scenario)),
         ("Figures", "\n".join(f"![{p.stem}]({p.name})" for p in figures)),
     ]
     report.write_report(out / "report.md", sections)
@@ -174,8 +174,10 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def _paper_into(args: argparse.Namespace, out: Path) -> int:
     from . import paper as job
+    from .step_choice import resolve_step
 
-    paper, _ = load_with_overrides(args.scenario, args.set)
+    # A step of "auto" is fixed here once, so that the step-size check can halve it.
+    paper = resolve_step(load_with_overrides(args.scenario, args.set)[0])[0]
     printed, _ = load_with_overrides(args.as_printed, args.set)
     progress = Progress(job.QUICK_RUNS if args.quick else job.full_runs(), "flexspace paper", args.quiet)
     try:

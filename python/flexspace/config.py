@@ -28,6 +28,7 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 # the sampling instants and PD gains set from the rate.
 FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr", "rbf_normalized")
 SCHEMES = PAPER_SCHEMES + FLIGHT_SCHEMES
+INTEGRATORS = ("rk4", "semi_implicit_euler", "generalized_alpha")
 RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
 # [simulation] keys of the sensor model (all >= 0, 0 = off)
 SENSOR_FIELDS = (
@@ -203,8 +204,9 @@ class LqrSettings:
 @dataclasses.dataclass(frozen=True)
 class SimulationSettings:
     duration: float = 8.0
-    dt: float = 1e-3
+    dt: float | str = 1e-3  # [s] or "auto": chosen by step_choice.choose_step (docs/model.md, section 9)
     integrator: str = "rk4"
+    rho_inf: float = 1.0  # generalized_alpha only: spectral radius at infinite frequency, in [0, 1]
     mode: str = "continuous"
     control_period: float = 1e-3
     acceleration_source: str = "previous"
@@ -262,7 +264,8 @@ class Scenario:
         sim = self.simulation
         return (
             f"<Scenario {self.name!r}: {self.controller.scheme}, {self.plant.n_modes} modes, "
-            f"{sim.duration:g} s at dt = {sim.dt:g} s ({sim.mode}, {sim.integrator})>"
+            f"{sim.duration:g} s at dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g')} s "
+            f"({sim.mode}, {sim.integrator})>"
         )
 
     def with_modes(self, n: int) -> Scenario:
@@ -548,25 +551,31 @@ def _schedule(t: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
     return axes
 
 
-def _parse_simulation(t: Mapping[str, Any], auto_dt: float | None = None) -> SimulationSettings:
+def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     _check_keys(t, {f.name for f in dataclasses.fields(SimulationSettings)}, "simulation")
     w = "simulation"
     d = SimulationSettings()
     raw_dt = t.get("dt", d.dt)
-    dt = auto_dt if raw_dt == "auto" and auto_dt is not None else _number(w, "dt", raw_dt, positive=True)
-    period = _number(w, "control_period", t.get("control_period", dt), positive=True)
-    ratio = period / dt
-    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-        raise ConfigError(f"[simulation].control_period = {period} must be an integer multiple of dt = {dt}")
+    if raw_dt == "auto":  # the step is chosen per plant at run time as control_period / k
+        dt: float | str = "auto"
+        period = _number(w, "control_period", t.get("control_period", 1e-3), positive=True)
+    else:
+        if isinstance(raw_dt, str):
+            raise ConfigError(f'[simulation].dt = {raw_dt!r} must be a number [s] or "auto"')
+        dt = _number(w, "dt", raw_dt, positive=True)
+        period = _number(w, "control_period", t.get("control_period", dt), positive=True)
+        ratio = period / dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ConfigError(f"[simulation].control_period = {period} must be an integer multiple of dt = {dt}")
     rec = t.get("record_every", 1)
     if isinstance(rec, bool) or not isinstance(rec, int) or rec < 1:
         raise ConfigError(f"[simulation].record_every = {rec!r} must be a positive integer")
     sat = t.get("torque_saturation", math.inf)
     duration = _number(w, "duration", t.get("duration", d.duration), positive=True)
     for key, value in (("dt", dt), ("control_period", period)):
-        if value > duration:
+        if value != "auto" and value > duration:
             raise ConfigError(f"[simulation].{key} = {value:g} s is longer than duration = {duration:g} s")
-    if rec * dt > duration / 10:  # the metrics and figures need a signal, not a few points
+    if dt != "auto" and rec * dt > duration / 10:  # the metrics and figures need a signal, not a few points
         raise ConfigError(
             f"[simulation].record_every = {rec} records every {rec * dt:g} s of a {duration:g} s run: at most "
             f"{max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
@@ -574,7 +583,8 @@ def _parse_simulation(t: Mapping[str, Any], auto_dt: float | None = None) -> Sim
     return SimulationSettings(
         duration=duration,
         dt=dt,
-        integrator=_choice(w, "integrator", t.get("integrator", "rk4"), ("rk4", "semi_implicit_euler")),
+        integrator=_choice(w, "integrator", t.get("integrator", "rk4"), INTEGRATORS),
+        rho_inf=_rho_inf(t.get("rho_inf", d.rho_inf)),
         mode=_choice(w, "mode", t.get("mode", "continuous"), ("continuous", "sampled")),
         control_period=period,
         acceleration_source=_choice(
@@ -590,21 +600,11 @@ def _parse_simulation(t: Mapping[str, Any], auto_dt: float | None = None) -> Sim
     )
 
 
-def _auto_step(plant: PlantParams, sim: Any, initial: Any) -> float | None:
-    """dt = "auto": the largest plant step that divides the control period (sampled mode) or the
-    default 1 ms (continuous) with omega_max dt <= 0.5 for the stiffest free flexible mode at the
-    initial configuration: RK4 needs it for accuracy well before its stability limit (2.8)."""
-    if not isinstance(sim, Mapping) or sim.get("dt") != "auto":
-        return None
-    from .plant import Plant
-
-    theta = initial.get("theta", InitialConfig().theta) if isinstance(initial, Mapping) else InitialConfig().theta
-    q = [float(x) for x in _vector("initial", "theta", theta)] + [0.0] * plant.n_modes
-    omega = float(max(Plant(plant).natural_frequencies(q, "free")))
-    base = sim.get("control_period", 1e-3) if sim.get("mode") == "sampled" else 1e-3
-    base = _number("simulation", "control_period", base, positive=True)
-    k = max(1, math.ceil(omega * base / 0.5))
-    return base / k
+def _rho_inf(value: Any) -> float:
+    rho = _number("simulation", "rho_inf", value, nonneg=True)
+    if rho > 1.0:
+        raise ConfigError(f"[simulation].rho_inf = {value!r} must be in [0, 1] (1: no numerical dissipation)")
+    return rho
 
 
 def _seed(where: str, value: Any) -> int:
@@ -645,9 +645,7 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         controller=_parse_controller(data.get("controller", {})),
         rbf=_parse_rbf(data.get("rbf", {})),
         lqr=_parse_lqr(data.get("lqr", {}), plant.n_modes),
-        simulation=_parse_simulation(
-            data.get("simulation", {}), _auto_step(plant, data.get("simulation", {}), data.get("initial", {}))
-        ),
+        simulation=_parse_simulation(data.get("simulation", {})),
         flight=_parse_flight(data.get("flight", {})),
         status=_parse_status(data.get("status", {})),
     )

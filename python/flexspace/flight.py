@@ -554,7 +554,9 @@ def check_scenario(scenario, controller_config, plant_params=None) -> StabilityC
     """The stability check of a controller config on the scenario's sampled loop (the nominal
     plant by default), with the scenario's period, step, integrator, saturation and points."""
     from .specs import initial_state
+    from .step_choice import resolve_step
 
+    scenario = resolve_step(scenario)[0]
     s = scenario.simulation
     return stability_check(
         plant_params or scenario.nominal_params,

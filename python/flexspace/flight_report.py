@@ -50,7 +50,12 @@ def flight_runs(paper_path, flight_path, step: Callable[[str], None] = lambda s:
                 try:
                     scenario, _ = load_with_overrides(base, sets)
                     res = run(scenario)
-                    row |= {"result": res, "metrics": res.metrics(), "status": res.status, "dt": scenario.simulation.dt}
+                    row |= {
+                        "result": res,
+                        "metrics": res.metrics(),
+                        "status": res.status,
+                        "dt": res.scenario.simulation.dt,
+                    }
                 except FlightDesignError as exc:
                     row |= {"status": "design refused: " + str(exc).split(";")[0], "metrics": None}
                 step(f"flight table n={n} {scheme} {'continuous' if period is None else f'{period * 1e3:g} ms'}")

@@ -37,7 +37,10 @@ def _vec(v) -> str:
 def choices_table(s: Scenario) -> str:
     r, lq, sim = s.rbf, s.lqr, s.simulation
     rows = [
-        ("integrator, step", f"{sim.integrator}, dt = {sim.dt:g} s, {sim.mode} mode"),
+        (
+            "integrator, step",
+            f"{sim.integrator}, dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g')} s, {sim.mode} mode",
+        ),
         (
             "RBF input th''",
             "plant's rigid acceleration at the first stage of the previous step"

@@ -18,6 +18,7 @@ from .config import Scenario
 from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import OK, ControlLimits, control_status
+from .step_choice import resolve_step
 
 SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 
@@ -32,6 +33,8 @@ class Result:
     t_stop: float
     design: dict[str, Any]  # mu, LQR eigenvalues, P ... (JSON-serialisable)
     numerics_status: str = ""  # the closed loop's own: "" when it reached its duration
+    wall_time_s: float = float("nan")  # [s] the C++ stepping loop, measured in C++
+    dt_rule: str = "fixed"  # how the plant step was set ("fixed" or the "auto" rule applied)
 
     @property
     def ok(self) -> bool:
@@ -74,6 +77,7 @@ class Result:
             "numerics_status": self.numerics_status,
             "t_stop": self.t_stop,
             "n_modes": self.n_modes,
+            **run_metadata(self.scenario, self.wall_time_s, self.dt_rule),
             "design": self.design,
             "plant": self.scenario.plant.to_dict(),
         }
@@ -84,6 +88,18 @@ class Result:
         with atomic_path(path.with_suffix(".csv")) as tmp:
             write_csv(self.signals, tmp, self.n_modes)
         return npz
+
+
+def run_metadata(scenario: Scenario, wall_time_s: float, dt_rule: str) -> dict[str, Any]:
+    """What every result records about how it was integrated."""
+    sim = scenario.simulation
+    meta: dict[str, Any] = {"integrator": sim.integrator, "dt": sim.dt, "dt_rule": dt_rule, "mode": sim.mode}
+    if sim.integrator == "generalized_alpha":
+        meta["rho_inf"] = sim.rho_inf
+    if sim.mode == "sampled":
+        meta["control_period"] = sim.control_period
+    meta["wall_time_s"] = wall_time_s
+    return meta
 
 
 def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:
@@ -211,6 +227,7 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     again. Result.status is flexspace.status.control_status of the run."""
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
+    scenario, dt_rule = resolve_step(scenario)
     check_recording_size(scenario)
     if spec is None:
         spec = controller_spec(scenario)
@@ -241,6 +258,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         t_stop=float(out["t_stop"]),
         design=design,
         numerics_status=numerics,
+        wall_time_s=float(out["wall_time_s"]),
+        dt_rule=dt_rule,
     )
 
 

@@ -160,6 +160,10 @@ def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
     """The design of the scenario's scheme. For the flight schemes this designs the observer-LQR
     for [simulation].control_period and, with `check`, verifies it by the sampled-data stability
     check (flexspace.flight.FlightDesignError when no candidate passes)."""
+    if scenario.simulation.dt == "auto":  # a design needs the plant step it will be run with
+        from .step_choice import resolve_step
+
+        scenario = resolve_step(scenario)[0]
     scheme = scenario.controller.scheme
     use_rbf = scheme in ("rbf", "hybrid", "rbf_normalized")
     hybrid = scheme in ("hybrid", "hybrid_without_rbf", "hybrid_observer_lqr")
@@ -281,11 +285,16 @@ def core_controller_config(spec: ControllerSpec):
 
 
 def core_simulation_config(scenario: Scenario):
+    if scenario.simulation.dt == "auto":
+        from .step_choice import resolve_step  # imports Plant; only needed for an "auto" step
+
+        scenario = resolve_step(scenario)[0]
     s = scenario.simulation
     c = _core.SimulationConfig()
     c.duration = s.duration
     c.dt = s.dt
     c.integrator = s.integrator
+    c.rho_inf = s.rho_inf
     c.mode = s.mode
     c.control_period = s.control_period
     c.acceleration_source = s.acceleration_source

@@ -18,6 +18,7 @@ from flexspace.flight_config import write_controller_config
 from flexspace.overrides import apply_overrides, load_with_overrides, parse_override
 from flexspace.simulation import run
 from flexspace.status import ControlLimits, control_status
+from flexspace.step_choice import resolve_step
 
 
 def flight_run(*sets: str):
@@ -49,6 +50,7 @@ def test_n2_at_4_ms_within_2e3_rad():
 
 
 def test_the_record_holds_the_torque_applied_at_every_plant_step(at_1ms):
+    # at_1ms.scenario is the scenario as run: its dt = "auto" resolved
     s = at_1ms.scenario.simulation
     steps_per_period = round(s.control_period / s.dt)
     tau = at_1ms["tau"]
@@ -82,7 +84,7 @@ def test_without_the_smooth_start_the_first_sample_asks_for_a_large_torque(at_1m
     ],
 )
 def test_the_stability_check_predicts_the_run(sets):
-    scenario, _ = load_with_overrides("bundled:flight", list(sets))
+    scenario = resolve_step(load_with_overrides("bundled:flight", list(sets))[0])[0]
     spec = specs.controller_spec(scenario, check=False)
     s = scenario.simulation
     chk = flight.stability_check(
@@ -183,8 +185,8 @@ def test_overrides_parse_toml_values_and_name_bad_ones():
 
 
 def test_overriding_n_modes_resizes_the_design_and_the_plant_step():
-    s2, _ = load_with_overrides("bundled:flight", [])
-    s6, _ = load_with_overrides("bundled:flight", ["plant.n_modes=6"])
+    s2 = resolve_step(load_with_overrides("bundled:flight", [])[0])[0]
+    s6 = resolve_step(load_with_overrides("bundled:flight", ["plant.n_modes=6"])[0])[0]
     assert s6.plant.n_modes == 6 and s6.simulation.dt < s2.simulation.dt
     ratio = s6.simulation.control_period / s6.simulation.dt
     assert abs(ratio - round(ratio)) < 1e-9  # the plant step divides the control period

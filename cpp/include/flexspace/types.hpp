@@ -37,6 +37,7 @@ enum class Status : int {
   kBadSize = 5,            // an input's length does not match the model
   kBadPeriod = 6,          // step() called with a period the controller was not designed for
   kInterrupted = 7,        // a stop request (Ctrl-C) ended the run; what was computed is kept
+  kNotConverged = 8,       // the implicit integrator's Newton iteration missed its tolerance
 };
 
 const char* to_string(Status status) noexcept;
