@@ -168,7 +168,7 @@ def test_scenario_runs_on_generalized_alpha_and_tracks_like_rk4() -> None:
     for integrator in ("rk4", "generalized_alpha"):
         sc = scenario_from_mapping({"simulation": {"integrator": integrator, "rho_inf": 1.0}})
         runs[integrator] = simulation.run(sc, "computed_torque")
-        assert runs[integrator].ok, runs[integrator].status
+        assert runs[integrator].completed, runs[integrator].numerics_status  # (joint 2 is lost: CT alone)
     d = np.abs(runs["rk4"]["q"][:, :3] - runs["generalized_alpha"]["q"][:, :3]).max()
     assert d < 1.2e-3  # [rad]
 

@@ -342,8 +342,8 @@ def test_auto_step_is_chosen_per_plant_and_timings_are_written(tmp_path):
     # (omega_max dt <= 0.5), and timings.csv records integrator, dt and the C++ loop time.
     path = tmp_path / "auto.toml"
     path.write_text(
-        SWEEP.format(runs=1, chunk=4, duration=0.1)
-        .replace("duration = 0.1", 'duration = 0.1\ndt = "auto"')
+        SWEEP.format(runs=1, chunk=4, duration=0.4)
+        .replace("duration = 0.4", 'duration = 0.4\ndt = "auto"')
         .split("[parameters.payload]")[0]
         + '[parameters.stiffness]\ntarget = "plant.EI"\ndistribution = "grid"\nvalues = [40.0, 400.0]\n'
     )
