@@ -30,7 +30,7 @@ for name, sets in {
         np.max(r.metrics()["tracking_error_after"]),
     )
 ref = res["rk4_fine"]
-for name in ("ga_auto", "rk4_auto"):
+for name in ("ga_auto",):  # on the 1 ms grid (RK4's automatic step, 1/9 ms, is not on the reference grid)
     r = res[name]
     stride = round(r.scenario.simulation.dt / ref.scenario.simulation.dt)
     n = min(r["q"].shape[0], ref["q"][::stride].shape[0])
