@@ -72,14 +72,21 @@ void discretize_command_generator(double a, double b, double T, Eigen::Matrix2d&
   Bd = E.block<2, 1>(0, 2);
 }
 
+namespace {
+// sample += the blend offset of the initial error (e0, ed0) at t.
+void add_start_blend(double t, double tb, const Vector3& e0, const Vector3& ed0, TrajectorySample& sample) noexcept {
+  Vector3 d, dd, ddd;
+  start_blend_offset(t, tb, e0, ed0, d, dd, ddd);
+  sample.position += d;
+  sample.velocity += dd;
+  sample.acceleration += ddd;
+}
+}  // namespace
+
 void Controller::blended_desired(double t, const ControllerState& s, TrajectorySample& out) const noexcept {
   config_.trajectory.evaluate(t, out);
   if (config_.start_blend.time > 0.0 && s.samples > 0) {
-    Vector3 d, dd, ddd;
-    start_blend_offset(t, config_.start_blend.time, s.blend_e0, s.blend_ed0, d, dd, ddd);
-    out.position += d;
-    out.velocity += dd;
-    out.acceleration += ddd;
+    add_start_blend(t, config_.start_blend.time, s.blend_e0, s.blend_ed0, out);
   }
 }
 
@@ -105,13 +112,7 @@ Status Controller::step_observer_lqr(double t, const ConstVectorRef& q, const Co
     blend_ed0 = config_.start_blend.time > 0.0 ? out.ed : Vector3::Zero();
   }
   TrajectorySample target = out.desired;
-  {
-    Vector3 d, dd, ddd;
-    start_blend_offset(t, config_.start_blend.time, blend_e0, blend_ed0, d, dd, ddd);
-    target.position += d;
-    target.velocity += dd;
-    target.acceleration += ddd;
-  }
+  add_start_blend(t, config_.start_blend.time, blend_e0, blend_ed0, target);
 
   // Hybrid trajectory on top: F = -K_F z on the error to the target, generator held over T.
   Vector3 F = Vector3::Zero();

@@ -80,8 +80,10 @@ def _warn_if_unstable(result: Result) -> None:
     flight = result.design.get("flight")
     if not flight:
         return
+    if result.scenario.plant == result.scenario.nominal_params:
+        return  # the design's own check ran on exactly this plant and passed
     from . import flight as fl
-    from .specs import controller_spec, core_controller_config, initial_state
+    from .specs import controller_spec, core_controller_config
 
     # the design the run used, rebuilt from its recorded choices (the first candidate is then it)
     sc = result.scenario.replace(
@@ -90,22 +92,7 @@ def _warn_if_unstable(result: Result) -> None:
         observer_gain=flight["observer_gain"],
         modal=flight["modal_weight"],
     )
-    spec = controller_spec(sc, check=False)
-    q0, qd0 = initial_state(sc)
-    s = sc.simulation
-    chk = fl.stability_check(
-        sc.plant,
-        core_controller_config(spec),
-        q0,
-        qd0,
-        s.control_period,
-        s.dt,
-        s.duration,
-        s.integrator,
-        s.torque_saturation,
-        points=sc.flight.check_points,
-    )
-    result.design["flight"]["check_on_plant_max_radius"] = chk.max_radius
+    chk = fl.check_scenario(sc, core_controller_config(controller_spec(sc, check=False)), sc.plant)
     if not chk.stable:
         log.warning("on this plant, %s: the design is predicted to lose the trajectory", chk.summary())
 

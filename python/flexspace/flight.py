@@ -59,11 +59,6 @@ class ObserverLqrDesign:
     design_radius: np.ndarray  # (N1, N2) spectral radius of A - B K of the design model per node
     model: str  # "exact" (held-torque one-step map) or "acceleration" (th'' = u held)
 
-    def gain_at(self, th1: float, th2: float) -> np.ndarray:
-        i = int(np.argmin(np.abs(self.schedule_theta1 - th1)))
-        j = int(np.argmin(np.abs(self.schedule_theta2 - th2)))
-        return self.gains[i, j]
-
 
 def _integrate(plant: Plant, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, steps: int, dt: float, integrator: str):
     r = plant.rollout(q, qd, tau, steps=steps, dt=dt, integrator=integrator)
@@ -127,7 +122,7 @@ def _linearize_held_torque_map(
 def acceleration_model_map(plant: Plant, q0: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of the continuous model th'' = u, D_ff eta'' + K eta = -D_fr u at q0, discretized
     exactly with u held (zero-order hold): the simpler design model, wrong for stiff pinned modes."""
-    nd, n = plant.n_dof, plant.n_dof - 3
+    nd = plant.n_dof
     D = plant.mass_matrix(q0)
     Dff, Dfr = D[3:, 3:], D[3:, :3]
     K = plant.stiffness
@@ -141,7 +136,6 @@ def acceleration_model_map(plant: Plant, q0: np.ndarray, period: float) -> tuple
     M[: 2 * nd, : 2 * nd] = Ac
     M[: 2 * nd, 2 * nd :] = Bc
     E = scipy.linalg.expm(M * period)
-    del n
     return E[: 2 * nd, : 2 * nd], E[: 2 * nd, 2 * nd :]
 
 
@@ -284,7 +278,7 @@ class SampledLoop:
         self.saturation = np.asarray(saturation, float)
         hybrid = controller_config.hybrid.enabled
         observer = controller_config.structure == "observer_lqr"
-        nW = self.ctl.packed_state.size - 28
+        nW = 3 * controller_config.rbf.n_nodes if controller_config.use_rbf else 0
         # Which packed controller states have dynamics (see Controller.packed_state): W, e_h, e_h',
         # xi, d_hat, rate_prev, acc_prev, tau_prev, blend (constant), samples (a counter).
         active = np.zeros(self.ctl.packed_state.size, bool)
