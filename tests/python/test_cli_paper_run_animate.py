@@ -106,7 +106,9 @@ def test_run_with_an_automatic_step_records_it(tmp_path):
     # metadata say which step was used and how it was chosen.
     cfg = tmp_path / "s.toml"
     text = SHORT.format(scheme="computed_torque").replace("dt = 0.001", 'dt = "auto"')
-    cfg.write_text(text.replace("[plant]  # the paper's arm (an empty table states it explicitly)", "[plant]\nn_modes = 4"))
+    cfg.write_text(
+        text.replace("[plant]  # the paper's arm (an empty table states it explicitly)", "[plant]\nn_modes = 4")
+    )
     assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 0
     _, meta = load_result(tmp_path / "o" / "computed_torque.npz")
     assert meta["integrator"] == "rk4" and meta["dt"] == pytest.approx(2.5e-4)

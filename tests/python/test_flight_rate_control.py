@@ -277,3 +277,22 @@ def test_more_modes_hold_1e4_rad_at_1_ms_with_a_checked_design(n):
     assert r.design["flight"]["check_max_radius"] < 1.0
     assert np.all(m["tracking_error_after"] <= 1e-4), m["tracking_error_after"]
     assert np.all(m["peak_torque"] <= 200.0), m["peak_torque"]
+
+
+def test_run_warns_when_the_sampled_check_reaches_1(tmp_path, capsys):
+    # the normalized RBF at 2 ms: its check's radius is above 1 and the run loses joint 2
+    code = main(
+        [
+            "run",
+            "bundled:flight",
+            "--out",
+            str(tmp_path / "r"),
+            "--set",
+            'controller.scheme="rbf_normalized"',
+            "--set",
+            "simulation.control_period=0.002",
+        ]
+    )
+    captured = capsys.readouterr()
+    assert code == 3 and "tracking_lost" in captured.out
+    assert "predicted to lose the trajectory" in captured.err
