@@ -79,6 +79,24 @@ void typical_state(int n, fs::VectorX& q, fs::VectorX& qd) {
   }
 }
 
+// States for the single-call benchmarks to cycle through: the dynamics keep the sines and cosines
+// of the last joint angles they saw (the closed loop evaluates the nominal model and the plant at
+// one state), so a benchmark that repeated one state would time that shortcut, not an evaluation.
+constexpr int kPoolSize = 16;
+struct StatePool {
+  fs::VectorX q[kPoolSize], qd[kPoolSize];
+  int next = 0;
+  void fill(const fs::VectorX& q0, const fs::VectorX& qd0) {
+    for (int k = 0; k < kPoolSize; ++k) {
+      q[k] = q0;
+      qd[k] = qd0;
+      q[k](1) += 1e-3 * k;
+      q[k](2) -= 7e-4 * k;
+    }
+  }
+  int take() noexcept { return next = (next + 1) % kPoolSize; }
+};
+
 class Plant : public benchmark::Fixture {
  public:
   void SetUp(const benchmark::State& st) override {
@@ -87,6 +105,7 @@ class Plant : public benchmark::Fixture {
     data = std::make_unique<fs::Data>(*model);
     ws = std::make_unique<fs::IntegratorWorkspace>(*model);
     typical_state(n, q, qd);
+    pool.fill(q, qd);
     tau << 0.0, 0.1, -0.01;
   }
   void TearDown(const benchmark::State&) override {
@@ -99,30 +118,38 @@ class Plant : public benchmark::Fixture {
   std::unique_ptr<fs::Data> data;
   std::unique_ptr<fs::IntegratorWorkspace> ws;
   fs::VectorX q, qd;
+  StatePool pool;
   fs::Vector3 tau;
 };
 
 BENCHMARK_DEFINE_F(Plant, MassMatrix)(benchmark::State& st) {
   AllocationScope scope;
-  for (auto _ : st) benchmark::DoNotOptimize(call_mass_matrix(*model, *data, q).data());
+  for (auto _ : st) benchmark::DoNotOptimize(call_mass_matrix(*model, *data, pool.q[pool.take()]).data());
   report_allocations(st, scope);
 }
 BENCHMARK_DEFINE_F(Plant, BiasForces)(benchmark::State& st) {
   AllocationScope scope;
-  for (auto _ : st) benchmark::DoNotOptimize(call_bias_forces(*model, *data, q, qd).data());
+  for (auto _ : st) {
+    const int k = pool.take();
+    benchmark::DoNotOptimize(call_bias_forces(*model, *data, pool.q[k], pool.qd[k]).data());
+  }
   report_allocations(st, scope);
 }
 BENCHMARK_DEFINE_F(Plant, MassMatrixAndBias)(benchmark::State& st) {
   AllocationScope scope;
   for (auto _ : st) {
-    call_mass_matrix_and_bias(*model, *data, q, qd);
+    const int k = pool.take();
+    call_mass_matrix_and_bias(*model, *data, pool.q[k], pool.qd[k]);
     benchmark::ClobberMemory();
   }
   report_allocations(st, scope);
 }
 BENCHMARK_DEFINE_F(Plant, ForwardDynamics)(benchmark::State& st) {
   AllocationScope scope;
-  for (auto _ : st) benchmark::DoNotOptimize(call_forward_dynamics(*model, *data, q, qd, tau));
+  for (auto _ : st) {
+    const int k = pool.take();
+    benchmark::DoNotOptimize(call_forward_dynamics(*model, *data, pool.q[k], pool.qd[k], tau));
+  }
   report_allocations(st, scope);
 }
 BENCHMARK_DEFINE_F(Plant, Rk4Step)(benchmark::State& st) {
@@ -194,6 +221,7 @@ class ControllerFixture : public benchmark::Fixture {
     controller = std::make_unique<fs::Controller>(scheme_config(kScheme, n), n);
     controller->reset();
     typical_state(n, q, qd);
+    pool.fill(q, qd);
     s = controller->initial_state();
     ds = s;
     qdd << 0.0, 0.1, -0.1;
@@ -204,7 +232,8 @@ class ControllerFixture : public benchmark::Fixture {
     AllocationScope scope;
     double t = 0.0;
     for (auto _ : st) {
-      benchmark::DoNotOptimize(call_evaluate(*controller, t, q, qd, qdd, s, out, ds));
+      const int k = pool.take();
+      benchmark::DoNotOptimize(call_evaluate(*controller, t, pool.q[k], pool.qd[k], qdd, s, out, ds));
       t += 1e-6;
     }
     report_allocations(st, scope);
@@ -214,7 +243,8 @@ class ControllerFixture : public benchmark::Fixture {
     double t = 0.0;
     int k = 0;
     for (auto _ : st) {
-      benchmark::DoNotOptimize(call_step(*controller, t, q, qd, qdd, 1e-3, out));
+      const int j = pool.take();
+      benchmark::DoNotOptimize(call_step(*controller, t, pool.q[j], pool.qd[j], qdd, 1e-3, out));
       t += 1e-3;
       if (++k == 8000) {  // keep the internal state (W, e_h) in the paper run's range
         st.PauseTiming();
@@ -230,6 +260,7 @@ class ControllerFixture : public benchmark::Fixture {
   int n = 2;
   std::unique_ptr<fs::Controller> controller;
   fs::VectorX q, qd;
+  StatePool pool;
   fs::Vector3 qdd;
   fs::ControllerState s, ds;
   fs::ControllerOutput out;

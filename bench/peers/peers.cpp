@@ -9,8 +9,10 @@
 #include <cstdio>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/multibody.hpp>
 #include <string>
+#include <vector>
 
 #include "flexspace/dynamics/dynamics.hpp"
 #include "flexspace/integrators/integrators.hpp"
@@ -66,6 +68,12 @@ std::string rigid_equivalent_mjcf() {
   return xml;
 }
 
+// Every single-call benchmark cycles through kPool states (flexspace keeps the sines and cosines
+// of the last joint angles it saw; repeating one state would time that shortcut). The peers cycle
+// through the same angles, so every engine pays its trigonometry on every call.
+constexpr int kPool = 16;
+double pool_offset(int k, int joint) { return (joint == 0 ? 1e-3 : -7e-4) * k; }
+
 void BM_flexspace_forward_dynamics_n2(benchmark::State& st) {
   flexspace::Model model(kP);
   flexspace::Data data(model);
@@ -73,8 +81,15 @@ void BM_flexspace_forward_dynamics_n2(benchmark::State& st) {
   q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
   qd << 0.05, 0.3, -0.2, 0.1, 0.01;
   tau << 0.1, 0.2, 0.01;
+  std::vector<Eigen::VectorXd> qs(kPool, q);
+  for (int k = 0; k < kPool; ++k) {
+    qs[k](1) += pool_offset(k, 0);
+    qs[k](2) += pool_offset(k, 1);
+  }
+  int k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(flexspace::forward_dynamics(model, data, q, qd, tau));
+    k = (k + 1) % kPool;
+    benchmark::DoNotOptimize(flexspace::forward_dynamics(model, data, qs[k], qd, tau));
     benchmark::ClobberMemory();
   }
 }
@@ -85,8 +100,15 @@ void BM_flexspace_mass_matrix_n2(benchmark::State& st) {
   flexspace::Data data(model);
   Eigen::VectorXd q(5);
   q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
+  std::vector<Eigen::VectorXd> qs(kPool, q);
+  for (int k = 0; k < kPool; ++k) {
+    qs[k](1) += pool_offset(k, 0);
+    qs[k](2) += pool_offset(k, 1);
+  }
+  int k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(flexspace::mass_matrix(model, data, q).data());
+    k = (k + 1) % kPool;
+    benchmark::DoNotOptimize(flexspace::mass_matrix(model, data, qs[k]).data());
     benchmark::ClobberMemory();
   }
 }
@@ -134,14 +156,30 @@ void closed_loop_step(benchmark::State& st, int n, flexspace::Integrator integra
 void BM_flexspace_closed_loop_step_hybrid_rbf_n2(benchmark::State& st) { closed_loop_step(st, 2, flexspace::Integrator::kRK4); }
 BENCHMARK(BM_flexspace_closed_loop_step_hybrid_rbf_n2);
 
+// The rigid equivalent at flexspace's benchmark angles (th1, th2 = 1.5, -0.5 plus the pool's
+// offsets), base at rest: q = integrate(neutral, v) with v along the two revolute joints.
+std::vector<Eigen::VectorXd> pinocchio_pool(const pinocchio::Model& m) {
+  std::vector<Eigen::VectorXd> qs;
+  for (int k = 0; k < kPool; ++k) {
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(m.nv);
+    v(m.nv - 2) = 1.5 + pool_offset(k, 0);
+    v(m.nv - 1) = -0.5 + pool_offset(k, 1);
+    qs.push_back(pinocchio::integrate(m, pinocchio::neutral(m), v));
+  }
+  return qs;
+}
+
 void BM_pinocchio_aba_rigid_equivalent(benchmark::State& st) {
   const pinocchio::Model m = rigid_equivalent_pinocchio();
   pinocchio::Data d(m);
-  Eigen::VectorXd q = pinocchio::neutral(m), v(m.nv), tau(m.nv);
+  Eigen::VectorXd v(m.nv), tau(m.nv);
   v << 0.01, -0.02, 0.05, 0.3, -0.2;
   tau << 0, 0, 0.1, 0.2, 0.01;
+  const std::vector<Eigen::VectorXd> qs = pinocchio_pool(m);
+  int k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(pinocchio::aba(m, d, q, v, tau).data());
+    k = (k + 1) % kPool;
+    benchmark::DoNotOptimize(pinocchio::aba(m, d, qs[k], v, tau).data());
     benchmark::ClobberMemory();
   }
 }
@@ -150,9 +188,11 @@ BENCHMARK(BM_pinocchio_aba_rigid_equivalent);
 void BM_pinocchio_crba_rigid_equivalent(benchmark::State& st) {
   const pinocchio::Model m = rigid_equivalent_pinocchio();
   pinocchio::Data d(m);
-  Eigen::VectorXd q = pinocchio::neutral(m);
+  const std::vector<Eigen::VectorXd> qs = pinocchio_pool(m);
+  int k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(pinocchio::crba(m, d, q).data());
+    k = (k + 1) % kPool;
+    benchmark::DoNotOptimize(pinocchio::crba(m, d, qs[k]).data());
     benchmark::ClobberMemory();
   }
 }
@@ -227,8 +267,15 @@ void BM_flexspace_forward_dynamics_n6(benchmark::State& st) {
   q.head<5>() << 0.1, 1.5, -0.5, 3e-3, -1e-4;
   qd.head<5>() << 0.05, 0.3, -0.2, 0.1, 0.01;
   tau << 0.1, 0.2, 0.01;
+  std::vector<Eigen::VectorXd> qs(kPool, q);
+  for (int k = 0; k < kPool; ++k) {
+    qs[k](1) += pool_offset(k, 0);
+    qs[k](2) += pool_offset(k, 1);
+  }
+  int k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(flexspace::forward_dynamics(model, data, q, qd, tau));
+    k = (k + 1) % kPool;
+    benchmark::DoNotOptimize(flexspace::forward_dynamics(model, data, qs[k], qd, tau));
     benchmark::ClobberMemory();
   }
 }

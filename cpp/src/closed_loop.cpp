@@ -106,6 +106,12 @@ inline void axpy(ControllerState& a, const ControllerState& b, double c, const C
 
 }  // namespace
 
+namespace {
+constexpr ClosedLoop::Rk4StagesKernel kRk4Stages[kMaxModes] = {
+    &ClosedLoop::rk4_stages_fixed<1>, &ClosedLoop::rk4_stages_fixed<2>, &ClosedLoop::rk4_stages_fixed<3>,
+    &ClosedLoop::rk4_stages_fixed<4>, &ClosedLoop::rk4_stages_fixed<5>, &ClosedLoop::rk4_stages_fixed<6>};
+}  // namespace
+
 ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& controller, const SimulationConfig& sim)
     : plant_(plant), data_(plant_), ws_(plant_), controller_(controller, plant_.n_modes()), sim_(validated(sim)) {
   if (controller.structure == ControlStructure::kObserverLqr) {
@@ -118,6 +124,7 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
            " differs from the period the observer_lqr controller was designed for (" + detail::format_number(T) + ")");
     }
   }
+  rk4_stages_ = kRk4Stages[plant_.n_modes() - 1];
   total_steps_ = step_count(sim_);
   steps_per_control_ =
       sim_.mode == ControlMode::kSampled ? static_cast<int>(std::round(sim_.control_period / sim_.dt)) : 1;
@@ -224,7 +231,7 @@ Status ClosedLoop::plant_acceleration(const VectorX& q, const VectorX& qd, const
   // The controller was last evaluated at exactly (q, qd): reuse its D and h when they are ours.
   if (share_dynamics_) {
     const Data& nominal = controller_.nominal().data();
-    return forward_dynamics_from(plant_, data_, nominal.mass_matrix, nominal.bias_forces, tau);
+    return forward_dynamics_reduced(plant_, nominal, data_, tau);
   }
   return forward_dynamics(plant_, data_, q, qd, tau);
 }
@@ -254,6 +261,50 @@ const VectorX& ClosedLoop::measured_qd(const VectorX& qd) noexcept {
   measured_qd_ = qd + noise_qd_;
   for (int i = 0; i < kNumRigid; ++i) measured_qd_(i) = quantize(measured_qd_(i), sim_.quantization_rate);
   return measured_qd_;
+}
+
+// RK4 over the augmented state (q, q', W, e_h, e_h') for a fixed number of modes N: stages 2-4
+// (stage 1 is in out_/ds_[0] and data_.acceleration), the combination into q_stage_, qd_stage_
+// and s_stage_. The plant vectors are viewed at their compile-time length.
+template <int N>
+Status ClosedLoop::rk4_stages_fixed() noexcept {
+  constexpr int ND = kNumRigid + N;
+  using V = Eigen::Matrix<double, ND, 1>;
+  using M = Eigen::Map<V>;
+  const double h = sim_.dt;
+  const ControllerState& s = controller_.state();
+  const M q(q_.data()), qd(qd_.data());
+  M qs(q_stage_.data()), qds(qd_stage_.data());
+  M kq[4] = {M(kq_[0].data()), M(kq_[1].data()), M(kq_[2].data()), M(kq_[3].data())};
+  M kqd[4] = {M(kqd_[0].data()), M(kqd_[1].data()), M(kqd_[2].data()), M(kqd_[3].data())};
+  const Eigen::Map<const V> acc(data_.acceleration.data());
+  kq[0] = qd;
+  kqd[0] = acc;
+  const double c[3] = {0.5 * h, 0.5 * h, h};
+  for (int i = 1; i < 4; ++i) {
+    qs = q + c[i - 1] * kq[i - 1];
+    qds = qd + c[i - 1] * kqd[i - 1];
+    axpy(s_stage_, s, c[i - 1], ds_[i - 1]);
+    // The last stage's time is written as the next step's time, so that the trajectory evaluated
+    // there is the one the next sample asks for (the same number, not t + h rounded differently).
+    const double t_stage = i == 3 ? (steps_ + 1) * sim_.dt : t_ + c[i - 1];
+    Status st = controller_.evaluate(t_stage, measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_,
+                                     s_stage_, stage_out_, ds_[i]);
+    if (st != Status::kOk) return st;
+    st = check_torque(stage_out_.tau);
+    if (st != Status::kOk) return st;
+    st = plant_acceleration(q_stage_, qd_stage_, saturate(stage_out_.tau));
+    if (st != Status::kOk) return st;
+    kq[i] = qds;
+    kqd[i] = acc;
+  }
+  const double w = h / 6.0;
+  qs = q + w * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3]);
+  qds = qd + w * (kqd[0] + 2.0 * kqd[1] + 2.0 * kqd[2] + kqd[3]);
+  s_stage_.W = s.W + w * (ds_[0].W + 2.0 * ds_[1].W + 2.0 * ds_[2].W + ds_[3].W);
+  s_stage_.eh = s.eh + w * (ds_[0].eh + 2.0 * ds_[1].eh + 2.0 * ds_[2].eh + ds_[3].eh);
+  s_stage_.ehd = s.ehd + w * (ds_[0].ehd + 2.0 * ds_[1].ehd + 2.0 * ds_[2].ehd + ds_[3].ehd);
+  return Status::kOk;
 }
 
 Status ClosedLoop::continuous_step() noexcept {
@@ -303,29 +354,8 @@ Status ClosedLoop::continuous_step() noexcept {
     s_stage_.ehd = s.ehd + h * ds_[0].ehd;
     s_stage_.eh = s.eh + h * s_stage_.ehd;
   } else {
-    kq_[0] = qd_;
-    kqd_[0] = data_.acceleration;
-    const double c[3] = {0.5 * h, 0.5 * h, h};
-    for (int i = 1; i < 4; ++i) {
-      q_stage_ = q_ + c[i - 1] * kq_[i - 1];
-      qd_stage_ = qd_ + c[i - 1] * kqd_[i - 1];
-      axpy(s_stage_, s, c[i - 1], ds_[i - 1]);
-      st = controller_.evaluate(t_ + c[i - 1], measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_, s_stage_,
-                                stage_out_, ds_[i]);
-      if (st != Status::kOk) return st;
-      st = check_torque(stage_out_.tau);
-      if (st != Status::kOk) return st;
-      st = plant_acceleration(q_stage_, qd_stage_, saturate(stage_out_.tau));
-      if (st != Status::kOk) return st;
-      kq_[i] = qd_stage_;
-      kqd_[i] = data_.acceleration;
-    }
-    const double w = h / 6.0;
-    q_stage_ = q_ + w * (kq_[0] + 2.0 * kq_[1] + 2.0 * kq_[2] + kq_[3]);
-    qd_stage_ = qd_ + w * (kqd_[0] + 2.0 * kqd_[1] + 2.0 * kqd_[2] + kqd_[3]);
-    s_stage_.W = s.W + w * (ds_[0].W + 2.0 * ds_[1].W + 2.0 * ds_[2].W + ds_[3].W);
-    s_stage_.eh = s.eh + w * (ds_[0].eh + 2.0 * ds_[1].eh + 2.0 * ds_[2].eh + ds_[3].eh);
-    s_stage_.ehd = s.ehd + w * (ds_[0].ehd + 2.0 * ds_[1].ehd + 2.0 * ds_[2].ehd + ds_[3].ehd);
+    st = (this->*rk4_stages_)();
+    if (st != Status::kOk) return st;
   }
   if (!q_stage_.allFinite() || !qd_stage_.allFinite() || !s_stage_.W.allFinite() || !s_stage_.eh.allFinite() ||
       !s_stage_.ehd.allFinite()) {
@@ -396,7 +426,7 @@ void ClosedLoop::record_row() noexcept {
   if (record_.rows >= record_capacity_) return;  // stepping past the configured duration
   const int nd = plant_.n_dof();
   const std::size_t r = static_cast<std::size_t>(record_.rows);
-  controller_.config().trajectory.evaluate(t_, desired_now_);
+  const TrajectorySample& desired = controller_.desired_at(t_);
   record_.t[r] = t_;
   for (int i = 0; i < nd; ++i) {
     record_.q[r * nd + i] = q_(i);
@@ -404,9 +434,9 @@ void ClosedLoop::record_row() noexcept {
   }
   for (int i = 0; i < 3; ++i) {
     record_.tau[3 * r + i] = tau_held_(i);
-    record_.th_d[3 * r + i] = desired_now_.position(i);
+    record_.th_d[3 * r + i] = desired.position(i);
     record_.th_h[3 * r + i] = out_.reference.position(i);
-    record_.e[3 * r + i] = q_(i) - desired_now_.position(i);
+    record_.e[3 * r + i] = q_(i) - desired.position(i);
     record_.f_hat[3 * r + i] = out_.f_hat(i);
     record_.F[3 * r + i] = out_.F(i);
   }

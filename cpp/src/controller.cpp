@@ -114,6 +114,12 @@ RbfNetwork make_rbf(const ControllerConfig& c, int n_modes) {
 
 }  // namespace
 
+namespace {
+constexpr Controller::EvaluateKernel kEvaluate[kMaxModes] = {
+    &Controller::evaluate_fixed<1>, &Controller::evaluate_fixed<2>, &Controller::evaluate_fixed<3>,
+    &Controller::evaluate_fixed<4>, &Controller::evaluate_fixed<5>, &Controller::evaluate_fixed<6>};
+}  // namespace
+
 Controller::Controller(const ControllerConfig& config, int n_modes)
     : config_(validated(config, n_modes)),
       n_modes_(n_modes),
@@ -147,6 +153,8 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
   }
   z_ = LqrState::Zero(m);
   features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
+  evaluate_kernel_ = kEvaluate[n_modes_ - 1];
+  observer_lqr_kernel_ = observer_lqr_kernel_for(n_modes_);
   state_ = initial_state();
   scratch_derivative_ = initial_state();
   scratch_derivative_.W.setZero();
@@ -164,10 +172,29 @@ ControllerState Controller::initial_state() const noexcept {
   return s;
 }
 
+const TrajectorySample& Controller::desired_at(double t) noexcept {
+  // RK4's middle stages share one time, and a run asks for each time at least twice (the law,
+  // the record): evaluate each time once. Compared bit for bit, so the result is the same.
+  if (!(t == desired_time_)) {
+    config_.trajectory.evaluate(t, desired_cache_);
+    desired_time_ = t;
+  }
+  return desired_cache_;
+}
+
 Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
                             const Vector3& qdd_rigid_estimate, const ControllerState& s, ControllerOutput& out,
                             ControllerState& ds) noexcept {
-  const int n = n_modes_, nd = kNumRigid + n_modes_;
+  return (this->*evaluate_kernel_)(t, q, qd, qdd_rigid_estimate, s, out, ds);
+}
+
+// The law for a fixed number of modes N: every vector over q, z and the RBF features has a
+// compile-time length (the storage keeps its fixed maximum size and is viewed through maps).
+template <int N>
+Status Controller::evaluate_fixed(double t, const ConstVectorRef& q_in, const ConstVectorRef& qd_in,
+                                  const Vector3& qdd_rigid_estimate, const ControllerState& s, ControllerOutput& out,
+                                  ControllerState& ds) noexcept {
+  constexpr int ND = kNumRigid + N, M = 2 * N + 2 * kNumRigid;
   const auto fail = [&](Status st) {
     out.tau.setZero();
     ds.W.setZero(s.W.rows(), kNumRigid);
@@ -175,30 +202,32 @@ Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVector
     ds.ehd.setZero();
     return st;
   };
-  if (q.size() != nd || qd.size() != nd) return fail(Status::kBadSize);
+  if (q_in.size() != ND || qd_in.size() != ND) return fail(Status::kBadSize);
+  const Eigen::Map<const Eigen::Matrix<double, ND, 1>> q(q_in.data()), qd(qd_in.data());
   if (!q.allFinite() || !qd.allFinite() || !qdd_rigid_estimate.allFinite() || !std::isfinite(t)) {
     return fail(Status::kNonFiniteInput);
   }
-  const auto th = q.head<kNumRigid>();
-  const auto thd = qd.head<kNumRigid>();
+  const Vector3 th = q.template head<kNumRigid>(), thd = qd.template head<kNumRigid>();
 
   // Desired trajectory and the measured tracking error.
-  config_.trajectory.evaluate(t, out.desired);
+  out.desired = desired_at(t);
   out.e = th - out.desired.position;
   out.ed = thd - out.desired.velocity;
   // What the law tracks: th_d, or th_d + blend(t) during a smooth start (e stays th - th_d).
-  TrajectorySample target;
-  blended_desired(t, s, target);
+  TrajectorySample target = out.desired;
+  apply_start_blend(t, s, target);
   const Vector3 e_law = th - target.position, ed_law = thd - target.velocity;
 
   // Hybrid trajectory: th_h = th_d + e_h, e_h'' = -a e_h' - b e_h + F, F = -K_F z.
   if (config_.hybrid.enabled) {
-    z_.head(n) = q.tail(n);
-    z_.segment<kNumRigid>(n) = e_law;
-    z_.segment(n + kNumRigid, n) = qd.tail(n);
-    z_.tail<kNumRigid>() = ed_law;
+    Eigen::Map<Eigen::Matrix<double, M, 1>> z(z_.data());
+    z.template head<N>() = q.template tail<N>();
+    z.template segment<kNumRigid>(N) = e_law;
+    z.template segment<N>(N + kNumRigid) = qd.template tail<N>();
+    z.template tail<kNumRigid>() = ed_law;
     if (hybrid_schedule_.scheduled()) hybrid_schedule_.interpolate(q(1), q(2), K_F_);
-    out.F.noalias() = -K_F_ * z_;
+    const Eigen::Map<const Eigen::Matrix<double, kNumRigid, M>> K(K_F_.data());
+    out.F.noalias() = -K * z;
     ds.eh = s.ehd;
     ds.ehd = -config_.hybrid.a.cwiseProduct(s.ehd) - config_.hybrid.b.cwiseProduct(s.eh) + out.F;
     out.reference.position = target.position + s.eh;
@@ -214,15 +243,16 @@ Status Controller::evaluate(double t, const ConstVectorRef& q, const ConstVector
   out.erd = thd - out.reference.velocity;
 
   // Nominal model at the measured state.
-  nominal_.evaluate(q, qd);
+  nominal_.evaluate(q_in, qd_in);
 
   // RBF compensation and its weight law on x = (e_r, e_r').
   if (config_.use_rbf) {
-    features_.segment<kNumRigid>(0) = th;
-    features_.segment<kNumRigid>(kNumRigid) = thd;
-    features_.segment<kNumRigid>(2 * kNumRigid) = qdd_rigid_estimate;
-    features_.segment(3 * kNumRigid, n) = q.tail(n);
-    features_.segment(3 * kNumRigid + n, n) = qd.tail(n);
+    Eigen::Map<Eigen::Matrix<double, 3 * kNumRigid + 2 * N, 1>> X(features_.data());
+    X.template segment<kNumRigid>(0) = th;
+    X.template segment<kNumRigid>(kNumRigid) = thd;
+    X.template segment<kNumRigid>(2 * kNumRigid) = qdd_rigid_estimate;
+    X.template segment<N>(3 * kNumRigid) = q.template tail<N>();
+    X.template segment<N>(3 * kNumRigid + N) = qd.template tail<N>();
     rbf_.compute_activations(features_);
     out.f_hat = rbf_.output(s.W);
     TrackingState x;
@@ -250,7 +280,7 @@ Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef&
   if (config_.structure == ControlStructure::kObserverLqr) return step_observer_lqr(t, q, qd, dt, out);
   const bool capture = state_.samples == 0 && config_.start_blend.time > 0.0;
   if (capture && q.size() == n_dof() && qd.size() == n_dof()) {
-    config_.trajectory.evaluate(t, out.desired);
+    out.desired = desired_at(t);
     state_.blend_e0 = q.head<kNumRigid>() - out.desired.position;
     state_.blend_ed0 = qd.head<kNumRigid>() - out.desired.velocity;
     state_.samples = 1;  // the blend is active from this evaluation on

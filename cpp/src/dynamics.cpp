@@ -33,16 +33,33 @@ inline double cross(const Vector2& a, const Vector2& b) { return a.x() * b.y() -
 // compile-time constants, and the dynamic-size storage of Model and Data is viewed through
 // fixed-size maps (each is sized n_dof x n_dof, column-major, so the layout is the same).
 template <int N>
-void assemble(const Model& model, Data& d, const double* q_data, const double* qd_data, bool with_mass,
+inline void assemble(const Model& model, Data& d, const double* q_data, const double* qd_data, bool with_mass,
               bool with_bias) noexcept {
   constexpr int ND = kNumRigid + N, c = N + 2;  // c: index of the link-1 centroid in Gt
   const PlantParams& p = model.params();
   const Eigen::Map<const Eigen::Matrix<double, N + 3, N + 3>> G(model.effective_gram().data());
   const Eigen::Map<const Eigen::Matrix<double, ND, 1>> q(q_data);
   const double l0 = p.l0, l1 = p.l1, a1 = p.a1;
-  const double phi0 = q(0), phi1 = phi0 + q(1), phi2 = phi1 + q(2);
-  const double s0 = std::sin(phi0), c0 = std::cos(phi0), s1 = std::sin(phi1), c1 = std::cos(phi1);
-  const double s2 = std::sin(phi2), c2 = std::cos(phi2);
+  // D and h are invariant under a rotation of the whole arm (they depend on th1, th2 and eta,
+  // not on th0): every term below is a dot or cross product of the e_k, n_k. So the geometry is
+  // written in the base frame (phi0 = 0), which saves one sin/cos pair per evaluation.
+  const double phi1 = q(1), phi2 = phi1 + q(2);
+  // The last angles seen by this thread and their sines and cosines: the closed loop evaluates the
+  // controller's nominal model and then the plant at the same state, and the second evaluation
+  // reuses the first one's trigonometry (a pure function of the angles, so nothing else changes).
+  struct Trig {
+    double phi1 = std::numeric_limits<double>::quiet_NaN(), phi2 = 0.0, s1 = 0.0, c1 = 1.0, s2 = 0.0, c2 = 1.0;
+  };
+  static thread_local Trig last;
+  if (!(phi1 == last.phi1 && phi2 == last.phi2)) {
+    last.phi1 = phi1;
+    last.phi2 = phi2;
+    last.s1 = std::sin(phi1);
+    last.c1 = std::cos(phi1);
+    last.s2 = std::sin(phi2);
+    last.c2 = std::cos(phi2);
+  }
+  const double s0 = 0.0, c0 = 1.0, s1 = last.s1, c1 = last.c1, s2 = last.s2, c2 = last.c2;
   const Vector2 e0(c0, s0), e1(c1, s1), e2(c2, s2), n0(-s0, c0), n1(-s1, c1), n2(-s2, c2);
   const double c01 = c0 * c1 + s0 * s1;  // cos(phi1 - phi0) = n0.n1
   const double c02 = c0 * c2 + s0 * s2;  // n0.n2
@@ -52,35 +69,41 @@ void assemble(const Model& model, Data& d, const double* q_data, const double* q
   const auto eta = q.template tail<N>();
 
   if (with_mass) {
+    // The absolute-rate entries a_ij (rigid) and f_im (rigid-modal) are kept in registers and the
+    // relative-angle D = T^T D_abs T is written once, entry by entry: D(i, j) = sum_{k>=i, l>=j} a_kl
+    // over the rigid block, D(i, 3+m) = sum_{k>=i} f_km. (Summing rows and columns of the stored
+    // matrix instead reloads, as pairs, values just stored one by one: a store-forwarding stall
+    // per pair, which was most of this function's time.)
     Eigen::Map<Eigen::Matrix<double, ND, ND>> D(d.mass_matrix.data());
-    D(0, 0) = l0 * l0 * (G(0, 0) + 2.0 * G(0, c) + G(c, c)) + p.J0;
-    D(0, 1) = l0 * c01 * (l1 * (G(0, 0) + G(0, c)) + a1 * (G(0, c) + G(c, c)));
-    D(1, 1) = l1 * l1 * G(0, 0) + 2.0 * l1 * a1 * G(0, c) + a1 * a1 * G(c, c) + p.J1;
-    double v0 = 0.0, v1 = 0.0, d22 = G(1, 1);
+    const double a00 = l0 * l0 * (G(0, 0) + 2.0 * G(0, c) + G(c, c)) + p.J0;
+    const double a01 = l0 * c01 * (l1 * (G(0, 0) + G(0, c)) + a1 * (G(0, c) + G(c, c)));
+    const double a11 = l1 * l1 * G(0, 0) + 2.0 * l1 * a1 * G(0, c) + a1 * a1 * G(c, c) + p.J1;
+    double v0 = 0.0, v1 = 0.0, a22 = G(1, 1);
     for (int i = 0; i < N; ++i) {
       const int ki = 2 + i;
       const double g0 = G(0, ki) + G(c, ki), g1 = l1 * G(0, ki) + a1 * G(c, ki);
       v0 += g0 * eta(i);
       v1 += g1 * eta(i);
-      D(0, 3 + i) = l0 * g0 * c02;
-      D(1, 3 + i) = g1 * c12;
-      D(2, 3 + i) = G(1, ki);
+      const double f0 = l0 * g0 * c02, f1 = g1 * c12, f2 = G(1, ki);
+      const double r2 = f2, r1 = f1 + r2, r0 = f0 + r1;
+      D(0, 3 + i) = D(3 + i, 0) = r0;
+      D(1, 3 + i) = D(3 + i, 1) = r1;
+      D(2, 3 + i) = D(3 + i, 2) = r2;
       for (int j = 0; j < N; ++j) {
         D(3 + i, 3 + j) = G(ki, 2 + j);
-        d22 += G(ki, 2 + j) * eta(i) * eta(j);
+        a22 += G(ki, 2 + j) * eta(i) * eta(j);
       }
     }
-    D(0, 2) = l0 * ((G(0, 1) + G(c, 1)) * c02 - v0 * s02);
-    D(1, 2) = (l1 * G(0, 1) + a1 * G(c, 1)) * c12 - v1 * s12;
+    const double a02 = l0 * ((G(0, 1) + G(c, 1)) * c02 - v0 * s02);
+    const double a12 = (l1 * G(0, 1) + a1 * G(c, 1)) * c12 - v1 * s12;
+    const double d22 = a22, d12 = a12 + a22, d11 = a11 + 2.0 * a12 + a22;
+    const double d02 = a02 + d12, d01 = a01 + a02 + d11, d00 = a00 + 2.0 * (a01 + a02) + d11;
+    D(0, 0) = d00;
+    D(1, 0) = D(0, 1) = d01;
+    D(2, 0) = D(0, 2) = d02;
+    D(1, 1) = d11;
+    D(2, 1) = D(1, 2) = d12;
     D(2, 2) = d22;
-    // To relative angles: rows then columns, suffix sums over the rigid block.
-    for (int j = 0; j < ND; ++j) {
-      for (int i = j; i < ND; ++i) D(i, j) = D(j, i);  // fill the lower triangle first
-    }
-    D.row(1) += D.row(2);
-    D.row(0) += D.row(1);
-    D.col(1) += D.col(2);
-    D.col(0) += D.col(1);
   }
 
   if (with_bias) {
@@ -98,21 +121,23 @@ void assemble(const Model& model, Data& d, const double* q_data, const double* q
       for (int l = 0; l <= c; ++l) acc += G(k, l) * b[l];
       B[k] = acc;
     }
+    // As for D: formed in registers, stored once (relative angles: suffix sums of the rigid rows).
     Eigen::Map<Eigen::Matrix<double, ND, 1>> h(d.bias_forces.data());
-    h(0) = l0 * n0.dot(B[0] + B[c]);
-    h(1) = n1.dot(l1 * B[0] + a1 * B[c]);
     Vector2 rot = Vector2::Zero();
     for (int i = 0; i < N; ++i) rot += eta(i) * B[2 + i];
-    h(2) = n2.dot(B[1]) - e2.dot(rot);
-    for (int j = 0; j < N; ++j) h(3 + j) = n2.dot(B[2 + j]);
+    const double h2 = n2.dot(B[1]) - e2.dot(rot);
+    const double h1 = n1.dot(l1 * B[0] + a1 * B[c]) + h2;
+    h(0) = l0 * n0.dot(B[0] + B[c]) + h1;
+    h(1) = h1;
+    h(2) = h2;
     const Eigen::Map<const Eigen::Matrix<double, N, N>> K(model.stiffness().data()), C(model.damping().data());
-    h.template tail<N>().noalias() += K * eta + C * etad;
-    h(1) += h(2);
-    h(0) += h(1);
+    Eigen::Matrix<double, N, 1> hf;
+    for (int j = 0; j < N; ++j) hf(j) = n2.dot(B[2 + j]);
+    hf.noalias() += K * eta;
+    hf.noalias() += C * etad;
+    h.template tail<N>() = hf;
   }
 }
-
-bool all_finite(const ConstVectorRef& v) { return v.allFinite(); }
 
 }  // namespace
 
@@ -136,54 +161,66 @@ namespace {
 
 // Block elimination with the flexible coordinates first. D_ff is constant (docs/conventions.md, C3:
 // it is the modal block of the effective Gram), so its Cholesky factor L_f is the Model's; per call
-// only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed and factored.
-// Fills data.flexible_solve (Y), data.reduced_mass (D_req) and data.reduced_factor.
+// only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed, and D_req is
+// inverted in closed form (one division: no square roots or divisions in a dependency chain, which
+// is what bounds the cost of a 3x3 Cholesky). With the bias, also y = L_f^-1 h_f and
+// C_req = h_r - Y^T y. Fills data.flexible_solve (Y), data.reduced_mass (D_req),
+// with_inverse data.reduced_inverse and, with_bias, data.flexible_rhs (y) and data.reduced_bias (C_req).
 template <int N>
-bool schur_complement(const Model& model, Data& data) noexcept {
+inline bool reduce(const Model& model, Data& data, bool with_bias, bool with_inverse) noexcept {
   constexpr int ND = kNumRigid + N;
-  const Eigen::Map<const Eigen::Matrix<double, N, N>> Lf(model.flexible_mass_factor().data());
+  // Products with the constant L_f^-1 rather than substitutions: a substitution stores each entry
+  // and reads it back for the next, which stalls on the reload; the products stay in registers.
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(model.flexible_mass_factor_inverse().data());
   const Eigen::Map<const Eigen::Matrix<double, ND, ND>> D(data.mass_matrix.data());
-  Eigen::Map<Eigen::Matrix<double, N, kNumRigid>> Y(data.flexible_solve.data());
-  Y = D.template bottomLeftCorner<N, kNumRigid>();
-  for (int c = 0; c < kNumRigid; ++c) detail::forward_substitute(Lf, N, Y.col(c));
-  Eigen::Map<Eigen::Matrix<double, kNumRigid, kNumRigid>> Dreq(data.reduced_mass.data());
-  Dreq = D.template topLeftCorner<kNumRigid, kNumRigid>();
+  const Eigen::Matrix<double, N, kNumRigid> Y = Linv * D.template bottomLeftCorner<N, kNumRigid>();
+  Matrix3 Dreq = D.template topLeftCorner<kNumRigid, kNumRigid>();
   Dreq.noalias() -= Y.transpose() * Y;
-  data.reduced_factor = Dreq;
-  return detail::cholesky_in_place(data.reduced_factor, kNumRigid);
+  Eigen::Map<Eigen::Matrix<double, N, kNumRigid>>(data.flexible_solve.data()) = Y;
+  Eigen::Map<Matrix3>(data.reduced_mass.data()) = Dreq;
+  if (with_bias) {
+    const Eigen::Map<const Eigen::Matrix<double, ND, 1>> h(data.bias_forces.data());
+    const Eigen::Matrix<double, N, 1> y = Linv * h.template tail<N>();
+    Vector3 Creq = h.template head<kNumRigid>();
+    Creq.noalias() -= Y.transpose() * y;
+    Eigen::Map<Eigen::Matrix<double, N, 1>>(data.flexible_rhs.data()) = y;
+    Eigen::Map<Vector3>(data.reduced_bias.data()) = Creq;
+  }
+  return with_inverse ? detail::symmetric_inverse3(Dreq, data.reduced_inverse) : detail::positive_definite3(Dreq);
 }
 
-// q'' for D q'' = [tau; 0] - h with D, h in data and schur_complement done.
+// D, h and their reduction in one function, so that the compiler can hand the entries of D and h
+// from the assembly to the reduction in registers instead of reloading what was just stored.
 template <int N>
-Status solve_for_acceleration(const Model& model, Data& data, const double* tau_data) noexcept {
+bool assemble_and_reduce(const Model& model, Data& data, const double* q, const double* qd, bool with_inverse) noexcept {
+  assemble<N>(model, data, q, qd, true, true);
+  return reduce<N>(model, data, true, with_inverse);
+}
+
+// q'' from the reduced quantities of `reduced` (after reduce with the bias):
+//   D_req a_r = tau - C_req,  a_f = L_f^-T (-y - Y a_r)  (from D_ff a_f = -h_f - D_fr a_r).
+template <int N>
+Status accelerate(const Model& model, const Data& reduced, const Matrix3& reduced_inverse, const double* tau_data,
+                  double* acc_data) noexcept {
   constexpr int ND = kNumRigid + N;
-  const Eigen::Map<const Eigen::Matrix<double, N, N>> Lf(model.flexible_mass_factor().data());
-  const Eigen::Map<const Eigen::Matrix<double, ND, ND>> D(data.mass_matrix.data());
-  const Eigen::Map<const Eigen::Matrix<double, ND, 1>> h(data.bias_forces.data());
-  const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> Y(data.flexible_solve.data());
-  const Eigen::Map<const Vector3> tau(tau_data);
-  Eigen::Map<Eigen::Matrix<double, ND, 1>> a(data.acceleration.data());
-  // y = L_f^-1 b_f with b_f = -h_f, then the rigid block: D_req a_r = b_r - Y^T y.
-  Eigen::Matrix<double, N, 1> y = -h.template tail<N>();
-  detail::forward_substitute(Lf, N, y);
-  Vector3 ar = tau - h.template head<kNumRigid>();
-  ar.noalias() -= Y.transpose() * y;
-  detail::forward_substitute(data.reduced_factor, kNumRigid, ar);
-  detail::backward_substitute(data.reduced_factor, kNumRigid, ar);
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(model.flexible_mass_factor_inverse().data());
+  const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> Y(reduced.flexible_solve.data());
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> y(reduced.flexible_rhs.data());
+  const Eigen::Map<const Vector3> tau(tau_data), Creq(reduced.reduced_bias.data());
+  Eigen::Map<Eigen::Matrix<double, ND, 1>> a(acc_data);
+  const Vector3 ar = reduced_inverse * (tau - Creq);
+  Eigen::Matrix<double, N, 1> w = -y;
+  w.noalias() -= Y * ar;
+  Eigen::Matrix<double, N, 1> af;
+  af.noalias() = Linv.transpose() * w;
   a.template head<kNumRigid>() = ar;
-  // Flexible block: D_ff a_f = b_f - D_fr a_r.
-  Eigen::Matrix<double, N, 1> af = -h.template tail<N>();
-  af.noalias() -= D.template bottomLeftCorner<N, kNumRigid>() * ar;
-  detail::forward_substitute(Lf, N, af);
-  detail::backward_substitute(Lf, N, af);
   a.template tail<N>() = af;
-  Eigen::Map<Eigen::Matrix<double, N, 1>>(data.flexible_rhs.data()) = y;
   return a.allFinite() ? Status::kOk : Status::kNonFiniteState;
 }
 
 template <int N>
 constexpr DynamicsKernels kernels_for() noexcept {
-  return {&assemble<N>, &schur_complement<N>, &solve_for_acceleration<N>};
+  return {&assemble<N>, &reduce<N>, &assemble_and_reduce<N>, &accelerate<N>};
 }
 
 constexpr DynamicsKernels kKernels[kMaxModes] = {kernels_for<1>(), kernels_for<2>(), kernels_for<3>(),
@@ -198,11 +235,17 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                         const ConstVectorRef& qd, const ConstVectorRef& tau) noexcept {
   const int nd = model.n_dof();
   if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
-  if (!all_finite(q) || !all_finite(qd) || !all_finite(tau)) return Status::kNonFiniteInput;
   const DynamicsKernels& k = model.kernels();
-  k.assemble(model, data, q.data(), qd.data(), true, true);
-  if (!k.schur_complement(model, data)) return Status::kSingularMassMatrix;
-  return k.solve_for_acceleration(model, data, tau.data());
+  const Status st = k.assemble_and_reduce(model, data, q.data(), qd.data(), true)
+                        ? k.accelerate(model, data, data.reduced_inverse, tau.data(), data.acceleration.data())
+                        : Status::kSingularMassMatrix;
+  // A NaN or inf in the input propagates into D_req or q'', so it is looked for only when the
+  // solve failed: the common path pays no check.
+  // th0 alone does not enter D and h (rotation invariance), so it is checked by itself.
+  if ((st != Status::kOk && !(q.allFinite() && qd.allFinite() && tau.allFinite())) || !std::isfinite(q(0))) {
+    return Status::kNonFiniteInput;
+  }
+  return st;
 }
 
 Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
@@ -211,27 +254,27 @@ Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass
   if (mass_matrix.rows() != nd || mass_matrix.cols() != nd || bias_forces.size() != nd || tau.size() != kNumRigid) {
     return Status::kBadSize;
   }
-  if (!all_finite(tau)) return Status::kNonFiniteInput;
+  if (!tau.allFinite()) return Status::kNonFiniteInput;
   data.mass_matrix = mass_matrix;
   data.bias_forces = bias_forces;
   const DynamicsKernels& k = model.kernels();
-  if (!k.schur_complement(model, data)) return Status::kSingularMassMatrix;
-  return k.solve_for_acceleration(model, data, tau.data());
+  if (!k.reduce(model, data, true, true)) return Status::kSingularMassMatrix;
+  return k.accelerate(model, data, data.reduced_inverse, tau.data(), data.acceleration.data());
+}
+
+Status forward_dynamics_reduced(const Model& model, const Data& reduced, Data& data, const Vector3& tau) noexcept {
+  if (reduced.n_dof != model.n_dof() || data.n_dof != model.n_dof()) return Status::kBadSize;
+  if (!tau.allFinite()) return Status::kNonFiniteInput;
+  // reduced_dynamics leaves the inverse out (the controller needs D_req, not its inverse).
+  if (!detail::symmetric_inverse3(reduced.reduced_mass, data.reduced_inverse)) return Status::kSingularMassMatrix;
+  return model.kernels().accelerate(model, reduced, data.reduced_inverse, tau.data(), data.acceleration.data());
 }
 
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                       const ConstVectorRef& qd) noexcept {
-  const int n = model.n_modes();
-  mass_matrix_and_bias(model, data, q, qd);
-  // D_req = D_rr - Y^T Y (Y = L_f^-1 D_fr) and C_req = h_r - Y^T y (y = L_f^-1 h_f).
-  if (!model.kernels().schur_complement(model, data)) {
+  if (!model.kernels().assemble_and_reduce(model, data, q.data(), qd.data(), false)) {
     data.reduced_bias.setConstant(std::numeric_limits<double>::quiet_NaN());
-    return;
   }
-  data.flexible_rhs = data.bias_forces.tail(n);
-  detail::forward_substitute(model.flexible_mass_factor(), n, data.flexible_rhs);
-  data.reduced_bias = data.bias_forces.head<kNumRigid>();
-  data.reduced_bias.noalias() -= data.flexible_solve.transpose() * data.flexible_rhs;
 }
 
 double kinetic_energy(const Model& model, Data& data, const ConstVectorRef& q,

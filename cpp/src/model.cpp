@@ -144,6 +144,9 @@ Model::Model(const PlantParams& params) : params_(params) {
   if (!detail::cholesky_in_place(flexible_mass_factor_, n)) {
     throw std::invalid_argument("the flexible block of the mass matrix is not positive definite (degenerate shapes)");
   }
+  flexible_mass_factor_inverse_ = ModalMatrix::Identity(n, n);
+  for (int j = 0; j < n; ++j) detail::forward_substitute(flexible_mass_factor_, n, flexible_mass_factor_inverse_.col(j));
+  flexible_mass_factor_inverse_.triangularView<Eigen::StrictlyUpper>().setZero();
 }
 
 }  // namespace flexspace

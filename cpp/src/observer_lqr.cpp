@@ -83,27 +83,34 @@ void add_start_blend(double t, double tb, const Vector3& e0, const Vector3& ed0,
 }
 }  // namespace
 
-void Controller::blended_desired(double t, const ControllerState& s, TrajectorySample& out) const noexcept {
-  config_.trajectory.evaluate(t, out);
+void Controller::apply_start_blend(double t, const ControllerState& s, TrajectorySample& sample) const noexcept {
   if (config_.start_blend.time > 0.0 && s.samples > 0) {
-    add_start_blend(t, config_.start_blend.time, s.blend_e0, s.blend_ed0, out);
+    add_start_blend(t, config_.start_blend.time, s.blend_e0, s.blend_ed0, sample);
   }
 }
 
 Status Controller::step_observer_lqr(double t, const ConstVectorRef& q, const ConstVectorRef& qd, double dt,
                                      ControllerOutput& out) noexcept {
-  const int n = n_modes_, nd = kNumRigid + n_modes_;
+  return (this->*observer_lqr_kernel_)(t, q, qd, dt, out);
+}
+
+// The flight law for a fixed number of modes N (the vectors over q, z and the LQR state at their
+// compile-time length, like evaluate_fixed).
+template <int N>
+Status Controller::step_observer_lqr_fixed(double t, const ConstVectorRef& q_in, const ConstVectorRef& qd_in, double dt,
+                                           ControllerOutput& out) noexcept {
+  constexpr int ND = kNumRigid + N, M = 2 * N + 2 * kNumRigid, MO = 2 * N + 3 * kNumRigid;
   const ObserverLqrConfig& cfg = config_.observer_lqr;
   out.tau.setZero();
-  if (q.size() != nd || qd.size() != nd) return Status::kBadSize;
+  if (q_in.size() != ND || qd_in.size() != ND) return Status::kBadSize;
+  const Eigen::Map<const Eigen::Matrix<double, ND, 1>> q(q_in.data()), qd(qd_in.data());
   if (!q.allFinite() || !qd.allFinite() || !std::isfinite(t) || !std::isfinite(dt)) return Status::kNonFiniteInput;
   if (std::abs(dt - cfg.period) > 1e-9 * cfg.period) return Status::kBadPeriod;
   const double T = cfg.period;
-  const auto th = q.head<kNumRigid>();
-  const auto thd = qd.head<kNumRigid>();
+  const Vector3 th = q.template head<kNumRigid>(), thd = qd.template head<kNumRigid>();
   ControllerState& s = state_;
 
-  config_.trajectory.evaluate(t, out.desired);
+  out.desired = desired_at(t);
   out.e = th - out.desired.position;
   out.ed = thd - out.desired.velocity;
   Vector3 blend_e0 = s.blend_e0, blend_ed0 = s.blend_ed0;
@@ -118,12 +125,13 @@ Status Controller::step_observer_lqr(double t, const ConstVectorRef& q, const Co
   Vector3 F = Vector3::Zero();
   out.reference = target;
   if (config_.hybrid.enabled) {
-    z_.head(n) = q.tail(n);
-    z_.segment<kNumRigid>(n) = th - target.position;
-    z_.segment(n + kNumRigid, n) = qd.tail(n);
-    z_.tail<kNumRigid>() = thd - target.velocity;
+    Eigen::Map<Eigen::Matrix<double, M, 1>> z(z_.data());
+    z.template head<N>() = q.template tail<N>();
+    z.template segment<kNumRigid>(N) = th - target.position;
+    z.template segment<N>(N + kNumRigid) = qd.template tail<N>();
+    z.template tail<kNumRigid>() = thd - target.velocity;
     if (hybrid_schedule_.scheduled()) hybrid_schedule_.interpolate(q(1), q(2), K_F_);
-    F.noalias() = -K_F_ * z_;
+    F.noalias() = -Eigen::Map<const Eigen::Matrix<double, kNumRigid, M>>(K_F_.data()) * z;
     out.reference.position += s.eh;
     out.reference.velocity += s.ehd;
     out.reference.acceleration +=
@@ -134,18 +142,20 @@ Status Controller::step_observer_lqr(double t, const ConstVectorRef& q, const Co
   out.erd = thd - out.reference.velocity;
 
   // Discrete integral LQR: u = r'' - K x, x = (xi, e_r, eta, e_r', eta').
-  x_obs_.segment<kNumRigid>(0) = s.xi;
-  x_obs_.segment<kNumRigid>(kNumRigid) = out.er;
-  x_obs_.segment(2 * kNumRigid, n) = q.tail(n);
-  x_obs_.segment<kNumRigid>(2 * kNumRigid + n) = out.erd;
-  x_obs_.segment(3 * kNumRigid + n, n) = qd.tail(n);
+  Eigen::Map<Eigen::Matrix<double, MO, 1>> x(x_obs_.data());
+  x.template segment<kNumRigid>(0) = s.xi;
+  x.template segment<kNumRigid>(kNumRigid) = out.er;
+  x.template segment<N>(2 * kNumRigid) = q.template tail<N>();
+  x.template segment<kNumRigid>(2 * kNumRigid + N) = out.erd;
+  x.template segment<N>(3 * kNumRigid + N) = qd.template tail<N>();
   if (observer_schedule_.scheduled()) observer_schedule_.interpolate(q(1), q(2), K_obs_);
-  const Vector3 u = out.reference.acceleration - K_obs_ * x_obs_;
+  Vector3 u = out.reference.acceleration;
+  u.noalias() -= Eigen::Map<const Eigen::Matrix<double, kNumRigid, MO>>(K_obs_.data()) * x;
 
   // Disturbance observer: the measured mean acceleration over the last period against the
   // acceleration the nominal model predicted for the torque then held.
   Vector3 d_hat = s.d_hat;
-  nominal_.evaluate(q, qd);
+  nominal_.evaluate(q_in, qd_in);
   if (s.samples > 0) {
     const Vector3 measured = (thd - s.rate_prev) / T;
     Vector3 predicted = s.acc_prev;
@@ -182,6 +192,17 @@ Status Controller::step_observer_lqr(double t, const ConstVectorRef& q, const Co
   }
   ++s.samples;
   return Status::kOk;
+}
+
+namespace {
+constexpr Controller::ObserverLqrKernel kObserverLqr[kMaxModes] = {
+    &Controller::step_observer_lqr_fixed<1>, &Controller::step_observer_lqr_fixed<2>,
+    &Controller::step_observer_lqr_fixed<3>, &Controller::step_observer_lqr_fixed<4>,
+    &Controller::step_observer_lqr_fixed<5>, &Controller::step_observer_lqr_fixed<6>};
+}  // namespace
+
+Controller::ObserverLqrKernel Controller::observer_lqr_kernel_for(int n_modes) noexcept {
+  return kObserverLqr[n_modes - 1];
 }
 
 int Controller::packed_state_size() const noexcept {

@@ -78,12 +78,13 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
 
   check_count(c.centres.size(), static_cast<std::size_t>(n_nodes_) * n_in, "centres", "n_nodes*n_inputs");
   check_finite(c.centres, "centres");
-  centres_.resize(n_nodes_, ni);
+  padded_nodes_ = (n_nodes_ + kNodeBlock - 1) / kNodeBlock * kNodeBlock;
+  centres_ = Eigen::MatrixXd::Zero(padded_nodes_, ni);
   for (int j = 0; j < n_nodes_; ++j)
     for (int i = 0; i < ni; ++i) centres_(j, i) = c.centres[static_cast<std::size_t>(j) * n_in + i];
 
   check_count(c.widths.size(), static_cast<std::size_t>(n_nodes_), "widths", "n_nodes");
-  inv_width_sq_.resize(n_nodes_);
+  inv_width_sq_ = RbfActivations::Zero(padded_nodes_);  // the padding nodes: width infinite, never read
   for (int j = 0; j < n_nodes_; ++j) {
     const double w = c.widths[j];
     if (!(w > 0.0) || !std::isfinite(w)) fail("widths[" + std::to_string(j) + "] = " + detail::format_number(w) + " must be positive and finite");
@@ -138,17 +139,27 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
   }
 
   activations_ = RbfActivations::Zero(n_nodes_);
-  distance_sq_ = RbfActivations::Zero(n_nodes_);
+  distance_sq_ = RbfActivations::Zero(padded_nodes_);
   scaled_ = RbfInput::Zero(ni);
 }
 
 void RbfNetwork::compute_activations(const RbfInput& features) noexcept {
   const int ni = n_inputs();
   for (int i = 0; i < ni; ++i) scaled_(i) = (features(input_indices_[i]) - offset_(i)) * inv_scale_(i);
-  // |X - c_j|^2 accumulated input by input, vectorised over the nodes; then one vector exp.
-  distance_sq_.setZero();
-  for (int i = 0; i < ni; ++i) distance_sq_.array() += (centres_.col(i).array() - scaled_(i)).square();
-  activations_.array() = (-distance_sq_.array() * inv_width_sq_.array()).exp();
+  // -|X - c_j|^2 / sigma_j^2 for a block of kNodeBlock nodes at a time, accumulated input by input in
+  // registers (the centres are stored column-major over the nodes, padded to whole blocks); then
+  // one vectorised exp over the real nodes.
+  using Block = Eigen::Array<double, kNodeBlock, 1>;
+  const double* c = centres_.data();
+  for (int j = 0; j < padded_nodes_; j += kNodeBlock) {
+    Block d = Block::Zero();
+    for (int i = 0; i < ni; ++i) {
+      const Block u = Eigen::Map<const Block>(c + static_cast<std::ptrdiff_t>(i) * padded_nodes_ + j) - scaled_(i);
+      d += u * u;
+    }
+    Eigen::Map<Block>(distance_sq_.data() + j) = -d * Eigen::Map<const Block>(inv_width_sq_.data() + j);
+  }
+  activations_.array() = distance_sq_.head(n_nodes_).array().exp();
 }
 
 Vector3 RbfNetwork::output(const RbfWeights& W) const noexcept {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -43,6 +44,10 @@ DesiredTrajectory DesiredTrajectory::sinusoid(const SinusoidSpec& spec) {
   DesiredTrajectory d(Tag{});
   d.kind_ = TrajectoryKind::kSinusoid;
   d.sinusoid_ = spec;
+  for (int i = 0; i < 3; ++i) {
+    d.cos_phase_(i) = std::cos(spec.phase(i));
+    d.sin_phase_(i) = std::sin(spec.phase(i));
+  }
   return d;
 }
 
@@ -120,10 +125,24 @@ const char* to_string(TrajectoryKind kind) noexcept {
 void DesiredTrajectory::evaluate(double t, TrajectorySample& out) const noexcept {
   switch (kind_) {
     case TrajectoryKind::kSinusoid: {
+      // sin(w t + phi) = sin(w t) cos(phi) + cos(w t) sin(phi): one sin/cos pair per distinct
+      // frequency (the paper's joints share one), the phases' pairs computed at construction.
       const SinusoidSpec& s = sinusoid_;
+      double w_done = std::numeric_limits<double>::quiet_NaN(), sw = 0.0, cw = 1.0;
       for (int i = 0; i < 3; ++i) {
-        const double arg = s.angular_frequency(i) * t + s.phase(i);
-        const double sn = std::sin(arg), cs = std::cos(arg), w = s.angular_frequency(i);
+        if (s.amplitude(i) == 0.0) {  // a fixed axis (the paper's base): nothing to evaluate
+          out.position(i) = s.offset(i);
+          out.velocity(i) = 0.0;
+          out.acceleration(i) = 0.0;
+          continue;
+        }
+        const double w = s.angular_frequency(i);
+        if (!(w == w_done)) {
+          sw = std::sin(w * t);
+          cw = std::cos(w * t);
+          w_done = w;
+        }
+        const double sn = sw * cos_phase_(i) + cw * sin_phase_(i), cs = cw * cos_phase_(i) - sw * sin_phase_(i);
         out.position(i) = s.offset(i) + s.amplitude(i) * sn;
         out.velocity(i) = s.amplitude(i) * w * cs;
         out.acceleration(i) = -s.amplitude(i) * w * w * sn;

@@ -294,18 +294,37 @@ def draw(sweep: Sweep) -> tuple[list[str], np.ndarray]:
 # Running a chunk
 
 
+# The schemes whose design reads the plant only through the nominal model (and its n_modes): for
+# them, runs that differ only in the plant share one design. The flight schemes are left out (their
+# design is checked against the plant's own integrator step), and so is an LQR designed on the
+# plant's own flexible blocks.
+_DESIGN_SHARED_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
+
+
+def _design_key(sc: Scenario) -> str | None:
+    if sc.controller.scheme not in _DESIGN_SHARED_SCHEMES or sc.lqr.flexible_blocks != "nominal":
+        return None
+    return repr((sc.controller, sc.rbf, sc.lqr, sc.nominal, sc.nominal_params, sc.trajectory, sc.plant.n_modes))
+
+
 def _items(sweep: Sweep, values: np.ndarray, rows: Iterable[int]) -> tuple[list, list[str]]:
     items, errors = [], []
+    designs: dict[str, Any] = {}  # design key -> the C++ controller config made for it
     for k in rows:
         scheme = sweep.schemes[k % len(sweep.schemes)]
         run_values = values[k // len(sweep.schemes)]
         try:
             sc = apply_parameters(sweep.scenario, {p.target: v for p, v in zip(sweep.parameters, run_values)})
             sc = sc.with_scheme(scheme)
-            spec = controller_spec(sc)
+            key = _design_key(sc)
+            controller = designs.get(key) if key is not None else None
+            if controller is None:
+                controller = core_controller_config(controller_spec(sc))
+                if key is not None:
+                    designs[key] = controller
             q0, qd0 = initial_state(sc)
             sim = core_simulation_config(sc)  # resolves dt = "auto" for this plant
-            items.append((sc.plant.to_cpp(), core_controller_config(spec), sim, q0, qd0))
+            items.append((sc.plant.to_cpp(), controller, sim, q0, qd0))
             errors.append("")
         except (ValueError, np.linalg.LinAlgError) as exc:  # a drawn point with no valid design
             items.append(None)

@@ -356,3 +356,27 @@ def test_auto_step_is_chosen_per_plant_and_timings_are_written(tmp_path):
     assert list(timings["integrator"]) == ["rk4"] * len(timings["run"])
     assert np.all(timings["wall_time_s"] > 0.0)
     assert "wall_time_s" not in (tmp_path / "out" / "results.csv").read_text().splitlines()[0]
+
+
+def test_runs_that_differ_only_in_the_plant_share_the_design_they_would_each_get(tmp_path):
+    """The sweep designs each scheme once per nominal model: the C++ configuration every run gets
+    is, byte for byte, the one a design of that run alone gives (the plant is not the controller's)."""
+    from flexspace import _core
+    from flexspace.specs import controller_spec, core_controller_config
+
+    s = _sweep(tmp_path, runs=3)
+    _, values = sw.draw(s)
+    rows = range(len(s.schemes) * 3)
+    items, errors = sw._items(s, values, rows)
+    assert errors == [""] * len(items)
+    plants = {(it[0].m1, it[0].EI) for it in items}
+    assert len(plants) == 3  # three drawn plants, each run under both schemes
+    for k, item in zip(rows, items):
+        sc = sw.apply_parameters(s.scenario, {p.target: v for p, v in zip(s.parameters, values[k // 2])})
+        alone = core_controller_config(controller_spec(sc.with_scheme(s.schemes[k % 2])))
+        _core.save_controller_config(item[1], str(tmp_path / "shared.cfg"))
+        _core.save_controller_config(alone, str(tmp_path / "alone.cfg"))
+        assert (tmp_path / "shared.cfg").read_bytes() == (tmp_path / "alone.cfg").read_bytes()
+    # One design per scheme: the items of a scheme hold the same configuration object.
+    assert items[0][1] is items[2][1] is items[4][1]
+    assert items[1][1] is items[3][1] is items[5][1]

@@ -8,6 +8,8 @@
 //   W' = gamma alpha(X) x^T P B,  x = (e_r, e_r'),  X = (th, th', th''_est, eta, eta')
 #pragma once
 
+#include <limits>
+
 #include "flexspace/control/gain_schedule.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/observer_lqr.hpp"
@@ -120,6 +122,10 @@ class Controller {
   void pack_state(double* out) const noexcept;
   void unpack_state(const double* in) noexcept;
 
+  //! th_d(t) of the configured trajectory; the last time asked is kept, so asking again for the
+  //! same t (RK4's middle stages, the record) costs nothing. noexcept, allocation-free.
+  const TrajectorySample& desired_at(double t) noexcept;
+
   ControllerState& state() noexcept { return state_; }
   const ControllerState& state() const noexcept { return state_; }
   void reset() noexcept { state_ = initial_state(); }
@@ -127,8 +133,30 @@ class Controller {
  private:
   Status step_observer_lqr(double t, const ConstVectorRef& q, const ConstVectorRef& qd, double dt,
                            ControllerOutput& out) noexcept;
-  // th_d + blend(t) when the blend is active (a step() has captured the initial error).
-  void blended_desired(double t, const ControllerState& s, TrajectorySample& out) const noexcept;
+  // sample += the start blend's offset at t when the blend is active (a step() has captured the
+  // initial error).
+  void apply_start_blend(double t, const ControllerState& s, TrajectorySample& sample) const noexcept;
+
+ public:
+  // The law instantiated for each n (chosen once, at construction): internal, public only so that
+  // the table of instantiations in controller.cpp can name them.
+  template <int N>
+  Status evaluate_fixed(double t, const ConstVectorRef& q, const ConstVectorRef& qd, const Vector3& qdd_rigid_estimate,
+                        const ControllerState& s, ControllerOutput& out, ControllerState& ds) noexcept;
+  using EvaluateKernel = Status (Controller::*)(double, const ConstVectorRef&, const ConstVectorRef&, const Vector3&,
+                                                const ControllerState&, ControllerOutput&, ControllerState&) noexcept;
+  template <int N>
+  Status step_observer_lqr_fixed(double t, const ConstVectorRef& q, const ConstVectorRef& qd, double dt,
+                                 ControllerOutput& out) noexcept;
+  using ObserverLqrKernel = Status (Controller::*)(double, const ConstVectorRef&, const ConstVectorRef&, double,
+                                                   ControllerOutput&) noexcept;
+  static ObserverLqrKernel observer_lqr_kernel_for(int n_modes) noexcept;
+
+ private:
+  EvaluateKernel evaluate_kernel_ = nullptr;
+  ObserverLqrKernel observer_lqr_kernel_ = nullptr;
+  double desired_time_ = std::numeric_limits<double>::quiet_NaN();
+  TrajectorySample desired_cache_;
 
   ControllerConfig config_;
   int n_modes_;

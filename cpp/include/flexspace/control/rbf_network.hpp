@@ -82,14 +82,17 @@ class RbfNetwork {
   int n_nodes_ = 0, n_features_ = 0;
   std::vector<int> input_indices_;
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRbfFeatures, 1> offset_, inv_scale_;
-  Eigen::MatrixXd centres_;  //!< n_nodes x n_inputs, column-major (vectorised over nodes), sized once
+  static constexpr int kNodeBlock = 4;  //!< nodes evaluated together (kMaxRbfNodes is a multiple)
+  int padded_nodes_ = 0;                //!< n_nodes rounded up to whole blocks
+  //! padded_nodes x n_inputs, column-major (vectorised over nodes; padding rows zero), sized once
+  Eigen::MatrixXd centres_;
   RbfActivations inv_width_sq_;
   double gamma_ = 0.0;
   Eigen::Matrix<double, 6, kNumRigid> PB_ = Eigen::Matrix<double, 6, kNumRigid>::Zero();
   WeightBound bound_ = WeightBound::kNone;
   double max_weight_norm_ = 0.0, sigma_ = 0.0;
   RbfWeights initial_weights_;
-  RbfActivations activations_, distance_sq_;
+  RbfActivations activations_, distance_sq_;  //!< n_nodes; padded_nodes (-|X - c_j|^2 / sigma_j^2)
   RbfInput scaled_;
 };
 

@@ -67,6 +67,7 @@ class DesiredTrajectory {
   explicit DesiredTrajectory(Tag) noexcept {}  // uninitialised kind, used by the factories
   TrajectoryKind kind_ = TrajectoryKind::kSinusoid;
   SinusoidSpec sinusoid_;
+  Vector3 cos_phase_ = Vector3::Ones(), sin_phase_ = Vector3::Zero();  //!< of sinusoid_.phase
   Vector3 constant_ = Vector3::Zero();
   QuinticSpec quintic_;
   TableSpec table_;

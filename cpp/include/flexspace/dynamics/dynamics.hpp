@@ -20,8 +20,9 @@ const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef&
 void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
                           const ConstVectorRef& qd) noexcept;
 
-//! qdd solving D qdd = [tau; 0] - h by block Cholesky: the constant modal block's factor is the
-//! Model's, the 3x3 Schur complement D_req (left in data.reduced_mass) is factored per call. tau = (tau0, tau1, tau2) [N m]. Writes
+//! qdd solving D qdd = [tau; 0] - h by block elimination: the constant modal block's Cholesky
+//! factor is the Model's, the 3x3 Schur complement D_req (left in data.reduced_mass) is inverted
+//! per call. tau = (tau0, tau1, tau2) [N m]. Writes
 //! data.acceleration. Returns kNonFiniteInput for NaN/inf input, kSingularMassMatrix if D is not
 //! positive definite.
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
@@ -32,6 +33,13 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
 //! when the nominal model is the plant). Same results and statuses as forward_dynamics.
 Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass_matrix, const VectorX& bias_forces,
                              const ConstVectorRef& tau) noexcept;
+
+//! qdd from the reduced dynamics already evaluated in `reduced` by reduced_dynamics (a Data of a
+//! Model with identical parameters, at the same (q, qd)): D_req th'' = tau - C_req, then the modal
+//! accelerations from the constant modal block. No assembly: the closed loop uses it when the
+//! controller's nominal model is the plant. Writes data.acceleration; kSingularMassMatrix if that
+//! evaluation found D_req not positive definite.
+Status forward_dynamics_reduced(const Model& model, const Data& reduced, Data& data, const Vector3& tau) noexcept;
 
 //! Reduced rigid dynamics D_req th'' + C_req = tau (docs/conventions.md, C5). Writes data.reduced_mass
 //! (3x3) and data.reduced_bias (3). Calls mass_matrix_and_bias.

@@ -49,6 +49,9 @@ class Model {
   //! Cholesky factor of the flexible block D_ff of the mass matrix, which does not depend on q
   //! (it is effective_gram()'s modal block): L below the diagonal, 1 / L_jj on it.
   const ModalMatrix& flexible_mass_factor() const noexcept { return flexible_mass_factor_; }
+  //! L^-1 of that factor (lower triangular, an ordinary matrix): the dynamics multiply by it
+  //! instead of substituting, which keeps the small solves in registers.
+  const ModalMatrix& flexible_mass_factor_inverse() const noexcept { return flexible_mass_factor_inverse_; }
   //! rho * int beta_k dx.
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
@@ -65,7 +68,7 @@ class Model {
   ModalVector shape_integral_, shape_first_moment_;
   BasisMatrix beam_gram_;
   ExtendedBasisMatrix effective_gram_;
-  ModalMatrix flexible_mass_factor_;
+  ModalMatrix flexible_mass_factor_, flexible_mass_factor_inverse_;
   BasisVector beam_moment_;
 };
 

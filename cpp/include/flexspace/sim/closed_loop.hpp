@@ -131,6 +131,12 @@ class ClosedLoop {
   const SimulationRecord& record() const noexcept { return record_; }
   const ControllerOutput& last_output() const noexcept { return out_; }
 
+  // The continuous-mode RK4 stages instantiated for each n (internal; public only so that the
+  // table of instantiations in closed_loop.cpp can name them).
+  template <int N>
+  Status rk4_stages_fixed() noexcept;
+  using Rk4StagesKernel = Status (ClosedLoop::*)() noexcept;
+
  private:
   Model plant_;
   Data data_;
@@ -149,12 +155,13 @@ class ClosedLoop {
   Vector3 tau_held_ = Vector3::Zero(), qdd_prev_ = Vector3::Zero(), thd_prev_ = Vector3::Zero();
   Status status_ = Status::kOk;
   ControllerOutput out_, stage_out_;
-  TrajectorySample desired_now_;
   // Stage buffers of the augmented RK4 (continuous mode).
   ControllerState s_stage_, ds_[4];
   VectorX q_stage_, qd_stage_, kq_[4], kqd_[4];
   SimulationRecord record_;
   int record_capacity_ = 0;
+
+  Rk4StagesKernel rk4_stages_ = nullptr;  // rk4_stages_fixed<n>, chosen at construction
 
   Status sample_controller() noexcept;  // evaluate (continuous) / step (sampled) at t_, sets tau_held_
   Status continuous_step() noexcept;
