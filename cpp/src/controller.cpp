@@ -141,7 +141,6 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
   }
   const int mo = 2 * n_modes_ + 3 * kNumRigid;
   K_obs_ = ObserverLqrGain::Zero(kNumRigid, mo);
-  x_obs_ = ObserverLqrState::Zero(mo);
   if (config_.structure == ControlStructure::kObserverLqr) {
     const ObserverLqrConfig& o = config_.observer_lqr;
     observer_schedule_ = make_schedule<ObserverLqrGain>(o.schedule_theta1, o.schedule_theta2, o.K, mo);
@@ -151,7 +150,6 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
                                    generator_Bd_[i]);
     }
   }
-  z_ = LqrState::Zero(m);
   features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
   evaluate_kernel_ = kEvaluate[n_modes_ - 1];
   observer_lqr_kernel_ = observer_lqr_kernel_for(n_modes_);
@@ -220,14 +218,14 @@ Status Controller::evaluate_fixed(double t, const ConstVectorRef& q_in, const Co
 
   // Hybrid trajectory: th_h = th_d + e_h, e_h'' = -a e_h' - b e_h + F, F = -K_F z.
   if (config_.hybrid.enabled) {
-    Eigen::Map<Eigen::Matrix<double, M, 1>> z(z_.data());
-    z.template head<N>() = q.template tail<N>();
-    z.template segment<kNumRigid>(N) = e_law;
-    z.template segment<N>(N + kNumRigid) = qd.template tail<N>();
-    z.template tail<kNumRigid>() = ed_law;
+    // F = -K_F z by blocks of z = (eta, e, eta', e'), from the pieces where they are (assembling
+    // z in memory first and reading it back as pairs stalls on the odd-sized pieces' stores).
     if (hybrid_schedule_.scheduled()) hybrid_schedule_.interpolate(q(1), q(2), K_F_);
     const Eigen::Map<const Eigen::Matrix<double, kNumRigid, M>> K(K_F_.data());
-    out.F.noalias() = -K * z;
+    out.F.noalias() = -K.template middleCols<N>(0) * q.template tail<N>();
+    out.F.noalias() -= K.template middleCols<kNumRigid>(N) * e_law;
+    out.F.noalias() -= K.template middleCols<N>(N + kNumRigid) * qd.template tail<N>();
+    out.F.noalias() -= K.template middleCols<kNumRigid>(2 * N + kNumRigid) * ed_law;
     ds.eh = s.ehd;
     ds.ehd = -config_.hybrid.a.cwiseProduct(s.ehd) - config_.hybrid.b.cwiseProduct(s.eh) + out.F;
     out.reference.position = target.position + s.eh;

@@ -9,7 +9,6 @@ Data::Data(const Model& model) : n_dof(model.n_dof()) {
   acceleration = VectorX::Zero(n_dof);
   reduced_mass = MatrixX::Zero(kNumRigid, kNumRigid);
   reduced_bias = VectorX::Zero(kNumRigid);
-  reduced_inverse.setIdentity();
   flexible_solve = RigidToModal::Zero(n, kNumRigid);
   flexible_rhs = ModalVector::Zero(n);
 }

@@ -161,13 +161,12 @@ namespace {
 
 // Block elimination with the flexible coordinates first. D_ff is constant (docs/conventions.md, C3:
 // it is the modal block of the effective Gram), so its Cholesky factor L_f is the Model's; per call
-// only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed, and D_req is
-// inverted in closed form (one division: no square roots or divisions in a dependency chain, which
-// is what bounds the cost of a 3x3 Cholesky). With the bias, also y = L_f^-1 h_f and
-// C_req = h_r - Y^T y. Fills data.flexible_solve (Y), data.reduced_mass (D_req),
-// with_inverse data.reduced_inverse and, with_bias, data.flexible_rhs (y) and data.reduced_bias (C_req).
+// only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed (and checked
+// positive definite); the acceleration solves with D_req by cofactors. With the bias, also
+// y = L_f^-1 h_f and C_req = h_r - Y^T y. Fills data.flexible_solve (Y), data.reduced_mass (D_req)
+// and, with_bias, data.flexible_rhs (y) and data.reduced_bias (C_req).
 template <int N>
-inline bool reduce(const Model& model, Data& data, bool with_bias, bool with_inverse) noexcept {
+inline bool reduce(const Model& model, Data& data, bool with_bias) noexcept {
   constexpr int ND = kNumRigid + N;
   // Products with the constant L_f^-1 rather than substitutions: a substitution stores each entry
   // and reads it back for the next, which stalls on the reload; the products stay in registers.
@@ -186,29 +185,29 @@ inline bool reduce(const Model& model, Data& data, bool with_bias, bool with_inv
     Eigen::Map<Eigen::Matrix<double, N, 1>>(data.flexible_rhs.data()) = y;
     Eigen::Map<Vector3>(data.reduced_bias.data()) = Creq;
   }
-  return with_inverse ? detail::symmetric_inverse3(Dreq, data.reduced_inverse) : detail::positive_definite3(Dreq);
+  return detail::positive_definite3(Dreq);
 }
 
 // D, h and their reduction in one function, so that the compiler can hand the entries of D and h
 // from the assembly to the reduction in registers instead of reloading what was just stored.
 template <int N>
-bool assemble_and_reduce(const Model& model, Data& data, const double* q, const double* qd, bool with_inverse) noexcept {
+bool assemble_and_reduce(const Model& model, Data& data, const double* q, const double* qd) noexcept {
   assemble<N>(model, data, q, qd, true, true);
-  return reduce<N>(model, data, true, with_inverse);
+  return reduce<N>(model, data, true);
 }
 
 // q'' from the reduced quantities of `reduced` (after reduce with the bias):
 //   D_req a_r = tau - C_req,  a_f = L_f^-T (-y - Y a_r)  (from D_ff a_f = -h_f - D_fr a_r).
 template <int N>
-Status accelerate(const Model& model, const Data& reduced, const Matrix3& reduced_inverse, const double* tau_data,
-                  double* acc_data) noexcept {
+Status accelerate(const Model& model, const Data& reduced, const double* tau_data, double* acc_data) noexcept {
   constexpr int ND = kNumRigid + N;
   const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(model.flexible_mass_factor_inverse().data());
   const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> Y(reduced.flexible_solve.data());
   const Eigen::Map<const Eigen::Matrix<double, N, 1>> y(reduced.flexible_rhs.data());
   const Eigen::Map<const Vector3> tau(tau_data), Creq(reduced.reduced_bias.data());
   Eigen::Map<Eigen::Matrix<double, ND, 1>> a(acc_data);
-  const Vector3 ar = reduced_inverse * (tau - Creq);
+  Vector3 ar;
+  detail::solve_symmetric3(reduced.reduced_mass, tau(0) - Creq(0), tau(1) - Creq(1), tau(2) - Creq(2), ar.data());
   Eigen::Matrix<double, N, 1> w = -y;
   w.noalias() -= Y * ar;
   Eigen::Matrix<double, N, 1> af;
@@ -236,8 +235,8 @@ Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
   const int nd = model.n_dof();
   if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
   const DynamicsKernels& k = model.kernels();
-  const Status st = k.assemble_and_reduce(model, data, q.data(), qd.data(), true)
-                        ? k.accelerate(model, data, data.reduced_inverse, tau.data(), data.acceleration.data())
+  const Status st = k.assemble_and_reduce(model, data, q.data(), qd.data())
+                        ? k.accelerate(model, data, tau.data(), data.acceleration.data())
                         : Status::kSingularMassMatrix;
   // A NaN or inf in the input propagates into D_req or q'', so it is looked for only when the
   // solve failed: the common path pays no check.
@@ -258,21 +257,20 @@ Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass
   data.mass_matrix = mass_matrix;
   data.bias_forces = bias_forces;
   const DynamicsKernels& k = model.kernels();
-  if (!k.reduce(model, data, true, true)) return Status::kSingularMassMatrix;
-  return k.accelerate(model, data, data.reduced_inverse, tau.data(), data.acceleration.data());
+  if (!k.reduce(model, data, true)) return Status::kSingularMassMatrix;
+  return k.accelerate(model, data, tau.data(), data.acceleration.data());
 }
 
 Status forward_dynamics_reduced(const Model& model, const Data& reduced, Data& data, const Vector3& tau) noexcept {
   if (reduced.n_dof != model.n_dof() || data.n_dof != model.n_dof()) return Status::kBadSize;
   if (!tau.allFinite()) return Status::kNonFiniteInput;
-  // reduced_dynamics leaves the inverse out (the controller needs D_req, not its inverse).
-  if (!detail::symmetric_inverse3(reduced.reduced_mass, data.reduced_inverse)) return Status::kSingularMassMatrix;
-  return model.kernels().accelerate(model, reduced, data.reduced_inverse, tau.data(), data.acceleration.data());
+  if (!detail::positive_definite3(reduced.reduced_mass)) return Status::kSingularMassMatrix;
+  return model.kernels().accelerate(model, reduced, tau.data(), data.acceleration.data());
 }
 
 void reduced_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                       const ConstVectorRef& qd) noexcept {
-  if (!model.kernels().assemble_and_reduce(model, data, q.data(), qd.data(), false)) {
+  if (!model.kernels().assemble_and_reduce(model, data, q.data(), qd.data())) {
     data.reduced_bias.setConstant(std::numeric_limits<double>::quiet_NaN());
   }
 }

@@ -13,14 +13,13 @@ namespace flexspace {
 struct DynamicsKernels {
   //! D and/or h at (q, qd) into data.mass_matrix / data.bias_forces.
   void (*assemble)(const Model&, Data&, const double* q, const double* qd, bool with_mass, bool with_bias) noexcept;
-  //! Y, D_req and with_inverse D_req^-1 (with_bias also y, C_req) from data.mass_matrix /
+  //! Y and D_req (checked positive definite; with_bias also y and C_req) from data.mass_matrix /
   //! data.bias_forces; false if D_req is not positive definite.
-  bool (*reduce)(const Model&, Data&, bool with_bias, bool with_inverse) noexcept;
+  bool (*reduce)(const Model&, Data&, bool with_bias) noexcept;
   //! assemble (D and h) then reduce (with the bias) in one call.
-  bool (*assemble_and_reduce)(const Model&, Data&, const double* q, const double* qd, bool with_inverse) noexcept;
+  bool (*assemble_and_reduce)(const Model&, Data&, const double* q, const double* qd) noexcept;
   //! q'' into acc (n_dof) from the reduced quantities of a Data after reduce(with_bias = true).
-  Status (*accelerate)(const Model&, const Data& reduced, const Matrix3& reduced_inverse, const double* tau,
-                       double* acc) noexcept;
+  Status (*accelerate)(const Model&, const Data& reduced, const double* tau, double* acc) noexcept;
 };
 
 //! The table for n_modes in 1..kMaxModes.

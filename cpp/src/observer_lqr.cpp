@@ -125,13 +125,14 @@ Status Controller::step_observer_lqr_fixed(double t, const ConstVectorRef& q_in,
   Vector3 F = Vector3::Zero();
   out.reference = target;
   if (config_.hybrid.enabled) {
-    Eigen::Map<Eigen::Matrix<double, M, 1>> z(z_.data());
-    z.template head<N>() = q.template tail<N>();
-    z.template segment<kNumRigid>(N) = th - target.position;
-    z.template segment<N>(N + kNumRigid) = qd.template tail<N>();
-    z.template tail<kNumRigid>() = thd - target.velocity;
+    // F = -K_F z by blocks of z = (eta, e, eta', e') (as in evaluate_fixed).
     if (hybrid_schedule_.scheduled()) hybrid_schedule_.interpolate(q(1), q(2), K_F_);
-    F.noalias() = -Eigen::Map<const Eigen::Matrix<double, kNumRigid, M>>(K_F_.data()) * z;
+    const Eigen::Map<const Eigen::Matrix<double, kNumRigid, M>> K(K_F_.data());
+    const Vector3 e_target = th - target.position, ed_target = thd - target.velocity;
+    F.noalias() = -K.template middleCols<N>(0) * q.template tail<N>();
+    F.noalias() -= K.template middleCols<kNumRigid>(N) * e_target;
+    F.noalias() -= K.template middleCols<N>(N + kNumRigid) * qd.template tail<N>();
+    F.noalias() -= K.template middleCols<kNumRigid>(2 * N + kNumRigid) * ed_target;
     out.reference.position += s.eh;
     out.reference.velocity += s.ehd;
     out.reference.acceleration +=
@@ -142,15 +143,15 @@ Status Controller::step_observer_lqr_fixed(double t, const ConstVectorRef& q_in,
   out.erd = thd - out.reference.velocity;
 
   // Discrete integral LQR: u = r'' - K x, x = (xi, e_r, eta, e_r', eta').
-  Eigen::Map<Eigen::Matrix<double, MO, 1>> x(x_obs_.data());
-  x.template segment<kNumRigid>(0) = s.xi;
-  x.template segment<kNumRigid>(kNumRigid) = out.er;
-  x.template segment<N>(2 * kNumRigid) = q.template tail<N>();
-  x.template segment<kNumRigid>(2 * kNumRigid + N) = out.erd;
-  x.template segment<N>(3 * kNumRigid + N) = qd.template tail<N>();
+  // By blocks of x = (xi, e_r, eta, e_r', eta').
   if (observer_schedule_.scheduled()) observer_schedule_.interpolate(q(1), q(2), K_obs_);
+  const Eigen::Map<const Eigen::Matrix<double, kNumRigid, MO>> Ko(K_obs_.data());
   Vector3 u = out.reference.acceleration;
-  u.noalias() -= Eigen::Map<const Eigen::Matrix<double, kNumRigid, MO>>(K_obs_.data()) * x;
+  u.noalias() -= Ko.template middleCols<kNumRigid>(0) * s.xi;
+  u.noalias() -= Ko.template middleCols<kNumRigid>(kNumRigid) * out.er;
+  u.noalias() -= Ko.template middleCols<N>(2 * kNumRigid) * q.template tail<N>();
+  u.noalias() -= Ko.template middleCols<kNumRigid>(2 * kNumRigid + N) * out.erd;
+  u.noalias() -= Ko.template middleCols<N>(3 * kNumRigid + N) * qd.template tail<N>();
 
   // Disturbance observer: the measured mean acceleration over the last period against the
   // acceleration the nominal model predicted for the torque then held.

@@ -170,7 +170,11 @@ Vector3 RbfNetwork::output(const RbfWeights& W) const noexcept {
 
 void RbfNetwork::weight_derivative(const TrackingState& x, const RbfWeights& W, RbfWeights& dW) const noexcept {
   // W' = gamma alpha (x^T P B) = gamma alpha ((P B)^T x)^T, an n_nodes x 3 outer product.
-  const Vector3 g = gamma_ * (PB_.transpose() * x);
+  // By halves (e and e' are written as 3-vectors just before: a 6-vector load across them would
+  // wait on the stores).
+  Vector3 g = PB_.template topRows<kNumRigid>().transpose() * x.head<kNumRigid>();
+  g.noalias() += PB_.template bottomRows<kNumRigid>().transpose() * x.tail<kNumRigid>();
+  g *= gamma_;
   dW.resize(n_nodes_, kNumRigid);
   dW.noalias() = activations_ * g.transpose();
   if (bound_ == WeightBound::kSigma) {

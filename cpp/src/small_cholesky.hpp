@@ -48,34 +48,28 @@ inline void backward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
   }
 }
 
-// The inverse of a symmetric 3x3 matrix (its lower triangle is read) by cofactors, with one
-// division. Returns false unless A is positive definite (leading minors a00, a00 a11 - a10^2 and
-// det all > 0, Sylvester's criterion; NaN fails too); `inv` is then left unchanged.
-template <typename In, typename Out>
-inline bool symmetric_inverse3(const In& A, Out& inv) noexcept {
-  const double a00 = A(0, 0), a10 = A(1, 0), a20 = A(2, 0), a11 = A(1, 1), a21 = A(2, 1), a22 = A(2, 2);
-  const double c00 = a11 * a22 - a21 * a21, c01 = a20 * a21 - a10 * a22, c02 = a10 * a21 - a20 * a11;
-  const double c11 = a00 * a22 - a20 * a20, c12 = a10 * a20 - a00 * a21, c22 = a00 * a11 - a10 * a10;
-  const double det = a00 * c00 + a10 * c01 + a20 * c02;
-  if (!(a00 > 0.0) || !(c22 > 0.0) || !(det > 0.0) || !std::isfinite(det)) return false;
-  const double r = 1.0 / det;
-  inv(0, 0) = c00 * r;
-  inv(1, 1) = c11 * r;
-  inv(2, 2) = c22 * r;
-  inv(0, 1) = inv(1, 0) = c01 * r;
-  inv(0, 2) = inv(2, 0) = c02 * r;
-  inv(1, 2) = inv(2, 1) = c12 * r;
-  return true;
-}
-
-// Sylvester's criterion for a symmetric 3x3 matrix (lower triangle read): the check of
-// symmetric_inverse3 without the inverse.
+// Sylvester's criterion for a symmetric 3x3 matrix (its lower triangle is read): leading minors
+// a00, a00 a11 - a10^2 and det all > 0 (NaN fails too).
 template <typename In>
 inline bool positive_definite3(const In& A) noexcept {
   const double a00 = A(0, 0), a10 = A(1, 0), a20 = A(2, 0), a11 = A(1, 1), a21 = A(2, 1), a22 = A(2, 2);
   const double c22 = a00 * a11 - a10 * a10;
   const double det = a00 * (a11 * a22 - a21 * a21) + a10 * (a20 * a21 - a10 * a22) + a20 * (a10 * a21 - a20 * a11);
   return a00 > 0.0 && c22 > 0.0 && det > 0.0 && std::isfinite(det);
+}
+
+// x = A^-1 b for a symmetric positive definite 3x3 A (lower triangle read) by cofactors: one
+// division, every entry read and formed as a scalar (no square roots or divisions in a chain,
+// which is what bounds a 3x3 Cholesky's cost, and no vector reloads of scalar stores).
+template <typename In>
+inline void solve_symmetric3(const In& A, double b0, double b1, double b2, double* x) noexcept {
+  const double a00 = A(0, 0), a10 = A(1, 0), a20 = A(2, 0), a11 = A(1, 1), a21 = A(2, 1), a22 = A(2, 2);
+  const double c00 = a11 * a22 - a21 * a21, c01 = a20 * a21 - a10 * a22, c02 = a10 * a21 - a20 * a11;
+  const double c11 = a00 * a22 - a20 * a20, c12 = a10 * a20 - a00 * a21, c22 = a00 * a11 - a10 * a10;
+  const double r = 1.0 / (a00 * c00 + a10 * c01 + a20 * c02);
+  x[0] = (c00 * b0 + c01 * b1 + c02 * b2) * r;
+  x[1] = (c01 * b0 + c11 * b1 + c12 * b2) * r;
+  x[2] = (c02 * b0 + c12 * b1 + c22 * b2) * r;
 }
 
 // LU with partial pivoting of the leading n x n block in place (unit lower factor below the

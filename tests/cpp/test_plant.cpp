@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <thread>
 #include <type_traits>
 #include <utility>
 
@@ -32,6 +33,7 @@ static_assert(is_noexcept_v<&fs::bias_forces>);
 static_assert(is_noexcept_v<&fs::mass_matrix_and_bias>);
 static_assert(is_noexcept_v<&fs::forward_dynamics>);
 static_assert(is_noexcept_v<&fs::reduced_dynamics>);
+static_assert(is_noexcept_v<&fs::forward_dynamics_reduced>);
 static_assert(is_noexcept_v<&fs::kinetic_energy>);
 static_assert(is_noexcept_v<&fs::potential_energy>);
 static_assert(is_noexcept_v<&fs::total_energy>);
@@ -122,6 +124,59 @@ INSTANTIATE_TEST_SUITE_P(
       return std::string(info.param.second == fs::ShapeFamily::kCantilever ? "cantilever" : "polynomial") +
              std::to_string(info.param.first);
     });
+
+// The dynamics keep the sines and cosines of the last joint angles seen by the thread. Whatever
+// was evaluated before (the same angles by another model, other angles, another thread), D, h and
+// q'' must be exactly what a first evaluation gives.
+TEST(PlantKeptTrigonometry, ResultsDoNotDependOnWhatWasEvaluatedBefore) {
+  for (int n = 1; n <= fs::kMaxModes; ++n) {
+    fs::PlantParams pa = params_with_modes(n), pb = pa;
+    pb.m1 *= 1.3;
+    pb.EI *= 0.7;
+    const fs::Model a(pa), b(pb);
+    fs::Data da(a), db(b), dfresh(b);
+    std::mt19937 rng(7 + n);
+    fs::VectorX q, qd, q2, qd2;
+    random_state(rng, a.n_dof(), q, qd);
+    random_state(rng, a.n_dof(), q2, qd2);
+    const fs::Vector3 tau(0.3, -0.2, 0.05);
+    // Reference: b at q right after b at other angles (its own sines and cosines computed).
+    ASSERT_EQ(fs::forward_dynamics(b, dfresh, q2, qd2, tau), fs::Status::kOk);
+    ASSERT_EQ(fs::forward_dynamics(b, dfresh, q, qd, tau), fs::Status::kOk);
+    const fs::MatrixX D_ref = dfresh.mass_matrix;
+    const fs::VectorX h_ref = dfresh.bias_forces, acc_ref = dfresh.acceleration;
+    // a at q first, so that b finds a's trigonometry of the same angles.
+    ASSERT_EQ(fs::forward_dynamics(a, da, q, qd, tau), fs::Status::kOk);
+    ASSERT_EQ(fs::forward_dynamics(b, db, q, qd, tau), fs::Status::kOk);
+    EXPECT_EQ(db.mass_matrix, D_ref) << "n = " << n;
+    EXPECT_EQ(db.bias_forces, h_ref) << "n = " << n;
+    EXPECT_EQ(db.acceleration, acc_ref) << "n = " << n;
+    // The same from another thread, whose kept angles are its own.
+    fs::Data dthread(b);
+    std::thread([&] { fs::forward_dynamics(b, dthread, q, qd, tau); }).join();
+    EXPECT_EQ(dthread.acceleration, acc_ref) << "n = " << n;
+  }
+}
+
+// The closed loop's shortcut when the controller's nominal model is the plant: q'' from the
+// reduced dynamics the controller already evaluated is forward_dynamics' q'', bit for bit.
+TEST(PlantForwardDynamicsReduced, EqualsForwardDynamics) {
+  for (int n = 1; n <= fs::kMaxModes; ++n) {
+    const fs::Model m(params_with_modes(n));
+    fs::Data full(m), reduced(m), out(m);
+    std::mt19937 rng(11 + n);
+    fs::VectorX q, qd;
+    random_state(rng, m.n_dof(), q, qd);
+    const fs::Vector3 tau(-0.4, 0.25, 0.02);
+    ASSERT_EQ(fs::forward_dynamics(m, full, q, qd, tau), fs::Status::kOk);
+    fs::reduced_dynamics(m, reduced, q, qd);
+    ASSERT_EQ(fs::forward_dynamics_reduced(m, reduced, out, tau), fs::Status::kOk);
+    EXPECT_EQ(out.acceleration, full.acceleration) << "n = " << n;
+    fs::Vector3 bad = tau;
+    bad(1) = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_EQ(fs::forward_dynamics_reduced(m, reduced, out, bad), fs::Status::kNonFiniteInput);
+  }
+}
 
 TEST(PlantStatus, NonFiniteInputIsReported) {
   const fs::Model model(fs::PlantParams::paper());

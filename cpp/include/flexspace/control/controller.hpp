@@ -166,13 +166,11 @@ class Controller {
   GainSchedule<LqrGain> hybrid_schedule_;
   GainSchedule<ObserverLqrGain> observer_schedule_;
   ObserverLqrGain K_obs_;
-  ObserverLqrState x_obs_;
   double rbf_update_norm_ = 0.0;  //!< |P B|_2 of the RBF weight law (normalized update)
   Eigen::Matrix2d generator_Ad_[kNumRigid];  //!< the command generator at observer_lqr.period
   Eigen::Vector2d generator_Bd_[kNumRigid];
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
-  LqrState z_;
 };
 
 }  // namespace flexspace

@@ -20,7 +20,6 @@ struct Data {
   VectorX reduced_bias;     //!< C_req (first 3 entries)
 
   // Scratch.
-  Matrix3 reduced_inverse;      //!< D_req^-1 (forward_dynamics*, not reduced_dynamics)
   RigidToModal flexible_solve;  //!< Y = L_f^-1 D_fr (L_f: Model::flexible_mass_factor)
   ModalVector flexible_rhs;     //!< L_f^-1 h_f
 };
