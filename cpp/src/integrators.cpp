@@ -50,9 +50,12 @@ Status rk4_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorR
 constexpr Rk4Kernel kRk4[kMaxModes] = {&rk4_step<1>, &rk4_step<2>, &rk4_step<3>,
                                       &rk4_step<4>, &rk4_step<5>, &rk4_step<6>};
 
+GaKernel generalized_alpha_kernel_for(int n_modes) noexcept;
+
 }  // namespace
 
-IntegratorWorkspace::IntegratorWorkspace(const Model& model) : rk4(kRk4[model.n_modes() - 1]) {
+IntegratorWorkspace::IntegratorWorkspace(const Model& model)
+    : rk4(kRk4[model.n_modes() - 1]), ga(generalized_alpha_kernel_for(model.n_modes())) {
   const int nd = model.n_dof(), n = model.n_modes();
   q_stage = VectorX::Zero(nd);
   qd_stage = VectorX::Zero(nd);
@@ -63,7 +66,8 @@ IntegratorWorkspace::IntegratorWorkspace(const Model& model) : rk4(kRk4[model.n_
   ga_start_acceleration = ga_end_acceleration = ga_algorithmic = VectorX::Zero(nd);
   ga_q_end_ = ga_qd_end_ = ga_qhat_ = ga_vhat_ = ga_x_ = ga_residual_ = VectorX::Zero(nd);
   ga_bias_plus_ = q_stage2_ = qd_stage2_ = VectorX::Zero(nd);
-  ga_iteration_lu_ = MatrixX::Zero(nd, nd);
+  ga_iteration_inverse_ = ga_mass_end_ = MatrixX::Zero(nd, nd);
+  ga_zero_ = VectorX::Zero(nd);
   (void)n;
 }
 
@@ -91,8 +95,6 @@ struct AlphaCoefficients {
         beta(0.25 * (gamma + 0.5) * (gamma + 0.5)) {}
 };
 
-bool same(const ConstVectorRef& a, const VectorX& b) noexcept { return (a.array() == b.array()).all(); }
-
 }  // namespace
 
 // Generalized-alpha in the form of Arnold and Bruels (2007) for D(q) q'' + h(q, q') = [tau; 0]:
@@ -113,69 +115,128 @@ bool same(const ConstVectorRef& a, const VectorX& b) noexcept { return (a.array(
 // for the paper's arm) amplifies any neglected coupling of the flexible rates into the joint rows,
 // and without it the iteration contracted only by about 0.1 per pass. Neglected: the configuration
 // dependence of D and of the velocity terms (dD/dq x, dh/dq), relative size O(dt^2 |x|).
+//
+// The step is instantiated per n (like rk4_step): every vector and the iteration matrix are viewed
+// at their fixed size ND = 3 + n, so the residual, the LU solve and the updates are unrolled.
 namespace {
 
-// The Newton iteration matrix dr/dx at ws.ga_x_ (r in ws.ga_residual_), by forward differences
-// along each x_j (one assembly each), LU-factored into ws.ga_iteration_lu_.
-bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, const ConstVectorRef& tau, double bp,
-                      double gp) noexcept {
-  const int nd = model.n_dof();
-  auto& S = ws.ga_iteration_lu_;
-  auto& x = ws.ga_x_;
-  for (int j = 0; j < nd; ++j) {
-    const double xj = x(j), step = 1e-5 * std::max(1.0, std::abs(xj));
-    x(j) = xj + step;
-    ws.q_stage2_ = ws.ga_qhat_ + bp * x;
-    ws.qd_stage2_ = ws.ga_vhat_ + gp * x;
-    mass_matrix_and_bias(model, data, ws.q_stage2_, ws.qd_stage2_);
-    ws.ga_bias_plus_ = data.bias_forces;
-    ws.ga_bias_plus_.noalias() += data.mass_matrix * x;
-    ws.ga_bias_plus_.head<kNumRigid>() -= tau;
-    S.col(j) = (ws.ga_bias_plus_ - ws.ga_residual_) / step;
-    x(j) = xj;
+template <int ND>
+using GaVector = Eigen::Matrix<double, ND, 1>;
+template <int ND>
+using GaMatrix = Eigen::Matrix<double, ND, ND>;
+
+// y = b + A x (b = nullptr: y = A x) for a column-major ND x ND A, as plain loops of fixed length
+// that the compiler unrolls (Eigen sends a product of this size to its general matrix-vector kernel).
+template <int ND>
+void multiply_add(const double* A, const double* x, const double* b, double* y) noexcept {
+  double acc[ND];
+  for (int i = 0; i < ND; ++i) acc[i] = b != nullptr ? b[i] : 0.0;
+  for (int j = 0; j < ND; ++j) {
+    for (int i = 0; i < ND; ++i) acc[i] += A[j * ND + i] * x[j];
   }
-  return detail::lu_in_place(S, nd, ws.ga_pivots_);
+  for (int i = 0; i < ND; ++i) y[i] = acc[i];
 }
 
-}  // namespace
+// r(x) = D x + h - [tau; 0] from the assembly just made (data.mass_matrix, data.bias_forces).
+template <int ND>
+void residual(const Data& data, const double* x, const Vector3& tau, double* r) noexcept {
+  multiply_add<ND>(data.mass_matrix.data(), x, data.bias_forces.data(), r);
+  for (int i = 0; i < kNumRigid; ++i) r[i] -= tau(i);
+}
 
-Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q, VectorRef qd,
-                              const ConstVectorRef& tau, double dt, const GeneralizedAlphaStepInputs& in) noexcept {
-  const int nd = model.n_dof();
-  if (q.size() != nd || qd.size() != nd || tau.size() != kNumRigid) return Status::kBadSize;
-  if (!q.allFinite() || !qd.allFinite() || !tau.allFinite() || !std::isfinite(dt)) return Status::kNonFiniteInput;
+// The Newton iteration matrix dr/dx at ws.ga_x_ (r in ws.ga_residual_), by forward differences
+// along each x_j (one assembly each), kept as its inverse in ws.ga_iteration_inverse_: a pass then
+// costs one unrolled matrix-vector product instead of two triangular solves. Modified Newton only
+// needs the matrix approximately (its error slows the contraction, it does not move the
+// solution), so the explicit inverse's rounding, cond(S) eps, is harmless.
+template <int ND>
+bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, const Vector3& tau, double bp,
+                      double gp) noexcept {
+  using VMap = Eigen::Map<GaVector<ND>>;
+  GaMatrix<ND> S;
+  VMap x(ws.ga_x_.data()), r(ws.ga_residual_.data()), qs(ws.q_stage2_.data()), qds(ws.qd_stage2_.data()),
+      rp(ws.ga_bias_plus_.data());
+  const Eigen::Map<const GaVector<ND>> qhat(ws.ga_qhat_.data()), vhat(ws.ga_vhat_.data());
+  for (int j = 0; j < ND; ++j) {
+    const double xj = x(j), step = 1e-5 * std::max(1.0, std::abs(xj));
+    x(j) = xj + step;
+    qs = qhat + bp * x;
+    qds = vhat + gp * x;
+    mass_matrix_and_bias(model, data, ws.q_stage2_, ws.qd_stage2_);
+    residual<ND>(data, x.data(), tau, rp.data());
+    S.col(j) = (rp - r) / step;
+    x(j) = xj;
+  }
+  int pivots[ND];
+  if (!detail::lu_in_place(S, ND, pivots)) return false;
+  Eigen::Map<GaMatrix<ND>> inverse(ws.ga_iteration_inverse_.data());
+  for (int j = 0; j < ND; ++j) {
+    GaVector<ND> e = GaVector<ND>::Unit(j);
+    detail::lu_solve(S, ND, pivots, e);
+    inverse.col(j) = e;
+  }
+  return inverse.allFinite();
+}
+
+// A kept iteration matrix is formed again when a pass contracts the correction by less than this.
+// Measured on the n = 6 flight scenario at 1 ms: 0.1 (the matrix kept as long as it converges at
+// all) needed 3.4 passes per step, 0.01 needed 2.5 for 0.17 matrices per step (9 assemblies each).
+constexpr double kRefreshContraction = 0.01;
+
+template <int N>
+Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q_ref,
+                                VectorRef qd_ref, const ConstVectorRef& tau, double dt,
+                                const GeneralizedAlphaStepInputs& in) noexcept {
+  constexpr int ND = kNumRigid + N;
+  using V = GaVector<ND>;
+  using VMap = Eigen::Map<V>;
+  if (q_ref.size() != ND || qd_ref.size() != ND || tau.size() != kNumRigid) return Status::kBadSize;
+  VMap q(q_ref.data()), qd(qd_ref.data());
+  const Vector3 tau_start(tau);
+  const Vector3 tau_end = in.end_torque != nullptr ? *in.end_torque : tau_start;
+  if (!q.allFinite() || !qd.allFinite() || !tau_start.allFinite() || !tau_end.allFinite() || !std::isfinite(dt)) {
+    return Status::kNonFiniteInput;
+  }
+  VMap qdd0(ws.ga_start_acceleration.data()), a_end(ws.ga_algorithmic.data()), x_end(ws.ga_end_acceleration.data());
+  VMap qhat(ws.ga_qhat_.data()), vhat(ws.ga_vhat_.data()), x(ws.ga_x_.data()), r(ws.ga_residual_.data());
+  VMap ac(ws.q_stage.data()), q1(ws.k_q[0].data()), qd1(ws.qd_stage.data());
   const GeneralizedAlphaOptions& opt = ws.ga_options_;
   const AlphaCoefficients c(opt.rho_inf);
   const double ratio = (1.0 - c.af) / (1.0 - c.am);
   const double bp = c.beta * ratio * dt * dt, gp = c.gamma * ratio * dt;
 
   // Start of the step: q''_n (with this step's torque) and a_n, from the last step when it ended here.
-  const bool continues = ws.ga_history_ && same(q, ws.ga_q_end_) && same(qd, ws.ga_qd_end_);
+  const bool continues = ws.ga_history_ && (q.array() == VMap(ws.ga_q_end_.data()).array()).all() &&
+                         (qd.array() == VMap(ws.ga_qd_end_.data()).array()).all();
   if (in.start_acceleration != nullptr) {
-    ws.ga_start_acceleration = *in.start_acceleration;
-  } else if (continues && (tau.array() == ws.ga_tau_end_.array()).all()) {
-    ws.ga_start_acceleration = ws.ga_end_acceleration;
-  } else {
-    const Status s = forward_dynamics(model, data, q, qd, tau);
+    qdd0 = Eigen::Map<const V>(in.start_acceleration->data());
+  } else if (continues && (tau_start.array() == ws.ga_tau_end_.array()).all()) {
+    qdd0 = x_end;
+  } else if (continues) {
+    // The torque changed at t_n (a new sample): q''_n = x_n + D^-1 [tau - tau_end; 0], with the D
+    // of the last step's final Newton pass (at q_n to within beta' dt^2 |dx|, the last correction);
+    // one block solve instead of a new assembly.
+    const Vector3 change = tau_start - ws.ga_tau_end_;  // a plain vector: a Ref to an expression would allocate
+    const Status s = forward_dynamics_from(model, data, ws.ga_mass_end_, ws.ga_zero_, change);
     if (s != Status::kOk) return s;
-    ws.ga_start_acceleration = data.acceleration;
+    qdd0 = x_end + Eigen::Map<const V>(data.acceleration.data());
+  } else {
+    const Status s = forward_dynamics(model, data, q_ref, qd_ref, tau);
+    if (s != Status::kOk) return s;
+    qdd0 = Eigen::Map<const V>(data.acceleration.data());
   }
-  const VectorX& qdd0 = ws.ga_start_acceleration;
-  const Vector3 tau_end = in.end_torque != nullptr ? *in.end_torque : Vector3(tau);
-  if (!tau_end.allFinite()) return Status::kNonFiniteInput;
-  const VectorX& a0 = continues ? ws.ga_algorithmic : qdd0;
+  // a_n: the last step's algorithmic acceleration when it ended here, else q''_n (a restart).
+  const V a0 = continues ? V(a_end) : V(qdd0);
   // a_{n+1} = a_c + ratio x with a_c = (af q''_n - am a_n) / (1 - am).
-  ws.q_stage = (c.af * qdd0 - c.am * a0) / (1.0 - c.am);  // a_c
-  ws.ga_qhat_ = q + dt * qd + (dt * dt * (0.5 - c.beta)) * a0 + (dt * dt * c.beta) * ws.q_stage;
-  ws.ga_vhat_ = qd + (dt * (1.0 - c.gamma)) * a0 + (dt * c.gamma) * ws.q_stage;
-  auto& x = ws.ga_x_;
+  ac = (c.af * qdd0 - c.am * a0) / (1.0 - c.am);
+  qhat = q + dt * qd + (dt * dt * (0.5 - c.beta)) * a0 + (dt * dt * c.beta) * ac;
+  vhat = qd + (dt * (1.0 - c.gamma)) * a0 + (dt * c.gamma) * ac;
   x = qdd0;  // predictor: the acceleration held
-  auto& r = ws.ga_residual_;
   // The iteration matrix is kept from step to step (it changes slowly with the state). It is
   // formed again when there is none for this dt, or when an iteration contracts the correction by
-  // less than 10x: with a matrix from an earlier step the iteration then starts again from the
-  // predictor with a matrix formed there (a stale matrix can throw the iterate far off), with one
-  // formed in this step it is re-formed at the current iterate (plain Newton).
+  // less than kRefreshContraction: at the current iterate (plain Newton), except when a matrix
+  // from an earlier step made the correction grow, where the iteration starts again from the
+  // predictor with a matrix formed there (a stale matrix can throw the iterate far off).
   bool refresh = !(ws.ga_jacobian_valid_ && ws.ga_jacobian_dt_ == dt);
   bool fresh = false;  // the matrix was formed in this step
   bool converged = false;
@@ -184,16 +245,14 @@ Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspac
   ws.ga_jacobians = 0;
   while (it < opt.max_iterations && !converged) {
     ++it;
-    ws.qd_stage = ws.ga_vhat_ + gp * x;
-    ws.k_q[0] = ws.ga_qhat_ + bp * x;  // q_{n+1}
-    if (!ws.k_q[0].allFinite() || !ws.qd_stage.allFinite()) return Status::kNonFiniteState;
+    qd1 = vhat + gp * x;
+    q1 = qhat + bp * x;  // q_{n+1}
+    if (!q1.allFinite() || !qd1.allFinite()) return Status::kNonFiniteState;
     mass_matrix_and_bias(model, data, ws.k_q[0], ws.qd_stage);
-    r = data.bias_forces;
-    r.noalias() += data.mass_matrix * x;
-    r.head<kNumRigid>() -= tau_end;
+    residual<ND>(data, x.data(), tau_end, r.data());
     const bool formed = refresh;
     if (refresh) {
-      if (!iteration_matrix(model, data, ws, tau_end, bp, gp)) {
+      if (!iteration_matrix<ND>(model, data, ws, tau_end, bp, gp)) {
         ws.ga_jacobian_valid_ = false;
         return Status::kSingularMassMatrix;
       }
@@ -203,37 +262,57 @@ Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspac
       fresh = true;
       refresh = false;
     }
-    detail::lu_solve(ws.ga_iteration_lu_, nd, ws.ga_pivots_, r);  // dx = S^-1 r, then x -= dx
-    if (!r.allFinite()) return Status::kNonFiniteState;
-    x -= r;
-    const double norm = r.cwiseAbs().maxCoeff();
-    converged = norm <= opt.tolerance * std::max(1.0, x.cwiseAbs().maxCoeff());
-    if (!converged && norm > 0.1 * previous) {
-      if (!fresh) {
+    V dx;  // S^-1 r, then x -= dx
+    multiply_add<ND>(ws.ga_iteration_inverse_.data(), r.data(), nullptr, dx.data());
+    if (!dx.allFinite()) return Status::kNonFiniteState;
+    x -= dx;
+    const double norm = dx.cwiseAbs().maxCoeff();
+    // The error left after this correction: about theta / (1 - theta) |dx| for an iteration that
+    // contracts by theta = |dx_k| / |dx_{k-1}| per pass (modified Newton converges linearly);
+    // the first pass, with no rate yet, counts |dx| itself.
+    const double theta = norm / previous;
+    const double left = it > 1 && theta < 1.0 ? norm * theta / (1.0 - theta) : norm;
+    converged = left <= opt.tolerance * std::max(1.0, x.cwiseAbs().maxCoeff());
+    if (!converged && it > 1 && theta > kRefreshContraction) {
+      if (!fresh && theta >= 1.0) {  // a matrix from an earlier step threw the iterate off
         x = qdd0;
         previous = std::numeric_limits<double>::infinity();
         refresh = true;
         continue;
       }
-      refresh = !formed;
+      refresh = !formed;  // re-formed at the current iterate (plain Newton)
     }
     previous = norm;
   }
   ws.ga_iterations = it;
   if (!converged) return Status::kNotConverged;
-  ws.k_q[0] = ws.ga_qhat_ + bp * x;
-  ws.qd_stage = ws.ga_vhat_ + gp * x;
-  if (!ws.k_q[0].allFinite() || !ws.qd_stage.allFinite()) return Status::kNonFiniteState;
-  q = ws.k_q[0];
-  qd = ws.qd_stage;
+  q1 = qhat + bp * x;
+  qd1 = vhat + gp * x;
+  if (!q1.allFinite() || !qd1.allFinite()) return Status::kNonFiniteState;
+  q = q1;
+  qd = qd1;
   if (!in.update_history) return Status::kOk;
-  ws.ga_algorithmic = ws.q_stage + ratio * x;
-  ws.ga_end_acceleration = x;
-  ws.ga_q_end_ = q;
-  ws.ga_qd_end_ = qd;
+  a_end = ac + ratio * x;
+  x_end = x;
+  Eigen::Map<GaMatrix<ND>>(ws.ga_mass_end_.data()) = Eigen::Map<const GaMatrix<ND>>(data.mass_matrix.data());
+  VMap(ws.ga_q_end_.data()) = q;
+  VMap(ws.ga_qd_end_.data()) = qd;
   ws.ga_tau_end_ = tau_end;
   ws.ga_history_ = true;
   return Status::kOk;
+}
+
+constexpr GaKernel kGa[kMaxModes] = {&generalized_alpha_kernel<1>, &generalized_alpha_kernel<2>,
+                                     &generalized_alpha_kernel<3>, &generalized_alpha_kernel<4>,
+                                     &generalized_alpha_kernel<5>, &generalized_alpha_kernel<6>};
+
+GaKernel generalized_alpha_kernel_for(int n_modes) noexcept { return kGa[n_modes - 1]; }
+
+}  // namespace
+
+Status generalized_alpha_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorRef q, VectorRef qd,
+                              const ConstVectorRef& tau, double dt, const GeneralizedAlphaStepInputs& in) noexcept {
+  return ws.ga(model, data, ws, q, qd, tau, dt, in);
 }
 
 Status integrator_step(const Model& model, Data& data, IntegratorWorkspace& ws, Integrator method,

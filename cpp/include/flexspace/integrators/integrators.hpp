@@ -25,11 +25,16 @@ struct IntegratorWorkspace;
 //! One RK4 step instantiated for a fixed n (chosen once, when the workspace is built).
 using Rk4Kernel = Status (*)(const Model&, Data&, IntegratorWorkspace&, VectorRef, VectorRef, const ConstVectorRef&,
                              double) noexcept;
+struct GeneralizedAlphaStepInputs;
+//! One generalized-alpha step instantiated for a fixed n (chosen once, when the workspace is built).
+using GaKernel = Status (*)(const Model&, Data&, IntegratorWorkspace&, VectorRef, VectorRef, const ConstVectorRef&,
+                            double, const GeneralizedAlphaStepInputs&) noexcept;
 
 //! Stage buffers for the integrators (one per thread, sized once).
 struct IntegratorWorkspace {
   explicit IntegratorWorkspace(const Model& model);
   Rk4Kernel rk4 = nullptr;  //!< the RK4 step for the model's n (internal)
+  GaKernel ga = nullptr;    //!< the generalized-alpha step for the model's n (internal)
   VectorX q_stage, qd_stage;
   VectorX k_q[4], k_qd[4];
 
@@ -58,10 +63,11 @@ struct IntegratorWorkspace {
   VectorX ga_q_end_, ga_qd_end_, ga_qhat_, ga_vhat_, ga_x_, ga_residual_;
   Vector3 ga_tau_end_ = Vector3::Zero();
   VectorX ga_bias_plus_, q_stage2_, qd_stage2_;
-  MatrixX ga_iteration_lu_;            // LU factors of the Newton iteration matrix
+  MatrixX ga_iteration_inverse_;       // the inverse of the Newton iteration matrix
+  MatrixX ga_mass_end_;                // D at the last step's final Newton pass
+  VectorX ga_zero_;                    // zeros (a bias of 0 for forward_dynamics_from)
   bool ga_jacobian_valid_ = false;
-  double ga_jacobian_dt_ = 0.0;        // the step ga_iteration_lu_ was formed for
-  int ga_pivots_[kMaxDof] = {};
+  double ga_jacobian_dt_ = 0.0;        // the step ga_iteration_inverse_ was formed for
 };
 
 //! Advances (q, qd) in place by dt with tau held constant. On failure (q, qd) are left unchanged.
