@@ -16,8 +16,11 @@ struct GeneralizedAlphaOptions {
   //! Spectral radius at infinite frequency, in [0, 1]: 1 = no numerical dissipation (the
   //! trapezoidal rule), 0 = the highest modes annihilated in one step.
   double rho_inf = 1.0;
-  //! Newton stops when |dx|_inf <= tolerance * max(1, |x|_inf), x the end-of-step acceleration.
-  double tolerance = 1e-10;
+  //! Newton stops when its estimated remaining error in x, the end-of-step acceleration, is
+  //! <= tolerance * max(1, |x|_inf): theta / (1 - theta) |dx|_inf with theta the contraction of
+  //! the last pass (|dx|_inf itself after the first pass). 1e-6 keeps the n = 6 flight scenario's
+  //! angles within 8e-8 rad of a run converged to 1e-12 (docs/model.md).
+  double tolerance = 1e-6;
   int max_iterations = 20;  //!< more than this: Status::kNotConverged, state unchanged
 };
 
