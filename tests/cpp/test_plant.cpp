@@ -2,9 +2,11 @@
 // and the noexcept contract of the hot path.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 #include <type_traits>
 #include <utility>
 
@@ -268,3 +270,71 @@ TEST(PlantRk4, ConvergesAtFourthOrder) {
 }
 
 }  // namespace
+
+// The fixed-size generalized-alpha step for each n: the equation of motion holds at the end of
+// the step, and a step whose torque changed from the last one (a new sample) starts from
+// q''(q_n, q'_n, tau) although it is not assembled again (x_n + D^-1 [tau - tau_prev; 0]).
+class GeneralizedAlphaPerN : public ::testing::TestWithParam<int> {};
+
+TEST_P(GeneralizedAlphaPerN, EndAccelerationSolvesTheDynamicsAndATorqueChangeRestartsExactly) {
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  const fs::Model model(params);
+  fs::Data data(model);
+  fs::IntegratorWorkspace ws(model);
+  fs::GeneralizedAlphaOptions tight;
+  tight.tolerance = 1e-12;
+  ws.set_generalized_alpha(tight);
+  const int nd = model.n_dof();
+  fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  q.head<3>() << 0.1, 1.5, -0.5;
+  qd.head<3>() << 0.0, 0.5, -0.4;
+  q(3) = 2e-3;
+  const auto relative = [](const fs::VectorX& a, const fs::VectorX& b) {
+    return (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff());
+  };
+  const fs::Vector3 torques[3] = {{0.5, 1.0, -0.1}, {-2.0, 3.0, 0.4}, {-2.0, 3.0, 0.4}};
+  for (const fs::Vector3& tau : torques) {
+    ASSERT_EQ(fs::forward_dynamics(model, data, q, qd, tau), fs::Status::kOk);
+    const fs::VectorX start = data.acceleration;
+    ASSERT_EQ(fs::generalized_alpha_step(model, data, ws, q, qd, tau, 1e-3), fs::Status::kOk);
+    EXPECT_LT(relative(ws.ga_start_acceleration, start), 1e-10) << "n = " << GetParam();
+    ASSERT_EQ(fs::forward_dynamics(model, data, q, qd, tau), fs::Status::kOk);
+    EXPECT_LT(relative(ws.ga_end_acceleration, data.acceleration), 1e-10) << "n = " << GetParam();
+  }
+}
+
+TEST_P(GeneralizedAlphaPerN, DefaultToleranceStaysCloseToAConvergedRun) {
+  // 200 steps of 1 ms with a torque that changes every step and jumps every 7: the default
+  // tolerance (1e-8 on the estimated error of x) against 1e-12 moves the state by far less than
+  // the method's own error (1e-5 to 6e-3 rad here against RK4 at 1/64 ms; measured with 1e-6:
+  // up to 1.2e-3 rad for n = 5, so that tolerance would not do).
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  const fs::Model model(params);
+  fs::Data data(model);
+  const int nd = model.n_dof();
+  fs::VectorX q0 = fs::VectorX::Zero(nd), qd0 = fs::VectorX::Zero(nd);
+  q0.head<3>() << 0.1, 1.5, -0.5;
+  qd0.head<3>() << 0.0, 0.3, -0.2;
+  fs::VectorX result[2];
+  int passes[2] = {0, 0};
+  for (int run = 0; run < 2; ++run) {
+    fs::IntegratorWorkspace ws(model);
+    fs::GeneralizedAlphaOptions o;
+    if (run == 1) o.tolerance = 1e-12;
+    ws.set_generalized_alpha(o);
+    fs::VectorX q = q0, qd = qd0;
+    for (int k = 0; k < 200; ++k) {
+      const fs::Vector3 tau(0.0, 2.0 * std::sin(0.05 * k), (k % 7 == 0 ? 0.3 : -0.1));
+      ASSERT_EQ(fs::generalized_alpha_step(model, data, ws, q, qd, tau, 1e-3), fs::Status::kOk);
+      passes[run] += ws.ga_iterations;
+    }
+    result[run] = q;
+  }
+  EXPECT_LT((result[0] - result[1]).cwiseAbs().maxCoeff(), 1e-7) << "n = " << GetParam();
+  EXPECT_LT(passes[0], passes[1]) << "n = " << GetParam();
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, GeneralizedAlphaPerN, ::testing::Range(1, fs::kMaxModes + 1),
+                         [](const ::testing::TestParamInfo<int>& i) { return "n" + std::to_string(i.param); });
