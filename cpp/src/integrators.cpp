@@ -231,13 +231,29 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   ac = (c.af * qdd0 - c.am * a0) / (1.0 - c.am);
   qhat = q + dt * qd + (dt * dt * (0.5 - c.beta)) * a0 + (dt * dt * c.beta) * ac;
   vhat = qd + (dt * (1.0 - c.gamma)) * a0 + (dt * c.gamma) * ac;
-  x = qdd0;  // predictor: the acceleration held
+  // Predictor: the acceleration held, corrected (with the kept iteration matrix) for what the
+  // constant part of the residual, the elastic and modal damping forces [0; K eta + C_d eta'],
+  // gains over the step; that part carries the stiff modes, whose acceleration a held value
+  // misses most (the rest of r changes with the configuration, slowly).
+  x = qdd0;
+  const bool kept = ws.ga_jacobian_valid_ && ws.ga_jacobian_dt_ == dt;
+  if (kept) {
+    using ModalM = Eigen::Matrix<double, N, N>;
+    const Eigen::Map<const ModalM> K(model.stiffness().data()), Cd(model.damping().data());
+    V gain = V::Zero();
+    gain.template tail<N>().noalias() = K * (qhat.template tail<N>() + bp * x.template tail<N>() - q.template tail<N>());
+    gain.template tail<N>().noalias() += Cd * (vhat.template tail<N>() + gp * x.template tail<N>() - qd.template tail<N>());
+    V dx;
+    multiply_add<ND>(ws.ga_iteration_inverse_.data(), gain.data(), nullptr, dx.data());
+    x -= dx;
+  }
+  const V predictor = x;
   // The iteration matrix is kept from step to step (it changes slowly with the state). It is
   // formed again when there is none for this dt, or when an iteration contracts the correction by
   // less than kRefreshContraction: at the current iterate (plain Newton), except when a matrix
   // from an earlier step made the correction grow, where the iteration starts again from the
   // predictor with a matrix formed there (a stale matrix can throw the iterate far off).
-  bool refresh = !(ws.ga_jacobian_valid_ && ws.ga_jacobian_dt_ == dt);
+  bool refresh = !kept;
   bool fresh = false;  // the matrix was formed in this step
   bool converged = false;
   int it = 0;
@@ -275,7 +291,7 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
     converged = left <= opt.tolerance * std::max(1.0, x.cwiseAbs().maxCoeff());
     if (!converged && it > 1 && theta > kRefreshContraction) {
       if (!fresh && theta >= 1.0) {  // a matrix from an earlier step threw the iterate off
-        x = qdd0;
+        x = predictor;
         previous = std::numeric_limits<double>::infinity();
         refresh = true;
         continue;
