@@ -1,8 +1,9 @@
-"""The flight scenario with n = 6 at T = 1 ms on the implicit integrator at its automatic step
-(generalized-alpha, dt = 1 ms) against RK4 at dt = 6.25e-5 s, one design for all: how far the
-joint angles differ and what the C++ loop costs (`wall_time_s`), beside n = 2.
+"""The flight scenario with n = 6 at T = 1 ms on the implicit integrator (generalized-alpha) at its
+automatic step (1 ms) and at T/3, against RK4 at dt = 6.25e-5 s, one design for all: how far the
+joint angles differ (over the whole run, and where) and what the C++ loop costs (`wall_time_s`,
+the best of REPEATS runs), beside n = 2 on its default (RK4 at its automatic 1 ms).
 
-    python bench/flight_n6_integrators.py
+    taskset -c 1 python bench/flight_n6_integrators.py
 """
 
 import numpy as np
@@ -10,42 +11,44 @@ from flexspace import specs
 from flexspace.overrides import load_with_overrides
 from flexspace.simulation import run
 
-# one design (RK4 at its auto step), run on three plant integrations
+REPEATS = 5
+PERIOD = 1e-3  # [s] the flight scenario's control period
+FINE = 6.25e-5  # [s] the reference step
+
+GA = 'simulation.integrator="generalized_alpha"'
+cases = {
+    "rk4 6.25e-5": ["simulation.dt=6.25e-5"],
+    "ga auto": [GA],
+    "ga T/3": [GA, f"simulation.dt={PERIOD / 3!r}"],
+}
+
+
+def best_run(sets: list[str], spec=None):
+    sc, _ = load_with_overrides("bundled:flight", sets)
+    runs = [run(sc, spec=spec) for _ in range(REPEATS)]
+    return runs[0], min(r.wall_time_s for r in runs)
+
+
+# one design (RK4 at its auto step), run on the plant integrations above
 base, _ = load_with_overrides("bundled:flight", ["plant.n_modes=6"])
 spec = specs.controller_spec(base)
-res = {}
-for name, sets in {
-    "rk4_fine": ["simulation.dt=6.25e-5"],
-    "ga_auto": ['simulation.integrator="generalized_alpha"'],
-    "rk4_auto": [],
-}.items():
-    sc, _ = load_with_overrides("bundled:flight", ["plant.n_modes=6"] + sets)
-    r = run(sc, spec=spec)
-    res[name] = r
+n2, n2_wall = best_run([])
+print(f"n=2 rk4 dt {n2.scenario.simulation.dt:.4g} s: {n2.status}, wall {n2_wall * 1e3:.1f} ms")
+ref = None
+for name, sets in cases.items():
+    r, wall = best_run(["plant.n_modes=6"] + sets, spec)
+    line = f"n=6 {name:12s} dt {r.scenario.simulation.dt:.4g} s: {r.status[:30]}, wall {wall * 1e3:.1f} ms"
+    if ref is None:
+        ref = r
+        print(line)
+        continue
+    # both on the 1 ms samples
+    q = r["q"][:: round(PERIOD / r.scenario.simulation.dt)]
+    qr = ref["q"][:: round(PERIOD / FINE)]
+    k = min(len(q), len(qr))
+    d = np.abs(q[:k, :3] - qr[:k, :3]).max(axis=1)
+    t = PERIOD * np.arange(k)
     print(
-        name,
-        r.scenario.simulation.dt,
-        r.status[:30],
-        f"wall {r.wall_time_s * 1e3:.1f} ms",
-        np.max(r.metrics()["tracking_error_after"]),
+        f"{line} ({wall / n2_wall:.2f}x n=2); max |th - th_rk4| {d.max():.3g} rad at t = {t[d.argmax()]:.3f} s,"
+        f" after 0.1 s {d[t >= 0.1].max():.3g}, after 2 s {d[t >= 2].max():.3g}"
     )
-ref = res["rk4_fine"]
-for name in ("ga_auto",):  # on the 1 ms grid (RK4's automatic step, 1/9 ms, is not on the reference grid)
-    r = res[name]
-    stride = round(r.scenario.simulation.dt / ref.scenario.simulation.dt)
-    n = min(r["q"].shape[0], ref["q"][::stride].shape[0])
-    d = np.abs(r["q"][:n, :3] - ref["q"][::stride][:n, :3]).max()
-    print(name, "max |th - th_rk4(6.25e-5)| =", d)
-sc2, _ = load_with_overrides("bundled:flight", ['simulation.integrator="generalized_alpha"'])
-r2 = run(sc2)
-print("n=2 ga", r2.scenario.simulation.dt, f"wall {r2.wall_time_s * 1e3:.1f} ms", r2.status)
-sc2, _ = load_with_overrides("bundled:flight", [])
-r2 = run(sc2)
-print("n=2 rk4", r2.scenario.simulation.dt, f"wall {r2.wall_time_s * 1e3:.1f} ms", r2.status)
-r = res["ga_auto"]
-t = r["t"]
-stride = 16
-qr = ref["q"][::stride][: t.size, :3]
-d = np.abs(r["q"][:, :3] - qr).max(axis=1)
-k = int(np.argmax(d))
-print("max diff at t =", t[k], "late (t>=4) max diff", d[t >= 4].max(), "t>=2", d[t >= 2].max())

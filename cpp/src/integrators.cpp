@@ -125,8 +125,9 @@ using GaVector = Eigen::Matrix<double, ND, 1>;
 template <int ND>
 using GaMatrix = Eigen::Matrix<double, ND, ND>;
 
-// y = b + A x (b = nullptr: y = A x) for a column-major ND x ND A, as plain loops of fixed length
-// that the compiler unrolls (Eigen sends a product of this size to its general matrix-vector kernel).
+// y = b + A x (b = nullptr: y = A x; b may be y) for a column-major ND x ND A, as plain loops of
+// fixed length that the compiler unrolls (Eigen sends a product of this size to its general
+// matrix-vector kernel).
 template <int ND>
 void multiply_add(const double* A, const double* x, const double* b, double* y) noexcept {
   double acc[ND];
@@ -208,6 +209,9 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   // Start of the step: q''_n (with this step's torque) and a_n, from the last step when it ended here.
   const bool continues = ws.ga_history_ && (q.array() == VMap(ws.ga_q_end_.data()).array()).all() &&
                          (qd.array() == VMap(ws.ga_qd_end_.data()).array()).all();
+  // Any other state restarts, the kept iteration matrix too: a step from a given state then gives
+  // the same bits whatever ran before it (the matrix steers where Newton stops within its tolerance).
+  if (!continues) ws.ga_jacobian_valid_ = false;
   if (in.start_acceleration != nullptr) {
     qdd0 = Eigen::Map<const V>(in.start_acceleration->data());
   } else if (continues && (tau_start.array() == ws.ga_tau_end_.array()).all()) {
@@ -238,11 +242,17 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   x = qdd0;
   const bool kept = ws.ga_jacobian_valid_ && ws.ga_jacobian_dt_ == dt;
   if (kept) {
-    using ModalM = Eigen::Matrix<double, N, N>;
-    const Eigen::Map<const ModalM> K(model.stiffness().data()), Cd(model.damping().data());
+    // Plain loops on local arrays: an Eigen product over the caller's q would take a vectorized
+    // path that depends on where q lies in memory, and Plant.step would no longer equal rollout
+    // bit for bit.
+    double deta[N], deta_rate[N];
+    for (int i = 0; i < N; ++i) {
+      deta[i] = qhat(kNumRigid + i) + bp * x(kNumRigid + i) - q(kNumRigid + i);
+      deta_rate[i] = vhat(kNumRigid + i) + gp * x(kNumRigid + i) - qd(kNumRigid + i);
+    }
     V gain = V::Zero();
-    gain.template tail<N>().noalias() = K * (qhat.template tail<N>() + bp * x.template tail<N>() - q.template tail<N>());
-    gain.template tail<N>().noalias() += Cd * (vhat.template tail<N>() + gp * x.template tail<N>() - qd.template tail<N>());
+    multiply_add<N>(model.stiffness().data(), deta, nullptr, gain.data() + kNumRigid);
+    multiply_add<N>(model.damping().data(), deta_rate, gain.data() + kNumRigid, gain.data() + kNumRigid);
     V dx;
     multiply_add<ND>(ws.ga_iteration_inverse_.data(), gain.data(), nullptr, dx.data());
     x -= dx;

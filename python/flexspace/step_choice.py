@@ -11,7 +11,11 @@ configuration (``Plant.natural_frequencies(q0, "free")``, the highest of the mod
 * ``generalized_alpha`` (implicit, stable for any step): ``omega_1 dt <= 0.11`` for the lowest
   free mode, the one that carries the deflection: the trapezoidal rule's relative frequency
   error ``(omega dt)^2 / 12`` is then below 1e-3. The stiffer modes are left unresolved; they
-  carry little energy (the accuracy measured with them unresolved is in docs/model.md).
+  carry little energy (the accuracy measured with them unresolved is in docs/model.md). Under a
+  sampled-data controller a mode with ``omega T > pi`` still shows in the sampled joint rates: at
+  n = 6 and T = 1 ms the flight scenario's angles come within 1.2e-4 rad of a resolved run, and
+  within 3.2e-5 rad with ``dt = T / 3`` set by hand (docs/model.md, "Sampled-data control at
+  n = 6").
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ flight computer applies). The reference is RK4 at 1/64 ms on the same held torqu
    (sharp): second order.
 3. tau = 0, rho_inf = 1, 8 s at dt = 1 ms, the energy-rich initial state of the RK4 energy test
    (eta = (5, -0.1) mm, joint rates 1 rad/s): the relative energy error stays bounded
-   (measured 4.3e-5) and does not grow (second half within 10% of the first half).
+   (measured 3.6e-5) and does not grow (second half within 10% of the first half).
 4. rho_inf < 1 dissipates the stiff mode: with rho_inf = 0 the energy decays; with rho_inf = 1
    it does not.
 5. tau0 = 0: the angular momentum about the centre of mass is conserved to the integrator's

@@ -46,9 +46,9 @@ struct IntegratorWorkspace {
   //! is not positive and finite, or max_iterations < 1.
   void set_generalized_alpha(const GeneralizedAlphaOptions& options);
   const GeneralizedAlphaOptions& generalized_alpha() const noexcept { return ga_options_; }
-  //! Forget the generalized-alpha history (the algorithmic acceleration): the next step restarts
-  //! from the state it is given. A step from a state other than the last step's result restarts
-  //! by itself; this is for runs that begin again at the same state.
+  //! Forget the generalized-alpha history (the algorithmic acceleration and the kept iteration
+  //! matrix): the next step restarts from the state it is given. A step from a state other than
+  //! the last step's result restarts by itself; this is for runs that begin again at the same state.
   void restart() noexcept {
     ga_history_ = false;
     ga_jacobian_valid_ = false;  // so that a run repeated from the same state repeats bit for bit
