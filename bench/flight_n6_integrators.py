@@ -1,5 +1,6 @@
 """The flight scenario with n = 6 at T = 1 ms on the implicit integrator (generalized-alpha) at its
-automatic step (1 ms) and at T/3, against RK4 at dt = 6.25e-5 s, one design for all: how far the
+automatic step (T/3: omega_max dt <= 1.5 in sampled mode) and at T, against RK4 at dt = 6.25e-5 s,
+one design for all: how far the
 joint angles differ (over the whole run, and where) and what the C++ loop costs (`wall_time_s`,
 the best of REPEATS runs), beside n = 2 on its default (RK4 at its automatic 1 ms).
 
@@ -19,7 +20,7 @@ GA = 'simulation.integrator="generalized_alpha"'
 cases = {
     "rk4 6.25e-5": ["simulation.dt=6.25e-5"],
     "ga auto": [GA],
-    "ga T/3": [GA, f"simulation.dt={PERIOD / 3!r}"],
+    "ga T": [GA, f"simulation.dt={PERIOD!r}"],
 }
 
 

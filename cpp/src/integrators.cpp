@@ -125,6 +125,14 @@ using GaVector = Eigen::Matrix<double, ND, 1>;
 template <int ND>
 using GaMatrix = Eigen::Matrix<double, ND, ND>;
 
+// Every entry finite, as a plain loop (Eigen's allFinite() is a call per check at these sizes).
+template <int ND>
+bool finite(const double* v) noexcept {
+  bool ok = true;
+  for (int i = 0; i < ND; ++i) ok &= std::isfinite(v[i]);  // no branch: the loop vectorizes
+  return ok;
+}
+
 // y = b + A x (b = nullptr: y = A x; b may be y) for a column-major ND x ND A, as plain loops of
 // fixed length that the compiler unrolls (Eigen sends a product of this size to its general
 // matrix-vector kernel).
@@ -176,7 +184,7 @@ bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, c
     detail::lu_solve(S, ND, pivots, e);
     inverse.col(j) = e;
   }
-  return inverse.allFinite();
+  return finite<ND * ND>(inverse.data());
 }
 
 // A kept iteration matrix is formed again when a pass contracts the correction by less than this.
@@ -195,7 +203,8 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   VMap q(q_ref.data()), qd(qd_ref.data());
   const Vector3 tau_start(tau);
   const Vector3 tau_end = in.end_torque != nullptr ? *in.end_torque : tau_start;
-  if (!q.allFinite() || !qd.allFinite() || !tau_start.allFinite() || !tau_end.allFinite() || !std::isfinite(dt)) {
+  if (!finite<ND>(q.data()) || !finite<ND>(qd.data()) || !finite<kNumRigid>(tau_start.data()) ||
+      !finite<kNumRigid>(tau_end.data()) || !std::isfinite(dt)) {
     return Status::kNonFiniteInput;
   }
   VMap qdd0(ws.ga_start_acceleration.data()), a_end(ws.ga_algorithmic.data()), x_end(ws.ga_end_acceleration.data());
@@ -273,7 +282,7 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
     ++it;
     qd1 = vhat + gp * x;
     q1 = qhat + bp * x;  // q_{n+1}
-    if (!q1.allFinite() || !qd1.allFinite()) return Status::kNonFiniteState;
+    if (!finite<ND>(q1.data()) || !finite<ND>(qd1.data())) return Status::kNonFiniteState;
     mass_matrix_and_bias(model, data, ws.k_q[0], ws.qd_stage);
     residual<ND>(data, x.data(), tau_end, r.data());
     const bool formed = refresh;
@@ -290,7 +299,7 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
     }
     V dx;  // S^-1 r, then x -= dx
     multiply_add<ND>(ws.ga_iteration_inverse_.data(), r.data(), nullptr, dx.data());
-    if (!dx.allFinite()) return Status::kNonFiniteState;
+    if (!finite<ND>(dx.data())) return Status::kNonFiniteState;
     x -= dx;
     const double norm = dx.cwiseAbs().maxCoeff();
     // The error left after this correction: about theta / (1 - theta) |dx| for an iteration that
@@ -314,7 +323,7 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   if (!converged) return Status::kNotConverged;
   q1 = qhat + bp * x;
   qd1 = vhat + gp * x;
-  if (!q1.allFinite() || !qd1.allFinite()) return Status::kNonFiniteState;
+  if (!finite<ND>(q1.data()) || !finite<ND>(qd1.data())) return Status::kNonFiniteState;
   q = q1;
   qd = qd1;
   if (!in.update_history) return Status::kOk;

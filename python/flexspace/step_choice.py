@@ -11,11 +11,12 @@ configuration (``Plant.natural_frequencies(q0, "free")``, the highest of the mod
 * ``generalized_alpha`` (implicit, stable for any step): ``omega_1 dt <= 0.11`` for the lowest
   free mode, the one that carries the deflection: the trapezoidal rule's relative frequency
   error ``(omega dt)^2 / 12`` is then below 1e-3. The stiffer modes are left unresolved; they
-  carry little energy (the accuracy measured with them unresolved is in docs/model.md). Under a
-  sampled-data controller a mode with ``omega T > pi`` still shows in the sampled joint rates: at
-  n = 6 and T = 1 ms the flight scenario's angles come within 1.2e-4 rad of a resolved run, and
-  within 3.2e-5 rad with ``dt = T / 3`` set by hand (docs/model.md, "Sampled-data control at
-  n = 6").
+  carry little energy (the accuracy measured with them unresolved is in docs/model.md). In
+  sampled mode also ``omega_max dt <= 1.5``: a sampled-data controller sees the stiffest mode in
+  the joint rates at its samples, and a step that turns it by a phase far from its true one
+  (2 atan(omega dt / 2) per step) feeds a wrong rate back (docs/model.md, "Sampled-data control
+  at n = 6": the n = 6 flight scenario is within 1.2e-4 rad of a resolved run at T = 1 ms, 3.2e-5
+  at T / 3 = this rule; T / 2 makes its closed loop burst).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from .plant import Plant
 CONTINUOUS_PERIOD = 1e-3  # [s] the reference period of continuous mode
 EXPLICIT_OMEGA_DT = 0.5
 IMPLICIT_OMEGA_DT = 0.11
+IMPLICIT_SAMPLED_OMEGA_MAX_DT = 1.5
 
 
 def choose_step(scenario: Scenario) -> tuple[float, str]:
@@ -41,12 +43,16 @@ def choose_step(scenario: Scenario) -> tuple[float, str]:
     period = sim.control_period if sim.mode == "sampled" else CONTINUOUS_PERIOD
     omega = np.asarray(Plant(scenario.plant).natural_frequencies(initial_state(scenario)[0], "free"))
     if sim.integrator == "generalized_alpha":
-        w, bound, which = float(omega.min()), IMPLICIT_OMEGA_DT, "omega_1"
+        bounds = [("omega_1", float(omega.min()), IMPLICIT_OMEGA_DT)]
+        if sim.mode == "sampled":
+            bounds.append(("omega_max", float(omega.max()), IMPLICIT_SAMPLED_OMEGA_MAX_DT))
     else:
-        w, bound, which = float(omega.max()), EXPLICIT_OMEGA_DT, "omega_max"
-    k = max(1, math.ceil(w * period / bound - 1e-12))
+        bounds = [("omega_max", float(omega.max()), EXPLICIT_OMEGA_DT)]
+    k = max(max(1, math.ceil(w * period / bound - 1e-12)) for _, w, bound in bounds)
     dt = period / k
-    return dt, f"auto: {which} dt <= {bound:g} ({which} = {w:.6g} rad/s, free joints), dt = {period:g} s / {k}"
+    conditions = " and ".join(f"{which} dt <= {bound:g}" for which, _, bound in bounds)
+    values = ", ".join(f"{which} = {w:.6g} rad/s" for which, w, _ in bounds)
+    return dt, f"auto: {conditions} ({values}, free joints), dt = {period:g} s / {k}"
 
 
 def resolve_step(scenario: Scenario) -> tuple[Scenario, str]:

@@ -306,9 +306,9 @@ TEST_P(GeneralizedAlphaPerN, EndAccelerationSolvesTheDynamicsAndATorqueChangeRes
 
 TEST_P(GeneralizedAlphaPerN, DefaultToleranceStaysCloseToAConvergedRun) {
   // 200 steps of 1 ms with a torque that changes every step and jumps every 7: the default
-  // tolerance (1e-8 on the estimated error of x) against 1e-12 moves the state by far less than
-  // the method's own error (1e-5 to 6e-3 rad here against RK4 at 1/64 ms; measured with 1e-6:
-  // up to 1.2e-3 rad for n = 5, so that tolerance would not do).
+  // tolerance (1e-6 on the estimated error of x) against 1e-12 moves the state by far less than
+  // the method's own error (1.4e-5 to 6e-3 rad here against RK4 at 1/64 ms; measured: up to
+  // 5.2e-7 rad; before the predictor corrected for the elastic forces, 1.2e-3 rad for n = 5).
   fs::PlantParams params = fs::PlantParams::paper();
   params.n_modes = GetParam();
   const fs::Model model(params);
@@ -332,7 +332,7 @@ TEST_P(GeneralizedAlphaPerN, DefaultToleranceStaysCloseToAConvergedRun) {
     }
     result[run] = q;
   }
-  EXPECT_LT((result[0] - result[1]).cwiseAbs().maxCoeff(), 1e-7) << "n = " << GetParam();
+  EXPECT_LT((result[0] - result[1]).cwiseAbs().maxCoeff(), 2e-6) << "n = " << GetParam();
   EXPECT_LT(passes[0], passes[1]) << "n = " << GetParam();
 }
 

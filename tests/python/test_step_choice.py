@@ -2,7 +2,8 @@
 
 Rule (docs/model.md, section 9): dt = T / k, T the control period (sampled) or 1 ms
 (continuous), k the smallest integer with omega_max dt <= 0.5 (explicit integrators) or
-omega_1 dt <= 0.11 (generalized-alpha), frequencies of the free-joint modal analysis at q0.
+omega_1 dt <= 0.11 (generalized-alpha; in sampled mode also omega_max dt <= 1.5), frequencies of
+the free-joint modal analysis at q0.
 """
 
 from __future__ import annotations
@@ -25,17 +26,25 @@ def scenario(n: int, integrator: str, **sim):
     )
 
 
+def bounds(integrator: str, mode: str) -> list[tuple]:
+    if integrator == "rk4":
+        return [(max, 0.5)]
+    return [(min, 0.11)] + ([(max, 1.5)] if mode == "sampled" else [])
+
+
 @pytest.mark.parametrize("n", [1, 2, 4, 6])
-@pytest.mark.parametrize(("integrator", "bound", "pick"), [("rk4", 0.5, max), ("generalized_alpha", 0.11, min)])
-def test_auto_step_is_the_largest_divisor_of_the_period_meeting_the_bound(n, integrator, bound, pick):
+@pytest.mark.parametrize("integrator", ["rk4", "generalized_alpha"])
+def test_auto_step_is_the_largest_divisor_of_the_period_meeting_the_bound(n, integrator):
     for mode, period in (("continuous", 1e-3), ("sampled", 2e-3)):
         sc = scenario(n, integrator, mode=mode, control_period=period)
         dt, rule = choose_step(sc)
-        omega = pick(flexspace.Plant(sc.plant).natural_frequencies(initial_state(sc)[0], "free"))
+        omegas = flexspace.Plant(sc.plant).natural_frequencies(initial_state(sc)[0], "free")
         k = round(period / dt)
         assert math.isclose(k * dt, period, rel_tol=1e-12)
-        assert omega * dt <= bound * (1 + 1e-12)
-        assert k == 1 or omega * period / (k - 1) > bound  # no larger step would do
+        met = [pick(omegas) * dt <= bound * (1 + 1e-12) for pick, bound in bounds(integrator, mode)]
+        assert all(met)
+        larger = [pick(omegas) * period / (k - 1) <= bound for pick, bound in bounds(integrator, mode)] if k > 1 else []
+        assert not all(larger) or k == 1  # no larger step would do
         assert rule.startswith("auto:")
         resolved, _ = resolve_step(sc)
         assert resolved.simulation.dt == dt
@@ -50,6 +59,11 @@ def test_auto_step_values_for_the_paper_arm():
     assert choose_step(scenario(2, "rk4"))[0] == pytest.approx(1e-3)
     assert choose_step(scenario(6, "rk4"))[0] == pytest.approx(1e-3 / 9)
     assert choose_step(scenario(6, "generalized_alpha"))[0] == pytest.approx(1e-3)
+    # sampled at T = 1 ms the implicit step also keeps omega_max dt <= 1.5: T/3 for n = 6
+    # (omega_max T = 4.08), T/2 for n = 4 and 5, T for n <= 3.
+    for n, k in ((2, 1), (3, 1), (4, 2), (5, 2), (6, 3)):
+        sampled = scenario(n, "generalized_alpha", mode="sampled", control_period=1e-3)
+        assert choose_step(sampled)[0] == pytest.approx(1e-3 / k), n
 
 
 @pytest.mark.parametrize("bad", ["fast", "", [1e-3]])

@@ -18,10 +18,10 @@ struct GeneralizedAlphaOptions {
   double rho_inf = 1.0;
   //! Newton stops when its estimated remaining error in x, the end-of-step acceleration, is
   //! <= tolerance * max(1, |x|_inf): theta / (1 - theta) |dx|_inf with theta the contraction of
-  //! the last pass (|dx|_inf itself after the first pass). 1e-8 keeps the angles within 2e-8 rad
-  //! of a run converged to 1e-12 in a test with sharp torques for every n (1e-6 did not: up to
-  //! 1.2e-3 rad, n = 5), and saves about a third of the passes of 1e-10 (docs/model.md).
-  double tolerance = 1e-8;
+  //! the last pass (|dx|_inf itself after the first pass). 1e-6 keeps the angles within 6e-7 rad
+  //! of runs converged to 1e-11 in a test with sharp torques (n = 1..6; the method's own error
+  //! there is 1.4e-5 to 6e-3 rad) and within 1e-8 rad in the n = 6 flight scenario (docs/model.md).
+  double tolerance = 1e-6;
   int max_iterations = 20;  //!< more than this: Status::kNotConverged, state unchanged
 };
 
