@@ -107,17 +107,15 @@ struct AlphaCoefficients {
 // with beta' = beta (1 - af) / (1 - am), gamma' = gamma (1 - af) / (1 - am), and Newton solves
 // r(x) = D(q_{n+1}) x + h(q_{n+1}, q'_{n+1}) - [tau; 0] = 0.
 //
-// Iteration matrix (modified Newton: formed and LU-factored once per step, at the predictor):
-//   S = D + gamma' dt dh/dq' + beta' dt^2 blockdiag(0, K).
-// dh/dq' (Coriolis, centrifugal and damping terms) is exact and cheap to difference: h is a
-// quadratic form in q' plus the linear damping, so (h(q' + e_j) - h(q' - e_j)) / 2 is its column j
-// with no truncation error. It is not optional: th2's reduced inertia (D_req[2,2] = 1.5e-3 kg m^2
-// for the paper's arm) amplifies any neglected coupling of the flexible rates into the joint rows,
-// and without it the iteration contracted only by about 0.1 per pass. Neglected: the configuration
-// dependence of D and of the velocity terms (dD/dq x, dh/dq), relative size O(dt^2 |x|).
+// Iteration matrix (modified Newton): the full dr/dx = D + gamma' dt dh/dq' + beta' dt^2 d(D x + h)/dq
+// by forward differences, kept as its inverse from step to step and formed again when a pass
+// contracts poorly (generalized_alpha_kernel). The full matrix is not optional: th2's reduced
+// inertia (D_req[2,2] = 1.5e-3 kg m^2 for the paper's arm) amplifies any neglected coupling into
+// the joint rows; with D + beta' dt^2 blockdiag(0, K) (and the velocity Jacobian) the iteration
+// contracted only by about 0.1 per pass (docs/model.md, section 9).
 //
 // The step is instantiated per n (like rk4_step): every vector and the iteration matrix are viewed
-// at their fixed size ND = 3 + n, so the residual, the LU solve and the updates are unrolled.
+// at their fixed size ND = 3 + n, so the residual, the correction and the updates are unrolled.
 namespace {
 
 template <int ND>
