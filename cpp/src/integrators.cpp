@@ -187,7 +187,8 @@ bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, c
 
 // A kept iteration matrix is formed again when a pass contracts the correction by less than this.
 // Measured on the n = 6 flight scenario at 1 ms: 0.1 (the matrix kept as long as it converges at
-// all) needed 3.4 passes per step, 0.01 needed 2.5 for 0.17 matrices per step (9 assemblies each).
+// all) needed 2.8 passes and 0.01 matrices per step, 0.01 needed 2.1 passes and 0.03 matrices
+// (9 assemblies each): 2.9 against 2.3 assemblies per step.
 constexpr double kRefreshContraction = 0.01;
 
 template <int N>
@@ -225,8 +226,8 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
     qdd0 = x_end;
   } else if (continues) {
     // The torque changed at t_n (a new sample): q''_n = x_n + D^-1 [tau - tau_end; 0], with the D
-    // of the last step's final Newton pass (at q_n to within beta' dt^2 |dx|, the last correction);
-    // one block solve instead of a new assembly.
+    // of the last step's final Newton pass (at q_n to within beta' dt^2 |dx|, the last correction,
+    // or the difference step when that pass formed the matrix); one block solve, no assembly.
     const Vector3 change = tau_start - ws.ga_tau_end_;  // a plain vector: a Ref to an expression would allocate
     const Status s = forward_dynamics_from(model, data, ws.ga_mass_end_, ws.ga_zero_, change);
     if (s != Status::kOk) return s;
