@@ -16,8 +16,12 @@ struct GeneralizedAlphaOptions {
   //! Spectral radius at infinite frequency, in [0, 1]: 1 = no numerical dissipation (the
   //! trapezoidal rule), 0 = the highest modes annihilated in one step.
   double rho_inf = 1.0;
-  //! Newton stops when |dx|_inf <= tolerance * max(1, |x|_inf), x the end-of-step acceleration.
-  double tolerance = 1e-10;
+  //! Newton stops when its estimated remaining error in x, the end-of-step acceleration, is
+  //! <= tolerance * max(1, |x|_inf): theta / (1 - theta) |dx|_inf with theta the contraction of
+  //! the last pass (|dx|_inf itself after the first pass). 1e-6 keeps the angles within 6e-7 rad
+  //! of runs converged to 1e-11 in a test with sharp torques (n = 1..6; the method's own error
+  //! there is 1.4e-5 to 6e-3 rad) and within 1e-8 rad in the n = 6 flight scenario (docs/model.md).
+  double tolerance = 1e-6;
   int max_iterations = 20;  //!< more than this: Status::kNotConverged, state unchanged
 };
 
@@ -25,11 +29,16 @@ struct IntegratorWorkspace;
 //! One RK4 step instantiated for a fixed n (chosen once, when the workspace is built).
 using Rk4Kernel = Status (*)(const Model&, Data&, IntegratorWorkspace&, VectorRef, VectorRef, const ConstVectorRef&,
                              double) noexcept;
+struct GeneralizedAlphaStepInputs;
+//! One generalized-alpha step instantiated for a fixed n (chosen once, when the workspace is built).
+using GaKernel = Status (*)(const Model&, Data&, IntegratorWorkspace&, VectorRef, VectorRef, const ConstVectorRef&,
+                            double, const GeneralizedAlphaStepInputs&) noexcept;
 
 //! Stage buffers for the integrators (one per thread, sized once).
 struct IntegratorWorkspace {
   explicit IntegratorWorkspace(const Model& model);
   Rk4Kernel rk4 = nullptr;  //!< the RK4 step for the model's n (internal)
+  GaKernel ga = nullptr;    //!< the generalized-alpha step for the model's n (internal)
   VectorX q_stage, qd_stage;
   VectorX k_q[4], k_qd[4];
 
@@ -37,9 +46,9 @@ struct IntegratorWorkspace {
   //! is not positive and finite, or max_iterations < 1.
   void set_generalized_alpha(const GeneralizedAlphaOptions& options);
   const GeneralizedAlphaOptions& generalized_alpha() const noexcept { return ga_options_; }
-  //! Forget the generalized-alpha history (the algorithmic acceleration): the next step restarts
-  //! from the state it is given. A step from a state other than the last step's result restarts
-  //! by itself; this is for runs that begin again at the same state.
+  //! Forget the generalized-alpha history (the algorithmic acceleration and the kept iteration
+  //! matrix): the next step restarts from the state it is given. A step from a state other than
+  //! the last step's result restarts by itself; this is for runs that begin again at the same state.
   void restart() noexcept {
     ga_history_ = false;
     ga_jacobian_valid_ = false;  // so that a run repeated from the same state repeats bit for bit
@@ -58,10 +67,11 @@ struct IntegratorWorkspace {
   VectorX ga_q_end_, ga_qd_end_, ga_qhat_, ga_vhat_, ga_x_, ga_residual_;
   Vector3 ga_tau_end_ = Vector3::Zero();
   VectorX ga_bias_plus_, q_stage2_, qd_stage2_;
-  MatrixX ga_iteration_lu_;            // LU factors of the Newton iteration matrix
+  MatrixX ga_iteration_inverse_;       // the inverse of the Newton iteration matrix
+  MatrixX ga_mass_end_;                // D at the last step's final Newton pass
+  VectorX ga_zero_;                    // zeros (a bias of 0 for forward_dynamics_from)
   bool ga_jacobian_valid_ = false;
-  double ga_jacobian_dt_ = 0.0;        // the step ga_iteration_lu_ was formed for
-  int ga_pivots_[kMaxDof] = {};
+  double ga_jacobian_dt_ = 0.0;        // the step ga_iteration_inverse_ was formed for
 };
 
 //! Advances (q, qd) in place by dt with tau held constant. On failure (q, qd) are left unchanged.
