@@ -2,7 +2,8 @@
 automatic step (T/3: omega_max dt <= 1.5 in sampled mode) and at T, against RK4 at dt = 6.25e-5 s,
 one design for all: how far the
 joint angles differ (over the whole run, and where) and what the C++ loop costs (`wall_time_s`,
-the best of REPEATS runs), beside n = 2 on its default (RK4 at its automatic 1 ms).
+the best of REPEATS runs), beside n = 2 on its default (RK4 at its automatic 1 ms) and on
+generalized-alpha (its automatic step, T).
 
     taskset -c 1 python bench/flight_n6_integrators.py
 """
@@ -35,6 +36,8 @@ base, _ = load_with_overrides("bundled:flight", ["plant.n_modes=6"])
 spec = specs.controller_spec(base)
 n2, n2_wall = best_run([])
 print(f"n=2 rk4 dt {n2.scenario.simulation.dt:.4g} s: {n2.status}, wall {n2_wall * 1e3:.1f} ms")
+n2_ga, n2_ga_wall = best_run([GA])
+print(f"n=2 ga  dt {n2_ga.scenario.simulation.dt:.4g} s: {n2_ga.status}, wall {n2_ga_wall * 1e3:.1f} ms")
 ref = None
 for name, sets in cases.items():
     r, wall = best_run(["plant.n_modes=6"] + sets, spec)
@@ -50,6 +53,6 @@ for name, sets in cases.items():
     d = np.abs(q[:k, :3] - qr[:k, :3]).max(axis=1)
     t = PERIOD * np.arange(k)
     print(
-        f"{line} ({wall / n2_wall:.2f}x n=2); max |th - th_rk4| {d.max():.3g} rad at t = {t[d.argmax()]:.3f} s,"
+        f"{line} ({wall / n2_wall:.2f}x n=2 rk4, {wall / n2_ga_wall:.2f}x n=2 ga); max |th - th_rk4| {d.max():.3g} rad at t = {t[d.argmax()]:.3f} s,"
         f" after 0.1 s {d[t >= 0.1].max():.3g}, after 2 s {d[t >= 2].max():.3g}"
     )

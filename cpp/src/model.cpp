@@ -71,14 +71,29 @@ Model::Model(const PlantParams& params) : params_(params) {
   shape_integral_ = ModalVector::Zero(n);
   shape_first_moment_ = ModalVector::Zero(n);
   ModalVector phi(n), phi_dd(n);
+  // The cantilever shapes' constants per mode (cantilever_shape's, computed once here rather than
+  // at each of the 640 evaluations: a model is built per run of a sweep).
+  ModalVector b = ModalVector::Zero(n), s = ModalVector::Zero(n), half_one_minus_s = ModalVector::Zero(n),
+              half_one_plus_s = ModalVector::Zero(n);
+  for (int i = 0; i < n && params.shapes == ShapeFamily::kCantilever; ++i) {
+    const double bl = roots(i), denom = std::sinh(bl) + std::sin(bl);
+    b(i) = bl / l2;
+    s(i) = (std::cosh(bl) + std::cos(bl)) / denom;
+    half_one_minus_s(i) = 0.5 * (std::sin(bl) - std::cos(bl) - std::exp(-bl)) / denom;
+    half_one_plus_s(i) = 0.5 * (1.0 + s(i));
+  }
   for (int p = 0; p < panels; ++p) {
     for (std::size_t g = 0; g < gx.size(); ++g) {
       const double x = (p + 0.5 * (gx[g] + 1.0)) * h;
       const double w = 0.5 * h * gw[g];
       for (int i = 0; i < n; ++i) {
         if (params.shapes == ShapeFamily::kCantilever) {
-          phi(i) = cantilever_shape(roots(i), l2, x, 0);
-          phi_dd(i) = cantilever_shape(roots(i), l2, x, 2);
+          // phi and phi'' of cantilever_shape from one exp and one sin/cos pair.
+          const double bx = b(i) * x, e = std::exp(bx);
+          const double hyp = half_one_minus_s(i) * e + half_one_plus_s(i) / e;
+          const double c = std::cos(bx), sn = std::sin(bx);
+          phi(i) = hyp - c + s(i) * sn;
+          phi_dd(i) = b(i) * b(i) * (hyp + c - s(i) * sn);
         } else {
           phi(i) = shape_function(params.shapes, i + 1, l2, x, 0);
           phi_dd(i) = shape_function(params.shapes, i + 1, l2, x, 2);
