@@ -74,6 +74,16 @@ std::string rigid_equivalent_mjcf() {
 constexpr int kPool = 16;
 double pool_offset(int k, int joint) { return (joint == 0 ? 1e-3 : -7e-4) * k; }
 
+// kPool copies of q with th1, th2 shifted by the pool's offsets.
+std::vector<Eigen::VectorXd> flexspace_pool(const Eigen::VectorXd& q) {
+  std::vector<Eigen::VectorXd> qs(kPool, q);
+  for (int k = 0; k < kPool; ++k) {
+    qs[k](1) += pool_offset(k, 0);
+    qs[k](2) += pool_offset(k, 1);
+  }
+  return qs;
+}
+
 void BM_flexspace_forward_dynamics_n2(benchmark::State& st) {
   flexspace::Model model(kP);
   flexspace::Data data(model);
@@ -81,11 +91,7 @@ void BM_flexspace_forward_dynamics_n2(benchmark::State& st) {
   q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
   qd << 0.05, 0.3, -0.2, 0.1, 0.01;
   tau << 0.1, 0.2, 0.01;
-  std::vector<Eigen::VectorXd> qs(kPool, q);
-  for (int k = 0; k < kPool; ++k) {
-    qs[k](1) += pool_offset(k, 0);
-    qs[k](2) += pool_offset(k, 1);
-  }
+  const std::vector<Eigen::VectorXd> qs = flexspace_pool(q);
   int k = 0;
   for (auto _ : st) {
     k = (k + 1) % kPool;
@@ -100,11 +106,7 @@ void BM_flexspace_mass_matrix_n2(benchmark::State& st) {
   flexspace::Data data(model);
   Eigen::VectorXd q(5);
   q << 0.1, 1.5, -0.5, 3e-3, -1e-4;
-  std::vector<Eigen::VectorXd> qs(kPool, q);
-  for (int k = 0; k < kPool; ++k) {
-    qs[k](1) += pool_offset(k, 0);
-    qs[k](2) += pool_offset(k, 1);
-  }
+  const std::vector<Eigen::VectorXd> qs = flexspace_pool(q);
   int k = 0;
   for (auto _ : st) {
     k = (k + 1) % kPool;
@@ -267,11 +269,7 @@ void BM_flexspace_forward_dynamics_n6(benchmark::State& st) {
   q.head<5>() << 0.1, 1.5, -0.5, 3e-3, -1e-4;
   qd.head<5>() << 0.05, 0.3, -0.2, 0.1, 0.01;
   tau << 0.1, 0.2, 0.01;
-  std::vector<Eigen::VectorXd> qs(kPool, q);
-  for (int k = 0; k < kPool; ++k) {
-    qs[k](1) += pool_offset(k, 0);
-    qs[k](2) += pool_offset(k, 1);
-  }
+  const std::vector<Eigen::VectorXd> qs = flexspace_pool(q);
   int k = 0;
   for (auto _ : st) {
     k = (k + 1) % kPool;

@@ -162,11 +162,11 @@ namespace {
 // Block elimination with the flexible coordinates first. D_ff is constant (docs/conventions.md, C3:
 // it is the modal block of the effective Gram), so its Cholesky factor L_f is the Model's; per call
 // only Y = L_f^-1 D_fr and the 3x3 Schur complement D_req = D_rr - Y^T Y are formed (and checked
-// positive definite); the acceleration solves with D_req by cofactors. With the bias, also
-// y = L_f^-1 h_f and C_req = h_r - Y^T y. Fills data.flexible_solve (Y), data.reduced_mass (D_req)
-// and, with_bias, data.flexible_rhs (y) and data.reduced_bias (C_req).
+// positive definite); the acceleration solves with D_req by cofactors. Also y = L_f^-1 h_f and
+// C_req = h_r - Y^T y. Fills data.flexible_solve (Y), data.reduced_mass (D_req),
+// data.flexible_rhs (y) and data.reduced_bias (C_req).
 template <int N>
-inline bool reduce(const Model& model, Data& data, bool with_bias) noexcept {
+inline bool reduce(const Model& model, Data& data) noexcept {
   constexpr int ND = kNumRigid + N;
   // Products with the constant L_f^-1 rather than substitutions: a substitution stores each entry
   // and reads it back for the next, which stalls on the reload; the products stay in registers.
@@ -177,23 +177,20 @@ inline bool reduce(const Model& model, Data& data, bool with_bias) noexcept {
   Dreq.noalias() -= Y.transpose() * Y;
   Eigen::Map<Eigen::Matrix<double, N, kNumRigid>>(data.flexible_solve.data()) = Y;
   Eigen::Map<Matrix3>(data.reduced_mass.data()) = Dreq;
-  if (with_bias) {
-    const Eigen::Map<const Eigen::Matrix<double, ND, 1>> h(data.bias_forces.data());
-    const Eigen::Matrix<double, N, 1> y = Linv * h.template tail<N>();
-    Vector3 Creq = h.template head<kNumRigid>();
-    Creq.noalias() -= Y.transpose() * y;
-    Eigen::Map<Eigen::Matrix<double, N, 1>>(data.flexible_rhs.data()) = y;
-    Eigen::Map<Vector3>(data.reduced_bias.data()) = Creq;
-  }
+  const Eigen::Map<const Eigen::Matrix<double, ND, 1>> h(data.bias_forces.data());
+  const Eigen::Matrix<double, N, 1> y = Linv * h.template tail<N>();
+  Vector3 Creq = h.template head<kNumRigid>();
+  Creq.noalias() -= Y.transpose() * y;
+  Eigen::Map<Eigen::Matrix<double, N, 1>>(data.flexible_rhs.data()) = y;
+  Eigen::Map<Vector3>(data.reduced_bias.data()) = Creq;
   return detail::positive_definite3(Dreq);
 }
 
-// D, h and their reduction in one function, so that the compiler can hand the entries of D and h
-// from the assembly to the reduction in registers instead of reloading what was just stored.
+// D, h and their reduction: one call through the kernel table instead of two.
 template <int N>
 bool assemble_and_reduce(const Model& model, Data& data, const double* q, const double* qd) noexcept {
   assemble<N>(model, data, q, qd, true, true);
-  return reduce<N>(model, data, true);
+  return reduce<N>(model, data);
 }
 
 // q'' from the reduced quantities of `reduced` (after reduce with the bias):
@@ -257,7 +254,7 @@ Status forward_dynamics_from(const Model& model, Data& data, const MatrixX& mass
   data.mass_matrix = mass_matrix;
   data.bias_forces = bias_forces;
   const DynamicsKernels& k = model.kernels();
-  if (!k.reduce(model, data, true)) return Status::kSingularMassMatrix;
+  if (!k.reduce(model, data)) return Status::kSingularMassMatrix;
   return k.accelerate(model, data, tau.data(), data.acceleration.data());
 }
 

@@ -13,12 +13,12 @@ namespace flexspace {
 struct DynamicsKernels {
   //! D and/or h at (q, qd) into data.mass_matrix / data.bias_forces.
   void (*assemble)(const Model&, Data&, const double* q, const double* qd, bool with_mass, bool with_bias) noexcept;
-  //! Y and D_req (checked positive definite; with_bias also y and C_req) from data.mass_matrix /
-  //! data.bias_forces; false if D_req is not positive definite.
-  bool (*reduce)(const Model&, Data&, bool with_bias) noexcept;
+  //! Y, D_req (checked positive definite), y and C_req from data.mass_matrix / data.bias_forces;
+  //! false if D_req is not positive definite.
+  bool (*reduce)(const Model&, Data&) noexcept;
   //! assemble (D and h) then reduce (with the bias) in one call.
   bool (*assemble_and_reduce)(const Model&, Data&, const double* q, const double* qd) noexcept;
-  //! q'' into acc (n_dof) from the reduced quantities of a Data after reduce(with_bias = true).
+  //! q'' into acc (n_dof) from the reduced quantities of a Data after reduce.
   Status (*accelerate)(const Model&, const Data& reduced, const double* tau, double* acc) noexcept;
 };
 

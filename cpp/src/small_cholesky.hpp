@@ -38,16 +38,6 @@ inline void forward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
   }
 }
 
-// b <- L^-T b (back substitution) with the factor of cholesky_in_place.
-template <typename Matrix, typename Vector>
-inline void backward_substitute(const Matrix& L, int n, Vector&& b) noexcept {
-  for (int i = n - 1; i >= 0; --i) {
-    double s = b(i);
-    for (int k = i + 1; k < n; ++k) s -= L(k, i) * b(k);
-    b(i) = s * L(i, i);
-  }
-}
-
 // Sylvester's criterion for a symmetric 3x3 matrix (its lower triangle is read): leading minors
 // a00, a00 a11 - a10^2 and det all > 0 (NaN fails too).
 template <typename In>

@@ -20,7 +20,6 @@ namespace flexspace {
 
 inline constexpr int kMaxLqrState = 2 * (kMaxModes + kNumRigid);
 using LqrGain = Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxLqrState>;
-using LqrState = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxLqrState, 1>;
 
 struct HybridConfig {
   bool enabled = false;

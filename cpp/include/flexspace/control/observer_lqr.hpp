@@ -28,7 +28,6 @@ enum class ControlStructure : int {
 inline constexpr int kMaxObserverLqrState = 2 * kMaxDof + kNumRigid;  // (xi, e, eta, e', eta')
 using ObserverLqrGain =
     Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxObserverLqrState>;
-using ObserverLqrState = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxObserverLqrState, 1>;
 
 struct ObserverLqrConfig {
   double period = 1e-3;  //!< [s] the control period T the gains were designed for
