@@ -42,6 +42,10 @@ FLEXSPACE_NOINLINE fs::Status call_forward_dynamics(const fs::Model& m, fs::Data
                                                     const fs::VectorX& qd, const fs::Vector3& tau) {
   return fs::forward_dynamics(m, d, q, qd, tau);
 }
+FLEXSPACE_NOINLINE const fs::VectorX& call_inverse_dynamics(const fs::Model& m, fs::Data& d, const fs::VectorX& q,
+                                                             const fs::VectorX& qd, const fs::VectorX& qdd) {
+  return fs::inverse_dynamics(m, d, q, qd, qdd);
+}
 FLEXSPACE_NOINLINE fs::Status call_rk4(const fs::Model& m, fs::Data& d, fs::IntegratorWorkspace& ws, fs::VectorX& q,
                                        fs::VectorX& qd, const fs::Vector3& tau, double dt) {
   return fs::integrator_step(m, d, ws, fs::Integrator::kRK4, q, qd, tau, dt);
@@ -152,6 +156,15 @@ BENCHMARK_DEFINE_F(Plant, ForwardDynamics)(benchmark::State& st) {
   }
   report_allocations(st, scope);
 }
+BENCHMARK_DEFINE_F(Plant, InverseDynamics)(benchmark::State& st) {
+  const fs::VectorX qdd = fs::VectorX::LinSpaced(q.size(), -2.0, 3.0);
+  AllocationScope scope;
+  for (auto _ : st) {
+    const int k = pool.take();
+    benchmark::DoNotOptimize(call_inverse_dynamics(*model, *data, pool.q[k], pool.qd[k], qdd).data());
+  }
+  report_allocations(st, scope);
+}
 BENCHMARK_DEFINE_F(Plant, Rk4Step)(benchmark::State& st) {
   // Steps the same initial state each time (the copy is a few dozen doubles, not timed apart):
   // the cost does not depend on where the arm is, and the state cannot drift away.
@@ -168,6 +181,7 @@ BENCHMARK_REGISTER_F(Plant, MassMatrix)->ArgName("n")->Arg(2)->Arg(6);
 BENCHMARK_REGISTER_F(Plant, BiasForces)->ArgName("n")->Arg(2)->Arg(6);
 BENCHMARK_REGISTER_F(Plant, MassMatrixAndBias)->ArgName("n")->Arg(2)->Arg(6);
 BENCHMARK_REGISTER_F(Plant, ForwardDynamics)->ArgName("n")->Arg(2)->Arg(6);
+BENCHMARK_REGISTER_F(Plant, InverseDynamics)->ArgName("n")->Arg(2)->Arg(6);
 BENCHMARK_REGISTER_F(Plant, Rk4Step)->ArgName("n")->Arg(2)->Arg(6);
 
 // --- RBF network on its own: activations + output + weight law.

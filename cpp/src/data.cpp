@@ -7,6 +7,7 @@ Data::Data(const Model& model) : n_dof(model.n_dof()) {
   mass_matrix = MatrixX::Zero(n_dof, n_dof);
   bias_forces = VectorX::Zero(n_dof);
   acceleration = VectorX::Zero(n_dof);
+  generalized_force = VectorX::Zero(n_dof);
   reduced_mass = MatrixX::Zero(kNumRigid, kNumRigid);
   reduced_bias = VectorX::Zero(kNumRigid);
   flexible_solve = RigidToModal::Zero(n, kNumRigid);

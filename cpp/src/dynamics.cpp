@@ -15,6 +15,51 @@ inline Vector2 unit(double a) { return {std::cos(a), std::sin(a)}; }
 inline Vector2 normal(double a) { return {-std::sin(a), std::cos(a)}; }
 inline double cross(const Vector2& a, const Vector2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
+// The sines and cosines of phi1 = th1 and phi2 = th1 + th2 (the base frame, phi0 = 0), kept for
+// the last angles this thread saw: the closed loop evaluates the controller's nominal model and
+// then the plant at the same state, and the second evaluation reuses the first one's
+// trigonometry (a pure function of the angles, so nothing else changes).
+inline const BaseFrameTrig& base_frame_trig(double phi1, double phi2) noexcept {
+  static thread_local BaseFrameTrig last;
+  if (!(phi1 == last.phi1 && phi2 == last.phi2)) {
+    last.phi1 = phi1;
+    last.phi2 = phi2;
+    last.s1 = std::sin(phi1);
+    last.c1 = std::cos(phi1);
+    last.s2 = std::sin(phi2);
+    last.c2 = std::cos(phi2);
+  }
+  return last;
+}
+
+// The rigid block of D in absolute rates but its (2, 2) entry: a00, a01, a11 are constant, a02 and
+// a12 depend on the joint angles and on v0 = (G_0f + G_cf) eta, v1 = (l1 G_0f + a1 G_cf) eta.
+// One writing for assemble, inverse dynamics and the torque response (the same bits in each).
+struct RigidInertia {
+  double a00, a01, a11, a02, a12;
+};
+template <int N>
+inline RigidInertia rigid_inertia(const Model& model, double c1, double c02, double s02, double c12, double s12,
+                                  double v0, double v1) noexcept {
+  constexpr int c = N + 2;
+  const PlantParams& p = model.params();
+  const Eigen::Map<const Eigen::Matrix<double, N + 3, N + 3>> G(model.effective_gram().data());
+  const double l0 = p.l0, l1 = p.l1, a1 = p.a1;
+  return {l0 * l0 * (G(0, 0) + 2.0 * G(0, c) + G(c, c)) + p.J0,
+          l0 * c1 * (l1 * (G(0, 0) + G(0, c)) + a1 * (G(0, c) + G(c, c))),  // c1 = cos(phi1 - phi0)
+          l1 * l1 * G(0, 0) + 2.0 * l1 * a1 * G(0, c) + a1 * a1 * G(c, c) + p.J1,
+          l0 * ((G(0, 1) + G(c, 1)) * c02 - v0 * s02), (l1 * G(0, 1) + a1 * G(c, 1)) * c12 - v1 * s12};
+}
+
+// The relative-angle rigid block D_rr = T^T D_abs T (suffix sums), symmetric: d00, d01, d02, d11, d12, d22.
+struct RigidBlock {
+  double d00, d01, d02, d11, d12, d22;
+};
+inline RigidBlock relative_rigid_block(const RigidInertia& a, double a22) noexcept {
+  const double d22 = a22, d12 = a.a12 + a22, d11 = a.a11 + 2.0 * a.a12 + a22;
+  return {a.a00 + 2.0 * (a.a01 + a.a02) + d11, a.a01 + a.a02 + d11, a.a02 + d12, d11, d12, d22};
+}
+
 // The mass matrix and the bias forces in closed form (docs/model.md, "closed-form assembly").
 //
 // In absolute-rate coordinates psi' = (w0, w1, w2, eta') with w0 = th0', w1 = th0' + th1',
@@ -44,21 +89,7 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
   // not on th0): every term below is a dot or cross product of the e_k, n_k. So the geometry is
   // written in the base frame (phi0 = 0), which saves one sin/cos pair per evaluation.
   const double phi1 = q(1), phi2 = phi1 + q(2);
-  // The last angles seen by this thread and their sines and cosines: the closed loop evaluates the
-  // controller's nominal model and then the plant at the same state, and the second evaluation
-  // reuses the first one's trigonometry (a pure function of the angles, so nothing else changes).
-  struct Trig {
-    double phi1 = std::numeric_limits<double>::quiet_NaN(), phi2 = 0.0, s1 = 0.0, c1 = 1.0, s2 = 0.0, c2 = 1.0;
-  };
-  static thread_local Trig last;
-  if (!(phi1 == last.phi1 && phi2 == last.phi2)) {
-    last.phi1 = phi1;
-    last.phi2 = phi2;
-    last.s1 = std::sin(phi1);
-    last.c1 = std::cos(phi1);
-    last.s2 = std::sin(phi2);
-    last.c2 = std::cos(phi2);
-  }
+  const BaseFrameTrig& last = base_frame_trig(phi1, phi2);
   const double s0 = 0.0, c0 = 1.0, s1 = last.s1, c1 = last.c1, s2 = last.s2, c2 = last.c2;
   const Vector2 e0(c0, s0), e1(c1, s1), e2(c2, s2), n0(-s0, c0), n1(-s1, c1), n2(-s2, c2);
   const double c01 = c0 * c1 + s0 * s1;  // cos(phi1 - phi0) = n0.n1
@@ -75,9 +106,6 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
     // matrix instead reloads, as pairs, values just stored one by one: a store-forwarding stall
     // per pair, which was most of this function's time.)
     Eigen::Map<Eigen::Matrix<double, ND, ND>> D(d.mass_matrix.data());
-    const double a00 = l0 * l0 * (G(0, 0) + 2.0 * G(0, c) + G(c, c)) + p.J0;
-    const double a01 = l0 * c01 * (l1 * (G(0, 0) + G(0, c)) + a1 * (G(0, c) + G(c, c)));
-    const double a11 = l1 * l1 * G(0, 0) + 2.0 * l1 * a1 * G(0, c) + a1 * a1 * G(c, c) + p.J1;
     double v0 = 0.0, v1 = 0.0, a22 = G(1, 1);
     for (int i = 0; i < N; ++i) {
       const int ki = 2 + i;
@@ -94,16 +122,13 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
         a22 += G(ki, 2 + j) * eta(i) * eta(j);
       }
     }
-    const double a02 = l0 * ((G(0, 1) + G(c, 1)) * c02 - v0 * s02);
-    const double a12 = (l1 * G(0, 1) + a1 * G(c, 1)) * c12 - v1 * s12;
-    const double d22 = a22, d12 = a12 + a22, d11 = a11 + 2.0 * a12 + a22;
-    const double d02 = a02 + d12, d01 = a01 + a02 + d11, d00 = a00 + 2.0 * (a01 + a02) + d11;
-    D(0, 0) = d00;
-    D(1, 0) = D(0, 1) = d01;
-    D(2, 0) = D(0, 2) = d02;
-    D(1, 1) = d11;
-    D(2, 1) = D(1, 2) = d12;
-    D(2, 2) = d22;
+    const RigidBlock r = relative_rigid_block(rigid_inertia<N>(model, c01, c02, s02, c12, s12, v0, v1), a22);
+    D(0, 0) = r.d00;
+    D(1, 0) = D(0, 1) = r.d01;
+    D(2, 0) = D(0, 2) = r.d02;
+    D(1, 1) = r.d11;
+    D(2, 1) = D(1, 2) = r.d12;
+    D(2, 2) = r.d22;
   }
 
   if (with_bias) {
@@ -130,13 +155,141 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
     h(0) = l0 * n0.dot(B[0] + B[c]) + h1;
     h(1) = h1;
     h(2) = h2;
-    const Eigen::Map<const Eigen::Matrix<double, N, N>> K(model.stiffness().data()), C(model.damping().data());
     Eigen::Matrix<double, N, 1> hf;
     for (int j = 0; j < N; ++j) hf(j) = n2.dot(B[2 + j]);
-    hf.noalias() += K * eta;
-    hf.noalias() += C * etad;
+    add_elastic_forces<N>(model, eta.data(), etad.data(), hf.data());
     h.template tail<N>() = hf;
   }
+}
+
+
+// Inverse dynamics, D(q) qdd + h(q, qd), from the same closed form as assemble but without forming
+// D: the products with qdd are taken inside the sums. The implicit integrator's residual is this
+// minus [tau; 0], evaluated two or more times per step, and D itself is not needed there.
+//
+// In absolute rates (psi' = T q', alpha = T qdd) the force is g = D_abs alpha + h_abs and the
+// result T^T g (suffix sums over the rigid rows). The modal terms of the bias, b_{2+i} =
+// alpha_i e2 + beta_i n2 with alpha_i = -2 w2 eta'_i, beta_i = -w2^2 eta_i, enter every B_k only
+// through the projections G_kf eta and G_kf eta', so the (n + 3)^2 vector sum of assemble becomes
+// a few dot products with the modal rows of the Gram and one product G_ff eta.
+template <int N>
+inline void inverse_dynamics_with_trig(const Model& model, const BaseFrameTrig& t, const double* q_data,
+                                       const double* qd_data, const double* qdd_data, double* out_data) noexcept {
+  constexpr int c = N + 2;  // index of the link-1 centroid in Gt
+  using VN = Eigen::Matrix<double, N, 1>;
+  const PlantParams& p = model.params();
+  const Eigen::Map<const Eigen::Matrix<double, N + 3, N + 3>> G(model.effective_gram().data());
+  const double l0 = p.l0, l1 = p.l1, a1 = p.a1;
+  const double s1 = t.s1, c1 = t.c1, s2 = t.s2, c2 = t.c2;
+  // Base frame: e0 = (1, 0), n0 = (0, 1).
+  const double c02 = c2, c12 = c1 * c2 + s1 * s2, s02 = s2, s12 = s2 * c1 - c2 * s1;
+  const Eigen::Map<const VN> eta(q_data + kNumRigid), etad(qd_data + kNumRigid), xf(qdd_data + kNumRigid);
+  const double w0 = qd_data[0], w1 = w0 + qd_data[1], w2 = w1 + qd_data[2];
+  const double x0 = qdd_data[0], x1 = x0 + qdd_data[1], x2 = x1 + qdd_data[2];  // alpha = T qdd
+
+  // Projections of eta, eta' and the modal accelerations on the Gram rows 0 ("1"), 1 ("x"), c.
+  double p0 = 0.0, p1 = 0.0, pc = 0.0, r0 = 0.0, r1 = 0.0, rc = 0.0, u0 = 0.0, u1 = 0.0, uc = 0.0;
+  for (int i = 0; i < N; ++i) {
+    const double g0 = G(0, 2 + i), g1 = G(1, 2 + i), gc = G(c, 2 + i);
+    p0 += g0 * eta(i);
+    p1 += g1 * eta(i);
+    pc += gc * eta(i);
+    r0 += g0 * etad(i);
+    r1 += g1 * etad(i);
+    rc += gc * etad(i);
+    u0 += g0 * xf(i);
+    u1 += g1 * xf(i);
+    uc += gc * xf(i);
+  }
+  VN w, gf;
+  flexible_gram_times<N>(model, eta.data(), w.data());
+  flexible_gram_times<N>(model, xf.data(), gf.data());
+  const double eta_G_eta = eta.dot(w), etad_G_eta = etad.dot(w);
+
+  // D_abs alpha (the entries of assemble, multiplied out).
+  const RigidInertia ri = rigid_inertia<N>(model, c1, c02, s02, c12, s12, p0 + pc, l1 * p0 + a1 * pc);
+  const double a00 = ri.a00, a01 = ri.a01, a11 = ri.a11, a02 = ri.a02, a12 = ri.a12;
+  const double a22 = G(1, 1) + eta_G_eta;
+  const double fx0 = l0 * c02 * (u0 + uc), fx1 = c12 * (l1 * u0 + a1 * uc), fx2 = u1;  // f_k . qdd_f
+  double g0 = a00 * x0 + a01 * x1 + a02 * x2 + fx0;
+  double g1 = a01 * x0 + a11 * x1 + a12 * x2 + fx1;
+  double g2 = a02 * x0 + a12 * x1 + a22 * x2 + fx2;
+
+  // h_abs from B_k = G_k0 b0 + G_k1 b1 + G_kc bc + e2 (G_kf alpha_m) + n2 (G_kf beta_m), k = 0, 1, c.
+  const Vector2 e1(c1, s1), e2(c2, s2), n1(-s1, c1), n2(-s2, c2);
+  const Vector2 b0 = Vector2(-l0 * w0 * w0, 0.0) - (l1 * w1 * w1) * e1;
+  const Vector2 b1 = (-w2 * w2) * e2;
+  const Vector2 bc = Vector2(-l0 * w0 * w0, 0.0) - (a1 * w1 * w1) * e1;
+  const double w22 = w2 * w2;
+  const auto B = [&](int k, double pk, double rk) {
+    return Vector2(G(k, 0) * b0 + G(k, 1) * b1 + G(k, c) * bc + (-2.0 * w2 * rk) * e2 + (-w22 * pk) * n2);
+  };
+  const Vector2 B0 = B(0, p0, r0), B1 = B(1, p1, r1), Bc = B(c, pc, rc);
+  // e2 . (sum_i eta_i B_{2+i}): the modal rows' b0, b1, bc parts and eta . G_ff alpha (n2 . e2 = 0).
+  const double e2_rot = p0 * e2.dot(b0) + p1 * e2.dot(b1) + pc * e2.dot(bc) - 2.0 * w2 * etad_G_eta;
+  g0 += l0 * (B0.y() + Bc.y());  // l0 n0 . (B0 + Bc)
+  g1 += n1.dot(l1 * B0 + a1 * Bc);
+  g2 += n2.dot(B1) - e2_rot;
+
+  // Modal rows: f_m alpha + G_ff qdd_f + n2 . B_{2+m} + K eta + C_d eta', where
+  // n2 . B_{2+m} = G_m0 n2.b0 + G_mc n2.bc - w2^2 (G_ff eta)_m.
+  const double k0 = l0 * c02 * x0 + l1 * c12 * x1 + n2.dot(b0);
+  const double kc = l0 * c02 * x0 + a1 * c12 * x1 + n2.dot(bc);
+  gf -= w22 * w;
+  add_elastic_forces<N>(model, eta.data(), etad.data(), gf.data());
+  Eigen::Map<Eigen::Matrix<double, kNumRigid + N, 1>> out(out_data);
+  for (int m = 0; m < N; ++m) out(kNumRigid + m) = gf(m) + G(2 + m, 0) * k0 + G(2 + m, c) * kc + G(2 + m, 1) * x2;
+  out(2) = g2;
+  out(1) = g1 + g2;
+  out(0) = g0 + g1 + g2;
+}
+
+template <int N>
+void inverse_dynamics_kernel(const Model& model, const double* q, const double* qd, const double* qdd,
+                             double* out) noexcept {
+  inverse_dynamics_with_trig<N>(model, base_frame_trig(q[1], q[1] + q[2]), q, qd, qdd, out);
+}
+
+// D(q)^-1 [tau; 0]: forward dynamics without the bias, for the change of acceleration that a change
+// of torque makes (the implicit integrator's start acceleration after a new sample). D_fr depends
+// on q only through C(q) in D_fr = U C(q) (Model::coupling_basis; the columns of D_fr are
+// r0 = l0 c02 u0 + c12 u1 + u2, r1 = c12 u1 + u2, r2 = u2), so the block elimination
+//   D_req = D_rr - D_fr^T D_ff^-1 D_fr = D_rr - C^T (U^T D_ff^-1 U) C,  D_req a_r = tau,
+//   a_f = -D_ff^-1 D_fr a_r = -(D_ff^-1 U) C a_r
+// takes the Model's constants and a few scalars per call, no modal products.
+template <int N>
+Status torque_response_kernel(const Model& model, const double* q, const double* tau, double* acc) noexcept {
+  const PlantParams& p = model.params();
+  const Eigen::Map<const Eigen::Matrix<double, N + 3, N + 3>> G(model.effective_gram().data());
+  const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> U(model.coupling_basis().data());
+  const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> P(model.coupling_solve().data());
+  const Matrix3& Q = model.coupling_gram();
+  const BaseFrameTrig& t = base_frame_trig(q[1], q[1] + q[2]);
+  const double c02 = t.c2, c12 = t.c1 * t.c2 + t.s1 * t.s2, s02 = t.s2, s12 = t.s2 * t.c1 - t.c2 * t.s1;
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> eta(q + kNumRigid);
+  // D_rr as in assemble (a22 = G_11 + eta^T G_ff eta).
+  double w[N];
+  flexible_gram_times<N>(model, eta.data(), w);
+  double v0 = 0.0, v1 = 0.0, a22 = G(1, 1);
+  for (int i = 0; i < N; ++i) {
+    v0 += U(i, 0) * eta(i);
+    v1 += U(i, 1) * eta(i);
+    a22 += eta(i) * w[i];
+  }
+  const RigidBlock r = relative_rigid_block(rigid_inertia<N>(model, t.c1, c02, s02, c12, s12, v0, v1), a22);
+  Matrix3 C;
+  C << p.l0 * c02, 0.0, 0.0, c12, c12, 0.0, 1.0, 1.0, 1.0;
+  Matrix3 Dreq;
+  Dreq << r.d00, r.d01, r.d02, r.d01, r.d11, r.d12, r.d02, r.d12, r.d22;
+  Dreq.noalias() -= C.transpose() * Q * C;
+  if (!detail::positive_definite3(Dreq)) return Status::kSingularMassMatrix;
+  Vector3 ar;
+  detail::solve_symmetric3(Dreq, tau[0], tau[1], tau[2], ar.data());
+  const Vector3 car = C * ar;
+  Eigen::Map<Eigen::Matrix<double, kNumRigid + N, 1>> a(acc);
+  a.template head<kNumRigid>() = ar;
+  a.template tail<N>().noalias() = -(P * car);
+  return a.allFinite() ? Status::kOk : Status::kNonFiniteState;
 }
 
 }  // namespace
@@ -155,6 +308,17 @@ const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef&
 void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
                           const ConstVectorRef& qd) noexcept {
   model.kernels().assemble(model, data, q.data(), qd.data(), true, true);
+}
+
+const VectorX& inverse_dynamics(const Model& model, Data& data, const ConstVectorRef& q, const ConstVectorRef& qd,
+                                const ConstVectorRef& qdd) noexcept {
+  const int nd = model.n_dof();
+  if (q.size() != nd || qd.size() != nd || qdd.size() != nd) {
+    data.generalized_force.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return data.generalized_force;
+  }
+  model.kernels().inverse_dynamics(model, q.data(), qd.data(), qdd.data(), data.generalized_force.data());
+  return data.generalized_force;
 }
 
 namespace {
@@ -216,7 +380,8 @@ Status accelerate(const Model& model, const Data& reduced, const double* tau_dat
 
 template <int N>
 constexpr DynamicsKernels kernels_for() noexcept {
-  return {&assemble<N>, &reduce<N>, &assemble_and_reduce<N>, &accelerate<N>};
+  return {&assemble<N>, &reduce<N>, &assemble_and_reduce<N>, &accelerate<N>, &inverse_dynamics_kernel<N>,
+          &inverse_dynamics_with_trig<N>, &torque_response_kernel<N>};
 }
 
 constexpr DynamicsKernels kKernels[kMaxModes] = {kernels_for<1>(), kernels_for<2>(), kernels_for<3>(),
@@ -226,6 +391,8 @@ static_assert(kMaxModes == 6, "instantiate the kernels for every supported n");
 }  // namespace
 
 const DynamicsKernels& dynamics_kernels(int n_modes) noexcept { return kKernels[n_modes - 1]; }
+
+BaseFrameTrig base_frame_trig_of(double phi1, double phi2) noexcept { return base_frame_trig(phi1, phi2); }
 
 Status forward_dynamics(const Model& model, Data& data, const ConstVectorRef& q,
                         const ConstVectorRef& qd, const ConstVectorRef& tau) noexcept {

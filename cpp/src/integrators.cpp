@@ -7,6 +7,7 @@
 #include <string>
 
 #include "format.hpp"
+#include "dynamics_kernels.hpp"
 #include "small_cholesky.hpp"
 
 namespace flexspace {
@@ -66,8 +67,7 @@ IntegratorWorkspace::IntegratorWorkspace(const Model& model)
   ga_start_acceleration = ga_end_acceleration = ga_algorithmic = VectorX::Zero(nd);
   ga_q_end_ = ga_qd_end_ = ga_qhat_ = ga_vhat_ = ga_x_ = ga_residual_ = VectorX::Zero(nd);
   ga_bias_plus_ = q_stage2_ = qd_stage2_ = VectorX::Zero(nd);
-  ga_iteration_inverse_ = ga_mass_end_ = MatrixX::Zero(nd, nd);
-  ga_zero_ = VectorX::Zero(nd);
+  ga_iteration_inverse_ = MatrixX::Zero(nd, nd);
   (void)n;
 }
 
@@ -123,12 +123,14 @@ using GaVector = Eigen::Matrix<double, ND, 1>;
 template <int ND>
 using GaMatrix = Eigen::Matrix<double, ND, ND>;
 
-// Every entry finite, as a plain loop (Eigen's allFinite() is a call per check at these sizes).
+// Every entry finite: sum v_i * 0 is 0 when they all are and NaN otherwise (inf * 0 and NaN * 0
+// are NaN in IEEE arithmetic), a multiply and an add per entry in vector registers, where an
+// isfinite per entry costs a masked compare (Eigen's allFinite() is a call per check at these sizes).
 template <int ND>
 bool finite(const double* v) noexcept {
-  bool ok = true;
-  for (int i = 0; i < ND; ++i) ok &= std::isfinite(v[i]);  // no branch: the loop vectorizes
-  return ok;
+  double sum = 0.0;
+  for (int i = 0; i < ND; ++i) sum += v[i] * 0.0;
+  return sum == sum;
 }
 
 // y = b + A x (b = nullptr: y = A x; b may be y) for a column-major ND x ND A, as plain loops of
@@ -144,12 +146,27 @@ void multiply_add(const double* A, const double* x, const double* b, double* y) 
   for (int i = 0; i < ND; ++i) y[i] = acc[i];
 }
 
-// r(x) = D x + h - [tau; 0] from the assembly just made (data.mass_matrix, data.bias_forces).
+// r(x) = D(q) x + h(q, q') - [tau; 0] at the end-of-step state (q, q') that x gives: inverse
+// dynamics, which never forms D (Newton needs only the residual; D enters through the kept
+// iteration matrix).
+// `trig` holds the sines and cosines of q's angles (see trig_near).
 template <int ND>
-void residual(const Data& data, const double* x, const Vector3& tau, double* r) noexcept {
-  multiply_add<ND>(data.mass_matrix.data(), x, data.bias_forces.data(), r);
+void residual(const Model& model, const BaseFrameTrig& trig, const double* q, const double* qd, const double* x,
+              const Vector3& tau, double* r) noexcept {
+  model.kernels().inverse_dynamics_with_trig(model, trig, q, qd, x, r);
   for (int i = 0; i < kNumRigid; ++i) r[i] -= tau(i);
 }
+
+// The sines and cosines of q's angles from those of nearby angles: a Newton pass or a difference
+// column moves the angles by beta' dt^2 |dx|, a step by about dt th', so the addition theorems
+// replace libm's sin and cos (within a few ulp of them).
+inline BaseFrameTrig trig_near(const BaseFrameTrig& ref, const double* q) noexcept {
+  return base_frame_trig_near(ref, q[1], q[1] + q[2]);
+}
+
+// Steps whose first trigonometry comes from the last step's end (a chain of addition theorems)
+// before one takes libm's again: bounds the rounding the chain accumulates (a few ulp per link).
+constexpr int kTrigChainSteps = 64;
 
 // The Newton iteration matrix dr/dx at ws.ga_x_ (r in ws.ga_residual_), by forward differences
 // along each x_j (one assembly each), kept as its inverse in ws.ga_iteration_inverse_: a pass then
@@ -157,8 +174,8 @@ void residual(const Data& data, const double* x, const Vector3& tau, double* r) 
 // needs the matrix approximately (its error slows the contraction, it does not move the
 // solution), so the explicit inverse's rounding, cond(S) eps, is harmless.
 template <int ND>
-bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, const Vector3& tau, double bp,
-                      double gp) noexcept {
+bool iteration_matrix(const Model& model, IntegratorWorkspace& ws, const BaseFrameTrig& ref, const Vector3& tau,
+                      double bp, double gp) noexcept {
   using VMap = Eigen::Map<GaVector<ND>>;
   GaMatrix<ND> S;
   VMap x(ws.ga_x_.data()), r(ws.ga_residual_.data()), qs(ws.q_stage2_.data()), qds(ws.qd_stage2_.data()),
@@ -169,8 +186,7 @@ bool iteration_matrix(const Model& model, Data& data, IntegratorWorkspace& ws, c
     x(j) = xj + step;
     qs = qhat + bp * x;
     qds = vhat + gp * x;
-    mass_matrix_and_bias(model, data, ws.q_stage2_, ws.qd_stage2_);
-    residual<ND>(data, x.data(), tau, rp.data());
+    residual<ND>(model, trig_near(ref, qs.data()), qs.data(), qds.data(), x.data(), tau, rp.data());
     S.col(j) = (rp - r) / step;
     x(j) = xj;
   }
@@ -225,11 +241,10 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   } else if (continues && (tau_start.array() == ws.ga_tau_end_.array()).all()) {
     qdd0 = x_end;
   } else if (continues) {
-    // The torque changed at t_n (a new sample): q''_n = x_n + D^-1 [tau - tau_end; 0], with the D
-    // of the last step's final Newton pass (at q_n to within beta' dt^2 |dx|, the last correction,
-    // or the difference step when that pass formed the matrix); one block solve, no assembly.
-    const Vector3 change = tau_start - ws.ga_tau_end_;  // a plain vector: a Ref to an expression would allocate
-    const Status s = forward_dynamics_from(model, data, ws.ga_mass_end_, ws.ga_zero_, change);
+    // The torque changed at t_n (a new sample): q''_n = x_n + D(q_n)^-1 [tau - tau_end; 0], the
+    // block solve of forward dynamics without the bias (no assembly of h, D never stored).
+    const Vector3 change = tau_start - ws.ga_tau_end_;
+    const Status s = model.kernels().torque_response(model, q.data(), change.data(), data.acceleration.data());
     if (s != Status::kOk) return s;
     qdd0 = x_end + Eigen::Map<const V>(data.acceleration.data());
   } else {
@@ -258,12 +273,16 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
       deta[i] = qhat(kNumRigid + i) + bp * x(kNumRigid + i) - q(kNumRigid + i);
       deta_rate[i] = vhat(kNumRigid + i) + gp * x(kNumRigid + i) - qd(kNumRigid + i);
     }
-    V gain = V::Zero();
-    multiply_add<N>(model.stiffness().data(), deta, nullptr, gain.data() + kNumRigid);
-    multiply_add<N>(model.damping().data(), deta_rate, gain.data() + kNumRigid, gain.data() + kNumRigid);
-    V dx;
-    multiply_add<ND>(ws.ga_iteration_inverse_.data(), gain.data(), nullptr, dx.data());
-    x -= dx;
+    double gain[N] = {};
+    add_elastic_forces<N>(model, deta, deta_rate, gain);
+    // x -= S^-1 [0; gain]: the modal columns of S^-1 only, summed in a local array (stores into
+    // x itself could alias the matrix and would be reloaded each column).
+    double dx[ND] = {};
+    for (int j = 0; j < N; ++j) {
+      const double* column = ws.ga_iteration_inverse_.data() + (kNumRigid + j) * ND;
+      for (int i = 0; i < ND; ++i) dx[i] += column[i] * gain[j];
+    }
+    for (int i = 0; i < ND; ++i) x(i) -= dx[i];
   }
   const V predictor = x;
   // The iteration matrix is kept from step to step (it changes slowly with the state). It is
@@ -271,6 +290,12 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   // less than kRefreshContraction: at the current iterate (plain Newton), except when a matrix
   // from an earlier step made the correction grow, where the iteration starts again from the
   // predictor with a matrix formed there (a stale matrix can throw the iterate far off).
+  // The trigonometry of the last residual's angles; at the first pass, from the last step's end
+  // when this step continues it (then the whole chain of steps since libm's last values is counted).
+  const BaseFrameTrig end_trig{ws.ga_trig_end_[0], ws.ga_trig_end_[1], ws.ga_trig_end_[2],
+                               ws.ga_trig_end_[3], ws.ga_trig_end_[4], ws.ga_trig_end_[5]};
+  BaseFrameTrig trig;
+  int chain = 0;
   bool refresh = !kept;
   bool fresh = false;  // the matrix was formed in this step
   bool converged = false;
@@ -282,11 +307,19 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
     qd1 = vhat + gp * x;
     q1 = qhat + bp * x;  // q_{n+1}
     if (!finite<ND>(q1.data()) || !finite<ND>(qd1.data())) return Status::kNonFiniteState;
-    mass_matrix_and_bias(model, data, ws.k_q[0], ws.qd_stage);
-    residual<ND>(data, x.data(), tau_end, r.data());
+    if (it > 1) {
+      trig = trig_near(trig, q1.data());
+    } else if (continues && ws.ga_trig_chain_ < kTrigChainSteps) {
+      trig = trig_near(end_trig, q1.data());
+      chain = ws.ga_trig_chain_ + 1;
+    } else {
+      trig = base_frame_trig_of(q1(1), q1(1) + q1(2));
+      chain = 0;
+    }
+    residual<ND>(model, trig, q1.data(), qd1.data(), x.data(), tau_end, r.data());
     const bool formed = refresh;
     if (refresh) {
-      if (!iteration_matrix<ND>(model, data, ws, tau_end, bp, gp)) {
+      if (!iteration_matrix<ND>(model, ws, trig, tau_end, bp, gp)) {
         ws.ga_jacobian_valid_ = false;
         return Status::kSingularMassMatrix;
       }
@@ -303,12 +336,13 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
     const double norm = dx.cwiseAbs().maxCoeff();
     // The error left after this correction: about theta / (1 - theta) |dx| for an iteration that
     // contracts by theta = |dx_k| / |dx_{k-1}| per pass (modified Newton converges linearly);
-    // the first pass, with no rate yet, counts |dx| itself.
-    const double theta = norm / previous;
-    const double left = it > 1 && theta < 1.0 ? norm * theta / (1.0 - theta) : norm;
-    converged = left <= opt.tolerance * std::max(1.0, x.cwiseAbs().maxCoeff());
-    if (!converged && it > 1 && theta > kRefreshContraction) {
-      if (!fresh && theta >= 1.0) {  // a matrix from an earlier step threw the iterate off
+    // the first pass, with no rate yet, counts |dx| itself. Written without divisions: with
+    // theta = norm / previous < 1 the estimate is norm^2 / (previous - norm).
+    const double allowed = opt.tolerance * std::max(1.0, x.cwiseAbs().maxCoeff());
+    const bool contracts = it > 1 && norm < previous;
+    converged = contracts ? norm * norm <= allowed * (previous - norm) : norm <= allowed;
+    if (!converged && it > 1 && norm > kRefreshContraction * previous) {
+      if (!fresh && norm >= previous) {  // a matrix from an earlier step threw the iterate off
         x = predictor;
         previous = std::numeric_limits<double>::infinity();
         refresh = true;
@@ -328,7 +362,10 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   if (!in.update_history) return Status::kOk;
   a_end = ac + ratio * x;
   x_end = x;
-  Eigen::Map<GaMatrix<ND>>(ws.ga_mass_end_.data()) = Eigen::Map<const GaMatrix<ND>>(data.mass_matrix.data());
+  const BaseFrameTrig t = trig_near(trig, q.data());
+  const double kept_trig[6] = {t.phi1, t.phi2, t.s1, t.c1, t.s2, t.c2};
+  std::copy(kept_trig, kept_trig + 6, ws.ga_trig_end_);
+  ws.ga_trig_chain_ = chain;
   VMap(ws.ga_q_end_.data()) = q;
   VMap(ws.ga_qd_end_.data()) = qd;
   ws.ga_tau_end_ = tau_end;

@@ -118,6 +118,10 @@ Model::Model(const PlantParams& params) : params_(params) {
       }
     }
   }
+  stiffness_is_diagonal_ = true;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) stiffness_is_diagonal_ = stiffness_is_diagonal_ && (i == j || stiffness_(i, j) == 0.0);
+  }
   damping_ = ModalMatrix::Zero(n, n);
   for (int i = 0; i < n; ++i) {
     damping_(i, i) = 2.0 * params.damping_ratio[static_cast<std::size_t>(i)] *
@@ -155,6 +159,12 @@ Model::Model(const PlantParams& params) : params_(params) {
   first_moment(nb) = params.m1;
   effective_gram_.noalias() -= (1.0 / total_mass_) * first_moment * first_moment.transpose();
   kernels_ = &dynamics_kernels(n);
+  flexible_gram_structured_ = true;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) flexible_gram_structured_ = flexible_gram_structured_ && (i == j || beam_gram_(2 + i, 2 + j) == 0.0);
+  }
+  flexible_gram_diagonal_ = beam_gram_.diagonal().segment(2, n);
+  flexible_gram_moment_ = beam_moment_.segment(2, n) / std::sqrt(total_mass_);
   flexible_mass_factor_ = effective_gram_.block(2, 2, n, n);
   if (!detail::cholesky_in_place(flexible_mass_factor_, n)) {
     throw std::invalid_argument("the flexible block of the mass matrix is not positive definite (degenerate shapes)");
@@ -162,6 +172,19 @@ Model::Model(const PlantParams& params) : params_(params) {
   flexible_mass_factor_inverse_ = ModalMatrix::Identity(n, n);
   for (int j = 0; j < n; ++j) detail::forward_substitute(flexible_mass_factor_, n, flexible_mass_factor_inverse_.col(j));
   flexible_mass_factor_inverse_.triangularView<Eigen::StrictlyUpper>().setZero();
+
+  // D_fr = U C(q): the columns u0 = G_0f + G_cf, u1 = l1 G_0f + a1 G_cf, u2 = G_1f (f: the modal
+  // rows) times a 3x3 matrix of the joint angles' cosines (dynamics.cpp, torque_response_kernel).
+  coupling_basis_ = RigidToModal::Zero(n, kNumRigid);
+  for (int i = 0; i < n; ++i) {
+    const double g0 = effective_gram_(0, 2 + i), gc = effective_gram_(nb, 2 + i);
+    coupling_basis_(i, 0) = g0 + gc;
+    coupling_basis_(i, 1) = params.l1 * g0 + params.a1 * gc;
+    coupling_basis_(i, 2) = effective_gram_(1, 2 + i);
+  }
+  const RigidToModal Y = flexible_mass_factor_inverse_ * coupling_basis_;  // L_f^-1 U
+  coupling_gram_ = Y.transpose() * Y;                                     // U^T D_ff^-1 U
+  coupling_solve_ = flexible_mass_factor_inverse_.transpose() * Y;        // D_ff^-1 U
 }
 
 }  // namespace flexspace

@@ -139,6 +139,17 @@ void expose_dynamics(py::module_& m) {
           py::arg("q"), py::arg("qd"),
           "Bias forces h(q, q') = C q' + [0; K eta + C_d eta'], (n_dof,) [N m, N].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,) = q'.")
       .def(
+          "inverse_dynamics",
+          [](PlantHandle& p, const Array& q, const Array& qd, const Array& qdd) {
+            return finite_result(Eigen::VectorXd(inverse_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()),
+                                                                  checked_vector(qd, "qd", p.nd()),
+                                                                  checked_vector(qdd, "qdd", p.nd()))),
+                                 "inverse_dynamics");
+          },
+          py::arg("q"), py::arg("qd"), py::arg("qdd"),
+          "Generalized force D(q) q'' + h(q, q'), (n_dof,) [N m, N], without forming D: [tau; 0] when\n"
+          "qdd is the free motion under tau. q, qd, qdd: (n_dof,).")
+      .def(
           "forward_dynamics",
           [](PlantHandle& p, const Array& q, const Array& qd, const Array& tau) {
             raise_on(forward_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()),

@@ -87,6 +87,7 @@ def _checked(method: str):
 _ARG_NAMES = {
     "mass_matrix": ("q",),
     "bias_forces": ("q", "qd"),
+    "inverse_dynamics": ("q", "qd", "qdd"),
     "forward_dynamics": ("q", "qd", "tau"),
     "reduced_dynamics": ("q", "qd", "tau"),
     "kinetic_energy": ("q", "qd"),

@@ -97,6 +97,7 @@ TEST_P(PlantAllocations, Rk4StepsAllocateNothing) {
       if (k % 2 == 1) {  // the other hot-path entry points, too
         fs::reduced_dynamics(model, data, q, qd);
         g_sink = g_sink + fs::total_energy(model, data, q, qd);
+        g_sink = g_sink + fs::inverse_dynamics(model, data, q, qd, data.acceleration)(0);
       }
     }
     allocations = scope.total();

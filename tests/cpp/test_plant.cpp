@@ -1,5 +1,6 @@
 // Plant unit tests: structure of D, forward dynamics against its definition, failure statuses,
 // and the noexcept contract of the hot path.
+#include <cstring>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -33,6 +34,7 @@ inline constexpr bool is_noexcept_v = is_noexcept_function<decltype(F)>::value;
 static_assert(is_noexcept_v<&fs::mass_matrix>);
 static_assert(is_noexcept_v<&fs::bias_forces>);
 static_assert(is_noexcept_v<&fs::mass_matrix_and_bias>);
+static_assert(is_noexcept_v<&fs::inverse_dynamics>);
 static_assert(is_noexcept_v<&fs::forward_dynamics>);
 static_assert(is_noexcept_v<&fs::reduced_dynamics>);
 static_assert(is_noexcept_v<&fs::forward_dynamics_reduced>);
@@ -114,6 +116,39 @@ TEST_P(PlantTest, ForwardDynamicsSatisfiesEquationsOfMotion) {
     EXPECT_EQ(fs::mass_matrix(model, data, q), D);
     EXPECT_TRUE(fs::bias_forces(model, data, q, qd).isApprox(h, 1e-13));
   }
+}
+
+// Inverse dynamics forms D q'' + h without D: it must agree with the product of the assembled
+// D and h to round-off, with modal damping (so C_d eta' is exercised) and for accelerations of
+// both signs and scales; and, with q'' from forward dynamics, give back [tau; 0].
+TEST_P(PlantTest, InverseDynamicsEqualsMassMatrixTimesAccelerationPlusBias) {
+  fs::PlantParams params = params_with_modes(GetParam().first, GetParam().second);
+  params.damping_ratio.fill(0.02);
+  const fs::Model model(params);
+  fs::Data data(model), other(model);
+  const int nd = model.n_dof();
+  std::mt19937 rng(4321);
+  std::uniform_real_distribution<double> rigid(-5.0, 5.0), modal(-50.0, 50.0), torque(-2.0, 2.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    fs::VectorX q, qd, qdd(nd);
+    random_state(rng, nd, q, qd);
+    for (int i = 0; i < nd; ++i) qdd(i) = i < fs::kNumRigid ? rigid(rng) : modal(rng);
+    fs::mass_matrix_and_bias(model, other, q, qd);
+    const fs::VectorX expected = other.mass_matrix * qdd + other.bias_forces;
+    const fs::VectorX& got = fs::inverse_dynamics(model, data, q, qd, qdd);
+    const double scale = other.mass_matrix.cwiseAbs().maxCoeff() * qdd.cwiseAbs().maxCoeff() +
+                         other.bias_forces.cwiseAbs().maxCoeff();
+    EXPECT_LE((got - expected).cwiseAbs().maxCoeff(), 1e-13 * scale) << "trial " << trial;
+
+    const fs::Vector3 tau(torque(rng), torque(rng), torque(rng));
+    ASSERT_EQ(fs::forward_dynamics(model, other, q, qd, tau), fs::Status::kOk);
+    fs::VectorX generalized_force = fs::VectorX::Zero(nd);
+    generalized_force.head<3>() = tau;
+    const fs::VectorX back = fs::inverse_dynamics(model, data, q, qd, other.acceleration);
+    EXPECT_LE((back - generalized_force).cwiseAbs().maxCoeff(), 1e-11 * (1.0 + scale)) << "trial " << trial;
+  }
+  const fs::VectorX wrong = fs::VectorX::Zero(nd - 1);  // (VectorX holds at most 9 entries)
+  EXPECT_TRUE(fs::inverse_dynamics(model, data, wrong, wrong, wrong).array().isNaN().all());
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -199,6 +234,42 @@ TEST(PlantStatus, NonFiniteInputIsReported) {
   bad_tau(2) = nan;
   EXPECT_EQ(fs::forward_dynamics(model, data, q, qd, bad_tau), fs::Status::kNonFiniteInput);
   EXPECT_EQ(fs::forward_dynamics(model, data, q, qd, tau), fs::Status::kOk);
+}
+
+// The implicit step checks its inputs with a multiply-and-sum (NaN and +-inf times 0 are NaN):
+// every entry, each kind of non-finite value, the torque and the step, for every n; the state is
+// left as it was.
+TEST(PlantStatus, NonFiniteInputToGeneralizedAlphaIsReported) {
+  const double values[3] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                            -std::numeric_limits<double>::infinity()};
+  for (int n = 1; n <= fs::kMaxModes; ++n) {
+    const fs::Model model(params_with_modes(n));
+    fs::Data data(model);
+    fs::IntegratorWorkspace ws(model);
+    const int nd = model.n_dof();
+    const fs::VectorX q0 = fs::VectorX::Constant(nd, 0.1), qd0 = fs::VectorX::Zero(nd);
+    const fs::Vector3 tau = fs::Vector3::Zero();
+    for (const double v : values) {
+      for (int i = 0; i < nd; ++i) {
+        for (int which = 0; which < 2; ++which) {
+          fs::VectorX q = q0, qd = qd0;
+          (which == 0 ? q : qd)(i) = v;
+          const fs::VectorX q_before = q, qd_before = qd;
+          EXPECT_EQ(fs::generalized_alpha_step(model, data, ws, q, qd, tau, 1e-3), fs::Status::kNonFiniteInput)
+              << "n = " << n << ", entry " << i << ", value " << v;
+          EXPECT_EQ(std::memcmp(q.data(), q_before.data(), sizeof(double) * nd), 0);  // bits, NaN included
+          EXPECT_EQ(std::memcmp(qd.data(), qd_before.data(), sizeof(double) * nd), 0);
+        }
+      }
+      fs::VectorX q = q0, qd = qd0;
+      fs::Vector3 bad_tau = tau;
+      bad_tau(1) = v;
+      EXPECT_EQ(fs::generalized_alpha_step(model, data, ws, q, qd, bad_tau, 1e-3), fs::Status::kNonFiniteInput);
+      EXPECT_EQ(fs::generalized_alpha_step(model, data, ws, q, qd, tau, v), fs::Status::kNonFiniteInput);
+    }
+    fs::VectorX q = q0, qd = qd0;
+    EXPECT_EQ(fs::generalized_alpha_step(model, data, ws, q, qd, tau, 1e-3), fs::Status::kOk) << "n = " << n;
+  }
 }
 
 TEST(PlantStatus, WrongSizeIsReported) {
@@ -363,7 +434,8 @@ TEST_P(GeneralizedAlphaPerN, DefaultToleranceStaysCloseToAConvergedRun) {
   // 200 steps of 1 ms with a torque that changes every step and jumps every 7: the default
   // tolerance (1e-6 on the estimated error of x) against 1e-12 moves the state by far less than
   // the method's own error (1.4e-5 to 6e-3 rad here against RK4 at 1/64 ms; measured: up to
-  // 5.2e-7 rad; before the predictor corrected for the elastic forces, 1.2e-3 rad for n = 5).
+  // 2.3e-7 rad in the angles; before the predictor corrected for the elastic forces, 1.2e-3 rad
+  // for n = 5).
   fs::PlantParams params = fs::PlantParams::paper();
   params.n_modes = GetParam();
   const fs::Model model(params);

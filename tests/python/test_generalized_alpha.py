@@ -119,7 +119,7 @@ def test_energy_bounded_without_growth_for_rho_one() -> None:
 def test_rho_below_one_dissipates() -> None:
     E1, E0 = energy_history(1.0), energy_history(0.0)
     assert E1[-1] / E1[0] > 1.0 - 1e-4
-    assert E0[-1] / E0[0] < 1.0 - 1e-3  # measured 0.9984: the 478 rad/s mode's energy removed
+    assert E0[-1] / E0[0] < 1.0 - 1e-3  # measured 0.9985: the 478 rad/s mode's energy removed
     # and it is removed, not exchanged: the late energy stays below the early minimum
     assert E0[-len(E0) // 4 :].max() < E0[: len(E0) // 4].min()
 

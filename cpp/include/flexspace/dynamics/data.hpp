@@ -16,6 +16,7 @@ struct Data {
   MatrixX mass_matrix;      //!< D(q)
   VectorX bias_forces;      //!< h(q, q') = C(q, q') q' + [0; K eta + C_d eta']
   VectorX acceleration;     //!< q'' from forward_dynamics
+  VectorX generalized_force;  //!< D q'' + h from inverse_dynamics
   MatrixX reduced_mass;     //!< D_req = D_rr - D_rf D_ff^-1 D_fr (3x3); forward_dynamics fills it too
   VectorX reduced_bias;     //!< C_req (first 3 entries)
 

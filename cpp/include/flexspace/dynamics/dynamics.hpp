@@ -20,6 +20,12 @@ const VectorX& bias_forces(const Model& model, Data& data, const ConstVectorRef&
 void mass_matrix_and_bias(const Model& model, Data& data, const ConstVectorRef& q,
                           const ConstVectorRef& qd) noexcept;
 
+//! D(q) qdd + h(q, qd): the generalized force that gives the acceleration qdd ([tau; 0] when qdd
+//! is the free motion under tau), computed without forming D, so cheaper than mass_matrix_and_bias
+//! and a product. Writes data.generalized_force (NaN if a size does not match the model).
+const VectorX& inverse_dynamics(const Model& model, Data& data, const ConstVectorRef& q, const ConstVectorRef& qd,
+                                const ConstVectorRef& qdd) noexcept;
+
 //! qdd solving D qdd = [tau; 0] - h by block elimination: the constant modal block's Cholesky
 //! factor is the Model's, the 3x3 Schur complement D_req (left in data.reduced_mass) is inverted
 //! per call. tau = (tau0, tau1, tau2) [N m]. Writes

@@ -33,6 +33,15 @@ class Model {
   const ModalMatrix& stiffness() const noexcept { return stiffness_; }
   //! [N m s] modal damping C_ij = 2 zeta_i sqrt(k_ii m_ii) delta_ij (zero by default).
   const ModalMatrix& damping() const noexcept { return damping_; }
+  //! K has no off-diagonal entry (the cantilever eigenfunctions are orthogonal); the dynamics then
+  //! multiply by its diagonal only.
+  bool stiffness_is_diagonal() const noexcept { return stiffness_is_diagonal_; }
+  //! The modal block of effective_gram() is diag(d) - w w^T (w the modes' first moments over
+  //! sqrt(M)) when the shapes are orthogonal: then d and w are kept, and products with the block
+  //! cost 2n rather than n^2 multiplications.
+  bool flexible_gram_is_diagonal_plus_rank_one() const noexcept { return flexible_gram_structured_; }
+  const ModalVector& flexible_gram_diagonal() const noexcept { return flexible_gram_diagonal_; }
+  const ModalVector& flexible_gram_moment() const noexcept { return flexible_gram_moment_; }
   //! [m] int phi_i phi_j dx over the link (no density).
   const ModalMatrix& shape_gram() const noexcept { return shape_gram_; }
   //! [m], [m^2] int phi_i dx and int x phi_i dx.
@@ -52,6 +61,12 @@ class Model {
   //! L^-1 of that factor (lower triangular, an ordinary matrix): the dynamics multiply by it
   //! instead of substituting, which keeps the small solves in registers.
   const ModalMatrix& flexible_mass_factor_inverse() const noexcept { return flexible_mass_factor_inverse_; }
+  //! The rigid-modal block of D is D_fr(q) = U C(q), with U these three constant modal columns
+  //! and C(q) a 3x3 matrix of cosines of the joint angles; with them the block elimination of a
+  //! torque costs no product with L_f^-1 per call.
+  const RigidToModal& coupling_basis() const noexcept { return coupling_basis_; }
+  const Matrix3& coupling_gram() const noexcept { return coupling_gram_; }        //!< U^T D_ff^-1 U
+  const RigidToModal& coupling_solve() const noexcept { return coupling_solve_; }  //!< D_ff^-1 U
   //! rho * int beta_k dx.
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
@@ -65,6 +80,11 @@ class Model {
   double total_mass_ = 0.0;
   ModalVector wavenumbers_;
   ModalMatrix stiffness_, damping_, shape_gram_;
+  bool stiffness_is_diagonal_ = false;
+  bool flexible_gram_structured_ = false;
+  RigidToModal coupling_basis_, coupling_solve_;
+  Matrix3 coupling_gram_ = Matrix3::Zero();
+  ModalVector flexible_gram_diagonal_, flexible_gram_moment_;
   ModalVector shape_integral_, shape_first_moment_;
   BasisMatrix beam_gram_;
   ExtendedBasisMatrix effective_gram_;

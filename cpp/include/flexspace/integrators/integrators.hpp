@@ -18,9 +18,9 @@ struct GeneralizedAlphaOptions {
   double rho_inf = 1.0;
   //! Newton stops when its estimated remaining error in x, the end-of-step acceleration, is
   //! <= tolerance * max(1, |x|_inf): theta / (1 - theta) |dx|_inf with theta the contraction of
-  //! the last pass (|dx|_inf itself after the first pass). 1e-6 keeps the angles within 6e-7 rad
-  //! of runs converged to 1e-11 in a test with sharp torques (n = 1..6; the method's own error
-  //! there is 1.4e-5 to 6e-3 rad) and within 1e-8 rad in the n = 6 flight scenario (docs/model.md).
+  //! the last pass (|dx|_inf itself after the first pass). 1e-6 keeps the angles within 2.3e-7 rad
+  //! of runs converged to 1e-12 in a test with sharp torques (n = 1..6; the method's own error
+  //! there is 1.4e-5 to 6e-3 rad) and within 2e-10 rad in the n = 6 flight scenario (docs/model.md).
   double tolerance = 1e-6;
   int max_iterations = 20;  //!< more than this: Status::kNotConverged, state unchanged
 };
@@ -68,10 +68,12 @@ struct IntegratorWorkspace {
   Vector3 ga_tau_end_ = Vector3::Zero();
   VectorX ga_bias_plus_, q_stage2_, qd_stage2_;
   MatrixX ga_iteration_inverse_;       // the inverse of the Newton iteration matrix
-  MatrixX ga_mass_end_;                // D at the last step's final Newton pass
-  VectorX ga_zero_;                    // zeros (a bias of 0 for forward_dynamics_from)
   bool ga_jacobian_valid_ = false;
   double ga_jacobian_dt_ = 0.0;        // the step ga_iteration_inverse_ was formed for
+  // phi1, phi2 = th1 + th2 at (ga_q_end_) and their sin, cos (s1, c1, s2, c2), from the addition
+  // theorems over ga_trig_chain_ steps since libm's values.
+  double ga_trig_end_[6] = {0.0, 0.0, 0.0, 1.0, 0.0, 1.0};
+  int ga_trig_chain_ = 0;
 };
 
 //! Advances (q, qd) in place by dt with tau held constant. On failure (q, qd) are left unchanged.
