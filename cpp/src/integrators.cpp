@@ -169,7 +169,7 @@ inline BaseFrameTrig trig_near(const BaseFrameTrig& ref, const double* q) noexce
 constexpr int kTrigChainSteps = 64;
 
 // The Newton iteration matrix dr/dx at ws.ga_x_ (r in ws.ga_residual_), by forward differences
-// along each x_j (one assembly each), kept as its inverse in ws.ga_iteration_inverse_: a pass then
+// along each x_j (one residual each), kept as its inverse in ws.ga_iteration_inverse_: a pass then
 // costs one unrolled matrix-vector product instead of two triangular solves. Modified Newton only
 // needs the matrix approximately (its error slows the contraction, it does not move the
 // solution), so the explicit inverse's rounding, cond(S) eps, is harmless.
@@ -204,7 +204,7 @@ bool iteration_matrix(const Model& model, IntegratorWorkspace& ws, const BaseFra
 // A kept iteration matrix is formed again when a pass contracts the correction by less than this.
 // Measured on the n = 6 flight scenario at 1 ms: 0.1 (the matrix kept as long as it converges at
 // all) needed 2.8 passes and 0.01 matrices per step, 0.01 needed 2.1 passes and 0.03 matrices
-// (9 assemblies each): 2.9 against 2.3 assemblies per step.
+// (9 residuals each): 2.9 against 2.3 residuals per step.
 constexpr double kRefreshContraction = 0.01;
 
 template <int N>
