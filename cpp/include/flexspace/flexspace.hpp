@@ -21,6 +21,7 @@
 
 #include "flexspace/control/config_io.hpp"
 #include "flexspace/control/controller.hpp"
+#include "flexspace/control/measurement.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/rbf_network.hpp"
 #include "flexspace/control/trajectory.hpp"
