@@ -18,6 +18,8 @@ namespace flexspace {
 namespace {
 
 
+constexpr double kMaxRecordBytes = 8.0 * 1073741824.0;  // the recorded signals of one ClosedLoop
+
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("SimulationConfig." + msg); }
 
 void check_positive(double v, const char* field, bool allow_inf) {
@@ -67,6 +69,10 @@ const SimulationConfig& validated(const SimulationConfig& s) {
                 {"quantization_angle", s.quantization_angle}, {"quantization_rate", s.quantization_rate}};
   for (const auto& f : sensor) {
     if (!(f.value >= 0.0) || !std::isfinite(f.value)) fail(std::string(f.name) + " = " + detail::format_number(f.value) + " must be >= 0 and finite");
+  }
+  // An angle sensor coarser or noisier than half a turn measures nothing (every reading 0 or pi).
+  for (const auto& f : {sensor[0], sensor[4]}) {
+    if (!(f.value < 3.141592653589793)) fail(std::string(f.name) + " = " + detail::format_number(f.value) + " must be below pi rad");
   }
   const double n = s.duration / s.dt;
   if (n > 1e9) fail("duration / dt = " + detail::format_number(n) + " steps is too many (at most 1e9)");
@@ -126,6 +132,15 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
   }
   rk4_stages_ = kRk4Stages[plant_.n_modes() - 1];
   total_steps_ = step_count(sim_);
+  {  // the record is sized for the whole run in reset(): refuse a size no machine gives, before allocating
+    const double rows = static_cast<double>(total_steps_ / sim_.record_every) + 3.0;
+    const double bytes = rows * (2.0 * plant_.n_dof() + 20.0) * sizeof(double);
+    if (bytes > kMaxRecordBytes) {
+      fail("record_every = " + std::to_string(sim_.record_every) + ": recording " + detail::format_number(rows) +
+           " samples of a " + detail::format_number(sim_.duration) + " s run would take " +
+           detail::format_number(bytes / 1073741824.0) + " GiB (at most 8 GiB): raise record_every or shorten the run");
+    }
+  }
   steps_per_control_ =
       sim_.mode == ControlMode::kSampled ? static_cast<int>(std::round(sim_.control_period / sim_.dt)) : 1;
   sensor_model_ = sim_.noise_angle_std > 0.0 || sim_.noise_rate_std > 0.0 || sim_.noise_modal_std > 0.0 ||

@@ -6,8 +6,11 @@
 #include <pybind11/pybind11.h>
 
 #include <cmath>
+#include <cstddef>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <unordered_set>
 
 #include "flexspace/types.hpp"
 
@@ -60,6 +63,45 @@ inline T finite_result(T value, const char* what) {
   }
   return value;
 }
+
+// Whether two arrays' memory overlaps (the same array, or views of one buffer): an in-place
+// output that is also an input would be read after it was partly written.
+inline bool overlaps(const py::array& a, const py::array& b) {
+  const auto* pa = static_cast<const char*>(a.data());
+  const auto* pb = static_cast<const char*>(b.data());
+  const auto na = static_cast<std::size_t>(a.nbytes()), nb = static_cast<std::size_t>(b.nbytes());
+  return na && nb && pa < pb + nb && pb < pa + na;
+}
+
+// Marks an object busy while a call runs on it with the GIL released, so that a second thread
+// calling into the same object (whose workspaces are not shared) is refused instead of
+// corrupting both calls. The set is only read and written with the GIL held: race-free.
+class InUse {
+ public:
+  InUse(const void* object, const char* what) : object_(object) {
+    if (!running().insert(object_).second) refuse(what);
+  }
+  ~InUse() { running().erase(object_); }
+  InUse(const InUse&) = delete;
+  InUse& operator=(const InUse&) = delete;
+
+  // For the calls that do not release the GIL but would read or reset what a running call writes.
+  static void check_idle(const void* object, const char* what) {
+    if (running().count(object)) refuse(what);
+  }
+
+ private:
+  [[noreturn]] static void refuse(const char* what) {
+    throw std::runtime_error(std::string(what) +
+                             ": this object is running a call in another thread; use one object per thread "
+                             "(its workspaces are its own)");
+  }
+  static std::unordered_set<const void*>& running() {
+    static std::unordered_set<const void*> objects;
+    return objects;
+  }
+  const void* object_;
+};
 
 inline void raise_on(Status status, const char* what) {
   if (status != Status::kOk) throw std::runtime_error(std::string(what) + " failed: " + to_string(status));

@@ -5,6 +5,9 @@
 #include "stop_on_sigint.hpp"
 #include "flexspace/sim/batch.hpp"
 
+#include <string>
+#include <utility>
+
 namespace flexspace::py_bindings {
 
 void expose_batch(py::module_& m) {
@@ -12,6 +15,13 @@ void expose_batch(py::module_& m) {
       "run_batch",
       [](const py::list& items, int threads, double t_settle, double t_late) {
         if (threads < 1) throw py::value_error("threads = " + std::to_string(threads) + " must be >= 1");
+        const std::pair<const char*, double> windows[] = {{"t_settle", t_settle}, {"t_late", t_late}};
+        for (const auto& [name, value] : windows) {
+          if (!(value >= 0.0) || !std::isfinite(value)) {
+            throw py::value_error(std::string(name) + " = " + std::string(py::repr(py::float_(value))) +
+                                  " must be a finite time >= 0 [s]: the metric windows start there");
+          }
+        }
         std::vector<BatchItem> batch;
         batch.reserve(items.size());
         for (std::size_t i = 0; i < items.size(); ++i) {

@@ -114,7 +114,13 @@ const double* fast_vector(const py::object& o, const char* name, py::ssize_t n, 
     }
   }
   if (writable) {
-    py::array a = py::reinterpret_borrow<py::object>(o);
+    // Never converted: a list or tuple would be copied into a new array, the result written
+    // into the copy and lost while the controller's state advanced.
+    if (!py::isinstance<py::array>(o)) {
+      throw py::value_error(std::string(name) + " must be a writable float64 numpy array of shape (" + std::to_string(n) +
+                            ",) (it is written in place), got " + std::string(py::str(py::type::of(o).attr("__name__"))));
+    }
+    auto a = py::reinterpret_borrow<py::array>(o);
     return writable_vector(a, name, n).data();
   }
   holder = Array::ensure(o);
@@ -624,6 +630,12 @@ void expose_control(py::module_& m) {
           },
           [](ControllerHandle& h, const Array& v) {
             const auto x = checked_vector(v, "packed_state", h.ctl.packed_state_size());
+            // The last entry is the sample counter: a whole number a long holds exactly.
+            const double samples = x(x.size() - 1);
+            if (!(samples >= 0.0 && samples <= 9007199254740992.0 && samples == std::floor(samples))) {
+              throw py::value_error("packed_state[" + std::to_string(x.size() - 1) + "] = " + num(samples) +
+                                    " (the sample counter) must be a whole number from 0 to 2**53");
+            }
             h.ctl.unpack_state(x.data());
           },
           "Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, "
@@ -708,6 +720,7 @@ void expose_control(py::module_& m) {
       .def(
           "run",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {
+            const InUse one_thread(&c, "ClosedLoop.run");  // runs with the GIL released
             const py::ssize_t nd = c.plant().n_dof();
             c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
             RunResult r;
@@ -727,14 +740,25 @@ void expose_control(py::module_& m) {
       .def(
           "reset",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {
+            InUse::check_idle(&c, "ClosedLoop.reset");
             const py::ssize_t nd = c.plant().n_dof();
             c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
           },
           py::arg("q0"), py::arg("qd0"), "Plant state (q0, qd0) ((n_dof,) each) at t = 0, controller reset, record cleared.")
       .def(
-          "step", [](ClosedLoop& c) { raise_on(c.step(), "ClosedLoop.step"); },
+          "step",
+          [](ClosedLoop& c) {
+            InUse::check_idle(&c, "ClosedLoop.step");
+            raise_on(c.step(), "ClosedLoop.step");
+          },
           "One plant step of dt; RuntimeError with the status text on failure.")
-      .def("record", &record_dict, "The record so far, as run() returns it.")
+      .def(
+          "record",
+          [](const ClosedLoop& c) {
+            InUse::check_idle(&c, "ClosedLoop.record");
+            return record_dict(c);
+          },
+          "The record so far, as run() returns it.")
       .def_property_readonly("status", [](const ClosedLoop& c) { return status_text(c.status()); }, "'' while ok, else why the run stopped")
       .def_property_readonly("steps", &ClosedLoop::steps, "plant steps done")
       .def_property_readonly("t", &ClosedLoop::time, "[s] current time")

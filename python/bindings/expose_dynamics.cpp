@@ -251,9 +251,15 @@ void expose_dynamics(py::module_& m) {
           "step",
           [](PlantHandle& p, const py::object& q, const py::object& qd, const Array& tau, double dt,
              const std::string& integrator, double rho_inf) {
+            InUse::check_idle(&p, "Plant.step");
             auto qm = in_place_state(q, "q", p.nd());
             auto qdm = in_place_state(qd, "qd", p.nd());
             checked_vector(tau, "tau", 3);
+            const auto qa = py::reinterpret_borrow<py::array>(q), qda = py::reinterpret_borrow<py::array>(qd);
+            if (overlaps(qa, qda) || overlaps(qa, tau) || overlaps(qda, tau)) {
+              throw py::value_error("q, qd and tau share memory (the same array or views of one): q and qd are "
+                                    "updated in place, so each must be an array of its own");
+            }
             check_dt(dt);
             set_rho_inf(p.ws, rho_inf);
             raise_on(integrator_step(p.model, p.data, p.ws, parse_integrator(integrator), qm, qdm,
@@ -283,6 +289,7 @@ void expose_dynamics(py::module_& m) {
             }
             const Integrator method = parse_integrator(integrator);
             set_rho_inf(p.ws, rho_inf);
+            const InUse one_thread(&p, "Plant.rollout");  // runs with the GIL released
             p.ws.restart();  // a rollout starts afresh from q0, qd0
             RowMatrix Q(steps + 1, p.nd()), QD(steps + 1, p.nd());
             RolloutResult r;

@@ -37,6 +37,39 @@ def base_outline(centre: np.ndarray, th0: float, half: float) -> np.ndarray:
     return np.asarray(centre) + corners @ np.array([[c, s], [-s, c]])
 
 
+# A GIF player shows at most 50-100 frames per second; more only multiplies the frames drawn.
+MAX_FPS = 100
+
+
+def load_animation_input(path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """(signals, metadata) of a result file, or ValueError naming it: not a regular file, not a
+    whole .npz (torn, truncated), no t or q signal, or a q that cannot be drawn (NaN, inf)."""
+    from .guards import check_regular_file
+    from .simulation import load_result
+
+    check_regular_file(path, "result file", limit=1 << 40)
+    try:
+        signals, meta = load_result(path)
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # BadZipFile, EOFError, ValueError, KeyError, zlib.error: all "not whole"
+        raise ValueError(
+            f"{path}: not a result file written by 'flexspace run' or 'paper' (.npz), or a torn one "
+            f"({type(exc).__name__})"
+        ) from None
+    missing = [k for k in ("t", "q") if k not in signals]
+    if missing:
+        raise ValueError(f"{path}: has no {', '.join(missing)} signal: not a result of 'flexspace run'")
+    t, q = np.asarray(signals["t"]), np.asarray(signals["q"])
+    if t.ndim != 1 or q.ndim != 2 or q.shape[0] != t.shape[0] or q.shape[1] < 3 or t.dtype.kind != "f":
+        raise ValueError(f"{path}: t {t.shape} and q {q.shape} are not a recorded run (N,) and (N, 3 + n)")
+    bad = ~np.isfinite(q).all(axis=1) | ~np.isfinite(t)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"{path}: q or t is not finite from sample {k} (t = {t[k]!r}): nothing to draw there")
+    return signals, meta
+
+
 def animate(
     signals: Mapping[str, np.ndarray],
     meta: Mapping[str, Any],
@@ -45,6 +78,9 @@ def animate(
     fps: int = 20,
     duration: float | None = None,
 ) -> Path:
+    from .guards import bounded_count
+
+    fps = bounded_count("fps", fps, 1, MAX_FPS)
     plant_dict = dict(meta.get("plant", {}))
     plant_dict["damping_ratio"] = tuple(plant_dict.get("damping_ratio", ()))
     plant = Plant(PlantParams(**plant_dict) if plant_dict else PlantParams.paper())

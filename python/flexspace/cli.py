@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, _core, plotting, report
+from . import __version__, _core, outputs, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, bundled_names, bundled_scenario, load_scenario  # noqa: F401
-from .outputs import results_folder, write_text_atomic
+from .outputs import mark_incomplete, results_folder, write_text_atomic
 from .overrides import load_with_overrides
 from .paper import PAPER_SCHEMES, run_and_save  # noqa: F401  (re-exported: older imports)
-from .simulation import Result, load_result
+from .simulation import Result
 
 log = logging.getLogger("flexspace")
 EXIT_INTERRUPTED = 130  # the shell's code for a run ended by SIGINT
@@ -105,10 +105,14 @@ def cmd_design(args: argparse.Namespace) -> int:
     scenario, doc = load_with_overrides(args.scenario, sets)
     scenario = fl.design_scenario(scenario)
     try:
-        spec, cfg = fl.write_design(scenario, doc, Path(args.out))
+        # Staged like a run: an interrupted or failed design never leaves a scenario.toml of one
+        # design beside the controller.cfg of another.
+        with results_folder(args.out, "design") as stage:
+            spec, _ = fl.write_design(scenario, doc, stage)
     except fl.FlightDesignError as exc:
         log.error("flexspace design: refused: %s", exc)
         return 4
+    cfg = Path(args.out) / "controller.cfg"
     f = spec.flight
     print(
         f"design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}: bandwidth {f.bandwidth:.4g} rad/s, "
@@ -126,7 +130,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     scheme = args.scheme or scenario.controller.scheme
     with results_folder(args.out, "run") as out:
         code = _run_into(scenario, scheme, out)
-    log.info("wrote %s, .csv, figures and %s", Path(args.out) / f"{scheme}.npz", Path(args.out) / "report.md")
+        if code == EXIT_INTERRUPTED:
+            mark_incomplete(out, "interrupted")
+    where = outputs.last_saved or Path(args.out)
+    log.info("wrote %s, .csv, figures and %s", where / f"{scheme}.npz", where / "report.md")
+    if where != Path(args.out).absolute():
+        log.warning(
+            "the run did not complete: its results are in %s; %s keeps the previous complete run", where, args.out
+        )
     return code
 
 
@@ -248,30 +259,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    from .animation import animate
+    from .animation import MAX_FPS, animate, load_animation_input
 
-    if not (args.fps > 0):
-        raise ValueError(f"--fps {args.fps} is invalid: must be a positive integer")
+    if not (0 < args.fps <= MAX_FPS):
+        raise ValueError(f"--fps {args.fps} is invalid: must be an integer from 1 to {MAX_FPS}")
     if not np.isfinite(args.exaggerate) or args.exaggerate < 0:
         raise ValueError(f"--exaggerate {args.exaggerate} is invalid: must be finite and >= 0")
     if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration {args.duration} is invalid: must be positive and finite")
-    try:
-        signals, meta = load_result(args.result)
-    except (ValueError, OSError, EOFError) as exc:
-        if isinstance(exc, FileNotFoundError):
-            raise
-        raise ValueError(f"{args.result}: not a result file written by 'flexspace run' or 'paper' (.npz)") from None
-    missing = [k for k in ("t", "q") if k not in signals]
-    if missing:
-        raise ValueError(f"{args.result}: has no {', '.join(missing)} signal: not a result of 'flexspace run'")
+    signals, meta = load_animation_input(args.result)
     out = Path(args.out) if args.out else Path(args.result).with_suffix(".gif")
     animate(signals, meta, out, exaggerate=args.exaggerate, fps=args.fps, duration=args.duration)
     log.info("wrote %s", out)
     return 0
 
 
-SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 SCENARIO_HELP = "a scenario TOML path, bundled:NAME or a bundled NAME (bundled: {})"
 SET_HELP = "override one scenario key before it is validated (repeatable), e.g. plant.n_modes=6"
 
@@ -364,21 +366,42 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import threading
+
     args = build_parser().parse_args(argv)
     _setup_logging(args.quiet)
+    outputs.last_saved = None
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM ends a command as Ctrl-C does (staged folders are put away, the previous complete
+        # one kept), instead of killing it between two writes.
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
     except (ConfigError, ValueError) as exc:
         sys.stderr.write(f"flexspace: error: {exc}\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write("\nflexspace: interrupted; what was computed is saved\n")
+        saved = outputs.last_saved
+        sys.stderr.write(
+            f"\nflexspace: interrupted; what was computed is saved in {saved}\n"
+            if saved is not None
+            else "\nflexspace: interrupted; nothing was saved (a previous complete folder is kept as it was)\n"
+        )
         return EXIT_INTERRUPTED
     except OSError as exc:  # one line naming the path: read-only or full folder, --out a file, ...
         where = f"{exc.filename}: " if exc.filename else ""
         sys.stderr.write(f"flexspace: error: {where}{exc.strerror or exc}\n")
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -564,9 +564,11 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
             raise ConfigError(f'[simulation].dt = {raw_dt!r} must be a number [s] or "auto"')
         dt = _number(w, "dt", raw_dt, positive=True)
         period = _number(w, "control_period", t.get("control_period", dt), positive=True)
+        _check_step_sizes(t, dt, period)
         ratio = period / dt
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ConfigError(f"[simulation].control_period = {period} must be an integer multiple of dt = {dt}")
+    _check_step_sizes(t, dt, period)  # (again for dt = "auto")
     rec = t.get("record_every", 1)
     if isinstance(rec, bool) or not isinstance(rec, int) or rec < 1:
         raise ConfigError(f"[simulation].record_every = {rec!r} must be a positive integer")
@@ -580,6 +582,9 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
             f"[simulation].record_every = {rec} records every {rec * dt:g} s of a {duration:g} s run: at most "
             f"{max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
         )
+    sensors = {k: _number(w, k, t.get(k, 0.0), nonneg=True) for k in SENSOR_FIELDS}
+    max_abs_state = _number(w, "max_abs_state", t.get("max_abs_state", d.max_abs_state), positive=True)
+    _check_sensor_scales(sensors, max_abs_state)
     return SimulationSettings(
         duration=duration,
         dt=dt,
@@ -592,12 +597,45 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
         ),
         record_every=rec,
         torque_saturation=_vector(w, "torque_saturation", sat, positive=True, allow_inf=True),
-        max_abs_state=_number(w, "max_abs_state", t.get("max_abs_state", d.max_abs_state), positive=True),
+        max_abs_state=max_abs_state,
         max_abs_torque=_number(w, "max_abs_torque", t.get("max_abs_torque", math.inf), positive=True, allow_inf=True),
         max_energy=_number(w, "max_energy", t.get("max_energy", math.inf), positive=True, allow_inf=True),
-        **{k: _number(w, k, t.get(k, 0.0), nonneg=True) for k in SENSOR_FIELDS},
+        **sensors,
         noise_seed=_seed(w, t.get("noise_seed", 1)),
     )
+
+
+# Below these a step or a period means nothing physical here and the arithmetic on it does not
+# hold: no flight computer samples a controller faster than 1 MHz, and the design linearizes
+# one-period maps whose changes vanish in rounding; a plant step below 1 ns of a stiff mode of a few
+# thousand rad/s is 1e-5 of its period (and 8 s would be 8e9 steps).
+MIN_CONTROL_PERIOD = 1e-6  # [s]
+MIN_STEP = 1e-9  # [s]
+
+
+def _check_step_sizes(t: Mapping[str, Any], dt: float | str, period: float) -> None:
+    if dt != "auto" and dt < MIN_STEP:
+        raise ConfigError(f"[simulation].dt = {t.get('dt')!r} s is below {MIN_STEP:g} s: not a usable plant step")
+    if period < MIN_CONTROL_PERIOD and (t.get("mode") == "sampled" or "control_period" in t):
+        raise ConfigError(
+            f"[simulation].control_period = {t.get('control_period', period)!r} s is below {MIN_CONTROL_PERIOD:g} s: "
+            "not a usable control period (no controller is sampled that fast; the design's one-period maps "
+            "would be rounding noise)"
+        )
+
+
+def _check_sensor_scales(sensors: Mapping[str, float], max_abs_state: float) -> None:
+    """A sensor whose noise or resolution exceeds what it measures gives readings that are no
+    measurement at all (a resolution of half a turn rounds every angle to 0 or pi)."""
+    for key in ("noise_angle_std", "quantization_angle"):
+        if not sensors[key] < math.pi:
+            raise ConfigError(f"[simulation].{key} = {sensors[key]!r} rad must be below pi: no angle would be measured")
+    for key in ("noise_rate_std", "noise_modal_std", "noise_modal_rate_std", "quantization_rate"):
+        if not sensors[key] < max_abs_state:
+            raise ConfigError(
+                f"[simulation].{key} = {sensors[key]!r} must be below max_abs_state = {max_abs_state:g}: a reading "
+                "that coarse measures nothing"
+            )
 
 
 def _rho_inf(value: Any) -> float:
@@ -649,6 +687,12 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         flight=_parse_flight(data.get("flight", {})),
         status=_parse_status(data.get("status", {})),
     )
+    bandwidth, period = scenario.flight.bandwidth, scenario.simulation.control_period
+    if scenario.controller.scheme in FLIGHT_SCHEMES and bandwidth != "auto" and not bandwidth < math.pi / period:
+        raise ConfigError(
+            f"[flight].bandwidth = {bandwidth:g} rad/s is not below the Nyquist rate pi / control_period = "
+            f"{math.pi / period:.4g} rad/s: a loop sampled every {period:g} s cannot have that bandwidth"
+        )
     if scenario.controller.scheme in FLIGHT_SCHEMES and scenario.simulation.mode != "sampled":
         raise ConfigError(
             f"[controller].scheme = {scenario.controller.scheme!r} is a sampled-data design: "
@@ -660,12 +704,16 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
 def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:
     """(text, parsed document) of a TOML file; ConfigError naming the file otherwise (missing,
     unreadable, not UTF-8, not TOML, nested too deeply)."""
+    from .guards import read_regular_bytes
+
     try:
-        raw = path.read_bytes()
+        raw = read_regular_bytes(path, f"{what} file")
     except FileNotFoundError:
         raise ConfigError(f"{what} file not found: {path}") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
+    except ValueError as exc:  # a FIFO, a device, a folder or a file too large to be one
+        raise ConfigError(str(exc)) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

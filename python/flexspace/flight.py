@@ -36,6 +36,10 @@ from .plant import Plant
 # Size of a central-difference step relative to the magnitude of each coordinate.
 _FD_RELATIVE = 1e-6
 _FD_ABSOLUTE = 1e-7
+# The stability check estimates its own noise where the radius is this close to 1, and calls a
+# point unresolved when |1 - radius| is within this factor of that noise.
+_RESOLUTION_NEEDED = 1e-4
+_RESOLUTION_FACTOR = 3.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,6 +246,18 @@ class StabilityCheck:
     period: float
     diverged_at: float | None = None  # [s] when the nonlinear loop itself left the state bounds
     late_error: float = float("nan")  # [rad] max |th - th_d| after t_settle along the checked run
+    # [-] per point: how far the radius moves when the finite-difference step changes (0 where the
+    # radius is far enough from 1 not to need the estimate)
+    resolution: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def unresolved_at(self) -> float | None:
+        """[s] the first point whose radius is within its finite-difference noise of 1 (the
+        check cannot say on which side of 1 it lies), None if every point is resolved."""
+        for t, r, res in zip(self.times, self.radius, self.resolution):
+            if abs(1.0 - r) <= _RESOLUTION_FACTOR * res:
+                return float(t)
+        return None
 
     @property
     def max_radius(self) -> float:
@@ -250,7 +266,9 @@ class StabilityCheck:
 
     @property
     def stable(self) -> bool:
-        return self.diverged_at is None and bool(self.radius.size) and self.max_radius < 1.0
+        return (
+            self.diverged_at is None and bool(self.radius.size) and self.max_radius < 1.0 and self.unresolved_at is None
+        )
 
     def summary(self) -> str:
         k = int(np.argmax(self.radius)) if self.radius.size else 0
@@ -260,6 +278,13 @@ class StabilityCheck:
             if self.radius.size
             else f"sampled closed loop (T = {self.period * 1e3:g} ms): no point linearized"
         )
+        if self.unresolved_at is not None:
+            i = int(np.flatnonzero(self.times == self.unresolved_at)[0])
+            text += (
+                f"; the check cannot resolve the radius from 1 at t = {self.unresolved_at:.3g} s: |1 - radius| = "
+                f"{abs(1.0 - self.radius[i]):.2g} is within the finite-difference noise {self.resolution[i]:.2g} "
+                "(the control period is too short for this check to decide)"
+            )
         return text + (f"; the loop diverged at t = {self.diverged_at:.3g} s" if self.diverged_at is not None else "")
 
 
@@ -295,7 +320,9 @@ class SampledLoop:
         q1, qd1 = _integrate(self.plant, q, qd, tau, self.steps, self.dt, self.integrator)
         return q1, qd1, self.ctl.packed_state
 
-    def jacobian_radius(self, t: float, q: np.ndarray, qd: np.ndarray, c: np.ndarray, rbf_alpha=None) -> float:
+    def jacobian_radius(
+        self, t: float, q: np.ndarray, qd: np.ndarray, c: np.ndarray, rbf_alpha=None, step_scale: float = 1.0
+    ) -> float:
         nd = q.size
         idx = np.flatnonzero(self.active)
         z0 = np.concatenate([q, qd, c[idx]])
@@ -309,7 +336,7 @@ class SampledLoop:
 
         J = np.empty((m, m))
         for i in range(m):
-            h = _FD_RELATIVE * max(1.0, abs(z0[i]))
+            h = step_scale * _FD_RELATIVE * max(1.0, abs(z0[i]))
             zp, zm = z0.copy(), z0.copy()
             zp[i] += h
             zm[i] -= h
@@ -366,7 +393,7 @@ def stability_check(
     q, qd = np.asarray(q0, float).copy(), np.asarray(qd0, float).copy()
     loop.ctl.reset()
     c = loop.ctl.packed_state
-    times, radius = [], []
+    times, radius, resolution = [], [], []
     diverged_at = None
     late = 0.0 if desired is not None else math.nan
     for k in range(samples):
@@ -376,7 +403,13 @@ def stability_check(
         if k in check_at:
             radius.append(loop.jacobian_radius(t, q, qd, c))
             times.append(t)
-            if stop_when_unstable and radius[-1] >= 1.0:
+            # Near 1 the verdict may turn on finite-difference noise (periods of 1e-5 s put the
+            # radius at 1 - 3e-7): estimate it from a second Jacobian at ten times the step.
+            noise = 0.0
+            if abs(1.0 - radius[-1]) < _RESOLUTION_NEEDED:
+                noise = abs(radius[-1] - loop.jacobian_radius(t, q, qd, c, step_scale=10.0))
+            resolution.append(noise)
+            if stop_when_unstable and (radius[-1] >= 1.0 or abs(1.0 - radius[-1]) <= _RESOLUTION_FACTOR * noise):
                 break
         try:
             q, qd, c = loop.map(t, q, qd, c)
@@ -388,7 +421,7 @@ def stability_check(
             break
     if diverged_at is not None or len(times) < len(check_at):
         late = math.nan  # the run did not reach its end: no late figure
-    return StabilityCheck(np.asarray(times), np.asarray(radius), period, diverged_at, late)
+    return StabilityCheck(np.asarray(times), np.asarray(radius), period, diverged_at, late, np.asarray(resolution))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -436,15 +469,27 @@ class FlightDesignError(ValueError):
 def weights_for(bandwidth: float, settings, modal: float | None = None) -> ObserverLqrWeights:
     """LQR weights for an integral-error bandwidth (rad/s) and the scenario's [flight] factors
     (`modal` replaces [flight].modal when given)."""
+    from .config import ConfigError
+
     r = 1e-6
-    return ObserverLqrWeights(
-        integral=bandwidth**6 * r,
-        error=settings.error_factor * bandwidth**4 * r,
-        modal=(settings.modal if modal is None else modal) * r,
-        rate=settings.rate_factor * bandwidth**2 * r,
-        modal_rate=settings.modal_rate * r,
-        control=r,
-    )
+    try:
+        weights = ObserverLqrWeights(
+            integral=bandwidth**6 * r,
+            error=settings.error_factor * bandwidth**4 * r,
+            modal=(settings.modal if modal is None else modal) * r,
+            rate=settings.rate_factor * bandwidth**2 * r,
+            modal_rate=settings.modal_rate * r,
+            control=r,
+        )
+    except OverflowError:
+        weights = None
+    if weights is None or not all(math.isfinite(v) for v in dataclasses.astuple(weights)):
+        raise ConfigError(
+            f"[flight] bandwidth = {bandwidth:g} rad/s with error_factor = {settings.error_factor:g}, rate_factor = "
+            f"{settings.rate_factor:g}, modal = {settings.modal:g}, modal_rate = {settings.modal_rate:g}: the LQR "
+            "weights (bandwidth^6 ...) overflow double precision"
+        )
+    return weights
 
 
 def candidate_settings(period: float, bandwidth, observer_gain, modal: float) -> list[tuple[float, float, float]]:
@@ -569,10 +614,21 @@ def check_scenario(scenario, controller_config, plant_params=None) -> StabilityC
 # `flexspace design`
 
 
+DESIGNED_SCHEMES = ("observer_lqr", "hybrid_observer_lqr")
+
+
 def design_scenario(scenario):
-    """The scenario as a flight design target: a flight scheme in sampled mode."""
-    if scenario.controller.scheme not in ("observer_lqr", "hybrid_observer_lqr"):
-        scenario = scenario.with_scheme("observer_lqr")
+    """The scenario as a flight design target: a flight scheme in sampled mode. Another scheme
+    is refused rather than replaced: a controller file of another structure than the one asked
+    for would be silently wrong."""
+    from .config import ConfigError
+
+    if scenario.controller.scheme not in DESIGNED_SCHEMES:
+        raise ConfigError(
+            f"[controller].scheme = {scenario.controller.scheme!r}: flexspace design designs the sampled-data "
+            f"flight structures only ({', '.join(DESIGNED_SCHEMES)}); set one, e.g. "
+            '--set controller.scheme="observer_lqr"'
+        )
     if scenario.simulation.mode != "sampled":
         scenario = scenario.replace("simulation", mode="sampled")
     return scenario
@@ -624,6 +680,8 @@ def _radius_figure(check: StabilityCheck, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .outputs import save_figure
+
     fig, ax = plt.subplots(figsize=(6, 3.2))
     ax.plot(check.times, check.radius, "o-", ms=3, label="spectral radius of the one-period map")
     ax.axhline(1.0, color="r", lw=1, ls="--", label="1 (stability limit)")
@@ -632,5 +690,5 @@ def _radius_figure(check: StabilityCheck, path) -> None:
     ax.set_title(f"Sampled closed loop linearized along the run, T = {check.period * 1e3:g} ms")
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)

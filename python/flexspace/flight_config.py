@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from .guards import read_regular_text
 from .outputs import write_text_atomic
 
 FORMAT = "flexspace-controller 2"
@@ -347,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in args[1:]:
         path = Path(name)
         try:
-            text = path.read_bytes().decode("utf-8")
+            text = read_regular_text(path, "controller file")  # a FIFO or /dev/zero is refused, not read
             if "\r" in text:
                 raise ValueError("carriage returns: convert the file to LF line endings first")
             if not text.startswith(f"format = {FORMAT}\n"):

@@ -19,6 +19,7 @@ import numpy as np
 
 from .config import FLIGHT_SCHEMES, PAPER_SCHEMES
 from .flight import FlightDesignError
+from .outputs import save_figure
 from .overrides import load_with_overrides
 from .simulation import Result, run
 
@@ -135,7 +136,7 @@ def tracking_figure(rows: list[dict[str, Any]], path: Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("Tracking error at a 1 ms control period (n = 2, torque held over each period)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 

@@ -8,6 +8,7 @@ import numbers
 import numpy as np
 
 from . import _core
+from .guards import bounded_count, positive_finite, real_number
 from .params import PlantParams
 
 
@@ -36,6 +37,8 @@ class Rollout:
 
 # Rollout outputs: refuse before allocating more than this (q and qd, float64).
 MAX_ROLLOUT_BYTES = 8 << 30
+# Points of a drawn link: a polyline far finer than any screen or print.
+MAX_SHAPE_POINTS = 100_000
 
 
 def _real_array_arg(name: str, value: object) -> None:
@@ -157,13 +160,16 @@ class Plant(_core.PlantCore):
             )
         for name, a in (("q0", q0), ("qd0", qd0), ("tau", tau)):
             _real_array_arg(name, a)
+        dt = positive_finite("dt", dt)  # a string such as '1e-3' would run, then fail building t
+        rho_inf = real_number("rho_inf", rho_inf)
         tau = np.asarray(tau, dtype=float)
-        q, qd, done, status = self._rollout(q0, qd0, tau, steps, float(dt), integrator, float(rho_inf))
+        q, qd, done, status = self._rollout(q0, qd0, tau, steps, dt, integrator, rho_inf)
         t = dt * np.arange(q.shape[0])
         return Rollout(t=t, q=q, qd=qd, status=status, steps_completed=done)
 
     def link_shape(self, q: np.ndarray, points: int = 41) -> np.ndarray:
         """The whole arm as a polyline for drawing: base, O1, O2, then the deformed link."""
+        points = bounded_count("points", points, 2, MAX_SHAPE_POINTS)
         b = self.body_positions(q)
         x = np.linspace(0.0, self.params.l2, points)
         return _finite_output(

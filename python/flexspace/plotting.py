@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 # The paper's stated figures, drawn as labelled reference lines (docs/conventions.md, E9).
+from .outputs import save_figure  # noqa: E402
 from .report import PAPER_TABLE1, PAPER_TRACKING_ERROR  # noqa: E402
 
 DPI = 100
@@ -37,7 +38,7 @@ def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     title = fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
     info = {"ylim": [list(ax.get_ylim()) for ax in fig.axes], "legend": _legend_labels(fig)}
-    fig.savefig(path, dpi=DPI, metadata={"Title": title, "Description": json.dumps(info)})
+    save_figure(fig, path, dpi=DPI, metadata={"Title": title, "Description": json.dumps(info)})
     plt.close(fig)
     return path
 

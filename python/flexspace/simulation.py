@@ -264,7 +264,10 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
 
 
 def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Read a saved ``.npz`` back: (signals, metadata)."""
+    """Read a saved ``.npz`` back: (signals, metadata). A FIFO or device is refused, not read."""
+    from .guards import check_regular_file
+
+    check_regular_file(path, "result file", limit=1 << 40)
     with np.load(path, allow_pickle=False) as data:
         signals = {k: data[k] for k in data.files if k != "metadata"}
         meta = json.loads(str(data["metadata"])) if "metadata" in data.files else {}

@@ -9,8 +9,10 @@ trajectory: late tracking error, peak torque and tip deflection within the scena
 - ``torque_absurd: ...``: a commanded torque beyond the limit (no actuator of this arm gives it).
 - ``deflection_absurd: ...``: a tip deflection no real link survives.
 - ``tracking_lost: ...``: max |e| after t_settle above the limit on some joint.
+- ``unverified: ...``: the run completed within its limits but holds no sample at or after
+  t_settle (a duration shorter than t_settle, or t_settle beyond it), so tracking was never
+  measured: nothing verified is not ``ok``.
 
-A run that ends before t_settle has no tracking figure and is judged on the other criteria only.
 The report, ``flexspace run``'s exit message and the sweeps' success column all use this.
 """
 
@@ -24,7 +26,15 @@ from typing import Any
 import numpy as np
 
 OK = "ok"
-FAILURE_KINDS = ("interrupted", "non_finite", "diverged", "torque_absurd", "deflection_absurd", "tracking_lost")
+FAILURE_KINDS = (
+    "interrupted",
+    "non_finite",
+    "diverged",
+    "torque_absurd",
+    "deflection_absurd",
+    "tracking_lost",
+    "unverified",
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,11 +42,14 @@ class ControlLimits:
     tracking_error: float = 0.05  # [rad] max |e| for t >= t_settle, any joint
     torque: float = 1e3  # [N m] peak |tau|, any axis
     tip_deflection: float = 0.5  # [m] peak |u(l2)|: half the paper's link, where the beam model means nothing
+    t_settle: float = math.nan  # [s] where the tracking window starts (for the unverified message)
 
     @classmethod
     def from_scenario(cls, scenario) -> ControlLimits:
         s = scenario.status
-        return cls(tracking_error=s.tracking_error, torque=s.torque, tip_deflection=s.tip_deflection)
+        return cls(
+            tracking_error=s.tracking_error, torque=s.torque, tip_deflection=s.tip_deflection, t_settle=s.t_settle
+        )
 
 
 def _max(value: Any) -> float:
@@ -60,8 +73,14 @@ def control_status(numerics_status: str, metrics: Mapping[str, Any], limits: Con
     if tip > limits.tip_deflection:
         return f"deflection_absurd: peak tip deflection = {tip:.4g} m > {limits.tip_deflection:g} m"
     e = np.asarray(metrics.get("tracking_error_after", [math.nan]), dtype=float)
-    if e.size == 0 or np.all(np.isnan(e)):
-        return OK  # a run shorter than t_settle: judged on numerics, torque and deflection only
+    if e.size == 0 or np.any(np.isnan(e)):
+        end = _max(metrics.get("t_end"))
+        return (
+            "unverified: no sample at or after t_settle"
+            + (f" = {limits.t_settle:g} s" if math.isfinite(limits.t_settle) else "")
+            + (f" (the run ends at t = {end:g} s)" if math.isfinite(end) else "")
+            + ": tracking was never measured"
+        )
     worst = int(np.nanargmax(np.abs(e)))
     if abs(e[worst]) > limits.tracking_error:
         return (

@@ -16,6 +16,9 @@ import json
 import math
 import os
 import re
+import secrets
+import socket
+import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -24,7 +27,8 @@ import numpy as np
 
 from . import _core
 from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping, scenario_path
-from .outputs import write_text_atomic
+from .guards import read_regular_text
+from .outputs import save_figure, write_text_atomic
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import OK, ControlLimits, control_status
 
@@ -333,10 +337,9 @@ def _items(sweep: Sweep, values: np.ndarray, rows: Iterable[int]) -> tuple[list,
 
 
 def _run_metrics(table: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
-    e = table["tracking_error_after"][i]
     return {
-        # A run that never reached t_settle has no tracking figure: it cannot count as holding it.
-        "tracking_error_after": np.where(np.isnan(e), np.inf, e),
+        # A run that never reached t_settle has no tracking figure: control_status says unverified.
+        "tracking_error_after": table["tracking_error_after"][i],
         "peak_torque": table["peak_torque"][i],
         "tip_deflection_max": table["tip_deflection_max"][i],
     }
@@ -386,7 +389,9 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
     out["diverged"] = np.array([s != "" for s in out["status"]])
     # What the run was for: flexspace.status.control_status with the sweep's success_error as
     # the tracking limit (torque and tip-deflection limits from the scenario's [status]).
-    limits = dataclasses.replace(ControlLimits.from_scenario(sweep.scenario), tracking_error=sweep.success_error)
+    limits = dataclasses.replace(
+        ControlLimits.from_scenario(sweep.scenario), tracking_error=sweep.success_error, t_settle=sweep.t_settle
+    )
     out["control_status"] = np.array(
         [
             str(s) if str(s).startswith("invalid") else control_status(str(s), _run_metrics(out, i), limits)
@@ -438,14 +443,18 @@ def write_table_atomic(table: Mapping[str, np.ndarray], path: Path, trailer: boo
     write_text_atomic(path, table_text(table, trailer))
 
 
-def chunk_problem(path: Path, start: int, stop: int, n_schemes: int) -> str:
+def chunk_problem(
+    path: Path, start: int, stop: int, n_schemes: int, sweep: Sweep | None = None, values: np.ndarray | None = None
+) -> str:
     """Empty when the chunk file holds exactly rows [start, stop) and its trailer matches; else
-    what is wrong (for the resume message)."""
+    what is wrong (for the resume message). With ``sweep`` and ``values`` (the drawn table) the
+    chunk's schemes and every ``param_*`` column must be this sweep's too: a chunk copied from
+    another sweep proves itself whole but holds other runs."""
     from .flight_config import fnv1a64
 
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_regular_text(path, "sweep chunk", chunk_byte_limit(stop - start))
+    except (OSError, ValueError) as exc:
         return f"unreadable ({exc})"
     body, _, last = text.rstrip("\n").rpartition("\n")
     if not last.startswith(TRAILER):
@@ -463,6 +472,30 @@ def chunk_problem(path: Path, start: int, stop: int, n_schemes: int) -> str:
     expected = np.array([r // n_schemes for r in range(start, stop)], dtype=np.int64)
     if not np.array_equal(table.get("run", np.array([])), expected):
         return "run ids differ from the chunk's rows"
+    if sweep is not None and values is not None:
+        return _drawn_values_problem(table, sweep, values, start, stop)
+    return ""
+
+
+def _drawn_values_problem(
+    table: Mapping[str, np.ndarray], sweep: Sweep, values: np.ndarray, start: int, stop: int
+) -> str:
+    rows = np.arange(start, stop)
+    schemes = [sweep.schemes[r % len(sweep.schemes)] for r in rows]
+    if list(table.get("scheme", [])) != schemes:
+        return "its schemes are not this sweep's"
+    names = [p.name for p in sweep.parameters]
+    columns = sorted(k for k in table if k.startswith("param_"))
+    if columns != sorted(f"param_{n}" for n in names):
+        return f"its parameter columns {columns} are not this sweep's"
+    for c, name in enumerate(names):
+        drawn = values[rows // len(sweep.schemes), c]
+        if not np.array_equal(table[f"param_{name}"], drawn):
+            k = int(np.flatnonzero(table[f"param_{name}"] != drawn)[0])
+            return (
+                f"param_{name} of run {int(rows[k]) // len(sweep.schemes)} is {table[f'param_{name}'][k]!r}, "
+                f"this sweep drew {drawn[k]!r}"
+            )
     return ""
 
 
@@ -479,35 +512,86 @@ def fingerprint(sweep: Sweep) -> dict[str, str]:
 
 
 class SweepLock:
-    """An exclusive lock on an output folder (``DIR/.lock`` with the owner's pid), so two sweeps
-    never write into one folder; a lock whose process is gone is taken over."""
+    """An exclusive lock on an output folder, so two sweeps never write into one folder.
+
+    ``DIR/.lock`` holds JSON: the owner's pid, host, start time, the process's own start time
+    as the kernel counts it (``/proc/PID/stat``) and a random token. A lock is live when its
+    host is this one and its pid runs *and* that process started when the lock says: a pid
+    reused by an unrelated process, or a file that is not such a lock (``echo 1 > .lock``), is
+    stale and taken over. A lock from another host cannot be checked and is refused, naming it.
+    """
 
     def __init__(self, out: Path) -> None:
         self.path = Path(out) / ".lock"
+        self.token = secrets.token_hex(8)
+
+    def _record(self) -> dict[str, Any]:
+        return {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "process_start": _process_start(os.getpid()),
+            "token": self.token,
+        }
 
     def __enter__(self) -> SweepLock:
-        for _ in range(2):
+        for _ in range(3):
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
-                try:
-                    pid = int(self.path.read_text().strip() or "0")
-                except (OSError, ValueError):
-                    pid = 0
-                if pid and _alive(pid):
+                holder = _lock_holder(self.path)
+                if holder is not None:
                     raise _err(
-                        f"{self.path.parent}: another sweep (pid {pid}) is writing into this folder; "
-                        f"wait for it or use another --out (lock {self.path})"
+                        f"{self.path.parent}: another sweep (pid {holder.get('pid')} on {holder.get('host')}, "
+                        f"started {holder.get('started')}) is writing into this folder; wait for it or use another "
+                        f"--out (lock {self.path}; remove it only if that sweep is gone)"
                     ) from None
-                self.path.unlink(missing_ok=True)  # stale: its process is gone
+                self.path.unlink(missing_ok=True)  # stale: its process is gone, or it is no sweep's lock
                 continue
             with os.fdopen(fd, "w") as f:
-                f.write(str(os.getpid()))
+                f.write(json.dumps(self._record()) + "\n")
             return self
         raise _err(f"{self.path}: cannot take the sweep lock")
 
     def __exit__(self, *exc: object) -> None:
-        self.path.unlink(missing_ok=True)
+        holder = _read_lock(self.path)
+        if holder is None or holder.get("token") == self.token:  # never remove another sweep's lock
+            self.path.unlink(missing_ok=True)
+
+
+def _read_lock(path: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(read_regular_text(path, "sweep lock", 4096))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _lock_holder(path: Path) -> dict[str, Any] | None:
+    """The lock's record if a live sweep holds it (or one on another host, which cannot be
+    checked), None if the lock is stale or is not a sweep's lock at all."""
+    data = _read_lock(path)
+    if data is None or not isinstance(data.get("pid"), int) or not isinstance(data.get("token"), str):
+        return None
+    if data.get("host") != socket.gethostname():
+        return data
+    pid = data["pid"]
+    if pid <= 0 or not _alive(pid):
+        return None
+    recorded, now = data.get("process_start"), _process_start(pid)
+    if recorded is not None and now is not None and recorded != now:
+        return None  # the pid was reused by another process
+    return data
+
+
+def _process_start(pid: int) -> int | None:
+    """When the process started, in clock ticks since boot (Linux); None where unknown."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat_line = f.read(4096).decode("ascii", "replace")
+        return int(stat_line.rpartition(")")[2].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def _alive(pid: int) -> bool:
@@ -517,6 +601,8 @@ def _alive(pid: int) -> bool:
         return False
     except PermissionError:
         return True
+    except OverflowError:
+        return False
     return True
 
 
@@ -530,13 +616,19 @@ def _cell(x) -> str:
     return repr(float(x))
 
 
-def read_table(path: Path) -> dict[str, np.ndarray]:
-    import csv
+def chunk_byte_limit(rows: int) -> int:
+    """Bytes a chunk of ``rows`` runs can hold: a row is a few hundred bytes, a long status included."""
+    return 64 * 1024 + 8192 * rows
 
-    with path.open() as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        rows = [r for r in reader if r and not r[0].startswith("#")]
+
+def read_table(path: Path, limit: int | None = None) -> dict[str, np.ndarray]:
+    import csv
+    import io
+
+    text = read_regular_text(path, "sweep table", limit if limit is not None else 1 << 34)
+    reader = csv.reader(io.StringIO(text))
+    header = next(reader)
+    rows = [r for r in reader if r and not r[0].startswith("#")]
     out: dict[str, np.ndarray] = {}
     for i, name in enumerate(header):
         col = [r[i] for r in rows]
@@ -612,7 +704,7 @@ def _execute(
     fp_path = out / "fingerprint.json"
     if resume and fp_path.exists():
         try:
-            old = json.loads(fp_path.read_text())
+            old = json.loads(read_regular_text(fp_path, "sweep fingerprint"))
         except (OSError, ValueError) as exc:
             raise _err(f"{fp_path}: unreadable ({exc}); cannot tell which sweep this folder holds") from None
         differ = sorted(k for k in set(fp) | set(old) if fp.get(k) != old.get(k))
@@ -623,12 +715,16 @@ def _execute(
             )
     elif resume and any(chunks_dir.glob("chunk_*.csv")):
         raise _err(f"{out}: --resume refused: the folder has chunks but no fingerprint.json (not this version's sweep)")
-    for torn in chunks_dir.glob(".chunk_*.csv.tmp*"):  # left by a process killed mid-write
-        torn.unlink()
+    # Temporary files of a writer killed mid-write (the lock says no live sweep owns them).
+    for torn in [*chunks_dir.glob(".chunk_*.csv.tmp*"), *out.glob(".*.tmp[0-9]*")]:
+        torn.unlink(missing_ok=True)
     if not resume:
         for old_chunk in chunks_dir.glob("chunk_*.csv"):
             old_chunk.unlink()
-        (out / "results.csv").unlink(missing_ok=True)
+    # results.csv stands for a finished sweep: it goes until this run has written every chunk,
+    # so that an interrupted resume leaves none, as an interrupted sweep does.
+    for finished in ("results.csv", "timings.csv"):
+        (out / finished).unlink(missing_ok=True)
     write_text_atomic(fp_path, json.dumps(fp, indent=2) + "\n")
     write_text_atomic(out / "sweep.toml", sweep.text)
     from . import __version__
@@ -641,7 +737,7 @@ def _execute(
     for i, (a, b) in enumerate(bounds):
         path = chunks_dir / f"chunk_{i:05d}.csv"
         if path.exists():
-            problem = chunk_problem(path, a, b, n_schemes)
+            problem = chunk_problem(path, a, b, n_schemes, sweep, values)
             if problem:
                 sys.stderr.write(f"flexspace sweep: {path} is damaged ({problem}): running it again\n")
                 path.unlink()
@@ -690,7 +786,7 @@ def _execute(
         chunks_dir / f"chunk_{i:05d}.csv"
         for i, (a, b) in enumerate(bounds)
         if (chunks_dir / f"chunk_{i:05d}.csv").exists()
-        and not chunk_problem(chunks_dir / f"chunk_{i:05d}.csv", a, b, n_schemes)
+        and not chunk_problem(chunks_dir / f"chunk_{i:05d}.csv", a, b, n_schemes, sweep, values)
     ]
     table = concat([read_table(f) for f in whole])
     if table and len(whole) == len(bounds):
@@ -772,7 +868,7 @@ def summary_plots(table: Mapping[str, np.ndarray], sweep: Sweep, out: Path) -> l
         ax.legend(fontsize=6)
     fig.tight_layout()
     paths.append(out / "histograms.png")
-    fig.savefig(paths[-1], dpi=80)
+    save_figure(fig, paths[-1], dpi=80)
     plt.close(fig)
     late = np.nanmax(np.column_stack([table[f"tracking_error_after{i}"] for i in range(3)]), axis=1)
     finite = late[np.isfinite(late) & (late > 0)]
@@ -802,7 +898,7 @@ def summary_plots(table: Mapping[str, np.ndarray], sweep: Sweep, out: Path) -> l
         ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(out / f"scatter_{p.name}.png")
-        fig.savefig(paths[-1], dpi=80)
+        save_figure(fig, paths[-1], dpi=80)
         plt.close(fig)
     return paths
 
