@@ -268,7 +268,7 @@ def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]
     from .guards import check_regular_file
 
     check_regular_file(path, "result file", limit=1 << 40)
-    with np.load(path, allow_pickle=False) as data:
+    with open(path, "rb") as f, np.load(f, allow_pickle=False) as data:  # a torn file is closed too
         signals = {k: data[k] for k in data.files if k != "metadata"}
         meta = json.loads(str(data["metadata"])) if "metadata" in data.files else {}
     return signals, meta

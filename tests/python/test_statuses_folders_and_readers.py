@@ -460,7 +460,7 @@ def test_plant_step_refuses_aliased_states():
     with pytest.raises(ValueError, match="share memory"):
         p.step(tau, np.zeros(5), tau[:3], 1e-3)
     a, b = q.copy(), np.zeros(5)
-    p.step(a, b, np.zeros(3), 1e-3)  # arrays of their own still step
+    p.step(a, b, np.ones(3), 1e-3)  # arrays of their own still step
     assert np.all(np.isfinite(a)) and not np.array_equal(b, np.zeros(5))
 
 
@@ -487,23 +487,25 @@ def test_packed_sample_counter_must_be_a_whole_number():
 
 def test_one_closed_loop_is_refused_to_a_second_thread():
     sim = _core.SimulationConfig()
-    sim.duration = 200.0
+    sim.duration = 1000.0  # a second or more of C++ stepping
     sim.record_every = 1000
     loop = _core.ClosedLoop(_core.PlantParamsCpp(), _core.ControllerConfig(), sim)
     q0, qd0 = np.array([0.1, 1.5, -0.5, 0.0, 0.0]), np.zeros(5)
     result = {}
     worker = threading.Thread(target=lambda: result.setdefault("out", loop.run(q0, qd0)))
     worker.start()
-    refused = None
+    running = None
     deadline = time.monotonic() + 60
-    while refused is None and worker.is_alive() and time.monotonic() < deadline:
+    while running is None and worker.is_alive() and time.monotonic() < deadline:
         try:
-            loop.run(q0, qd0)
+            loop.record()  # refused only while the other thread's run holds the loop
         except RuntimeError as exc:
-            refused = str(exc)
-        time.sleep(0.01)
+            running = str(exc)
+        time.sleep(0.001)
+    assert running is not None and "ClosedLoop.record: this object is running a call in another thread" in running
+    with pytest.raises(RuntimeError, match=r"ClosedLoop\.run: this object is running a call in another thread"):
+        loop.run(q0, qd0)
     worker.join()
-    assert refused is not None and "running a call in another thread" in refused
     out = result["out"]
     assert out["status"] == "" and out["t"].size == loop.total_steps // 1000 + 1  # the first run is whole
 
