@@ -25,6 +25,7 @@ import numpy as np
 
 from . import __version__, _core, outputs, plotting, report
 from .config import SCHEMES, ConfigError, Scenario, bundled_names, bundled_scenario, load_scenario  # noqa: F401
+from .guards import read_regular_text
 from .outputs import mark_incomplete, results_folder, write_text_atomic
 from .overrides import load_with_overrides
 from .paper import PAPER_SCHEMES, run_and_save  # noqa: F401  (re-exported: older imports)
@@ -199,7 +200,7 @@ def cmd_fill_docs(args: argparse.Namespace) -> int:
 
     doc = Path(args.doc)
     tables = docblocks.load_tables(Path(args.source))
-    text = doc.read_text()
+    text = read_regular_text(doc, "docs page")
     if args.check:
         problems = docblocks.differences(text, tables)
         for line in problems:

@@ -29,7 +29,9 @@ def load_tables(results_dir: Path) -> dict[str, str]:
     path = Path(results_dir) / "tables.json"
     if not path.is_file():
         raise ValueError(f"{path} not found: run `flexspace paper --out {results_dir}` first")
-    return json.loads(path.read_text())
+    from .guards import read_regular_text
+
+    return json.loads(read_regular_text(path, "tables.json", limit=256 << 20))
 
 
 def blocks(text: str) -> dict[str, str]:

@@ -641,6 +641,7 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
     import json
 
     from .flight_config import write_controller_config
+    from .outputs import write_text_atomic
     from .overrides import dumps_toml
     from .specs import controller_spec, core_controller_config
 
@@ -662,14 +663,14 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
         f"bandwidth {f.bandwidth:.4g} rad/s, observer gain {f.observer_gain:g}, modal weight {f.modal:g}, "
         f"stability check max spectral radius {f.check.max_radius:.6f}."
     )
-    (out / "scenario.toml").write_text(dumps_toml(doc, header))
+    write_text_atomic(out / "scenario.toml", dumps_toml(doc, header))
     cfg_path = out / "controller.cfg"
     comment = (
         f"flight design for control period T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}, "
         f"scenario {scenario.name!r}\nsampled-data stability check: {f.check.summary()}"
     )
     write_controller_config(core_controller_config(spec), cfg_path, trajectory=spec.trajectory, comment=comment)
-    (out / "design.json").write_text(json.dumps(f.to_dict(), indent=1))
+    write_text_atomic(out / "design.json", json.dumps(f.to_dict(), indent=1))
     _radius_figure(f.check, out / "stability.png")
     return spec, cfg_path
 

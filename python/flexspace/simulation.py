@@ -49,7 +49,7 @@ class Result:
     def __repr__(self) -> str:
         t = self.signals.get("t", ())
         return (
-            f"<Result {self.scenario.name!r}/{self.scenario.controller.scheme}: {self.status or 'ok'}, "
+            f"<Result {self.scenario.name!r}/{self.scenario.controller.scheme}: {self.status.split(':', 1)[0] or 'ok'}, "
             f"t = 0..{self.t_stop:g} s, {len(t)} samples, {self.n_modes} modes, signals {', '.join(self.signals)}>"
         )
 

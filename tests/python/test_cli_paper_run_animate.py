@@ -21,6 +21,9 @@ gamma = 300.0
 duration = 0.5
 dt = 0.001
 """
+# A 0.5 s run ends before t_settle = 4 s: it completes and writes everything, but tracking is never
+# measured, so its status is unverified and `flexspace run` exits 3 (not ok).
+UNVERIFIED = 3
 
 
 @pytest.mark.parametrize("scheme", ["computed_torque", "rbf", "hybrid", "hybrid_without_rbf"])
@@ -28,11 +31,11 @@ def test_run_writes_npz_csv_plots_and_report(tmp_path, scheme, capsys):
     cfg = tmp_path / "s.toml"
     cfg.write_text(SHORT.format(scheme=scheme))
     out = tmp_path / "out"
-    assert main(["run", str(cfg), "--out", str(out)]) == 0
+    assert main(["run", str(cfg), "--out", str(out)]) == UNVERIFIED
     signals, meta = load_result(out / f"{scheme}.npz")
     n = signals["t"].shape[0]
     assert n == 501 and signals["q"].shape == (n, 5) and signals["tau"].shape == (n, 3)
-    assert meta["scheme"] == scheme and meta["status"] == "ok"
+    assert meta["scheme"] == scheme and meta["status"].startswith("unverified: no sample at or after t_settle")
     header = (out / f"{scheme}.csv").read_text().splitlines()[0].split(",")
     assert header[:4] == ["t", "th0", "th1", "th2"] and "weight_norm" in header
     data = np.loadtxt(out / f"{scheme}.csv", delimiter=",", skiprows=1)
@@ -40,7 +43,7 @@ def test_run_writes_npz_csv_plots_and_report(tmp_path, scheme, capsys):
     report = (out / "report.md").read_text()
     assert "max abs e after 4 s" in report and "integrator, step" in report
     assert len(list(out.glob("*.png"))) >= 5
-    assert "status ok" in capsys.readouterr().out
+    assert "status unverified" in capsys.readouterr().out
 
 
 def test_paper_quick_writes_the_contract_files(tmp_path):
@@ -63,7 +66,7 @@ def test_animate_writes_a_gif(tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text(SHORT.format(scheme="hybrid"))
     out = tmp_path / "out"
-    assert main(["run", str(cfg), "--out", str(out)]) == 0
+    assert main(["run", str(cfg), "--out", str(out)]) == UNVERIFIED
     gif = tmp_path / "arm.gif"
     assert main(["animate", str(out / "hybrid.npz"), "--out", str(gif), "--fps", "10", "--duration", "0.3"]) == 0
     from PIL import Image
@@ -83,7 +86,7 @@ def test_cli_reports_config_errors_without_a_traceback(tmp_path, capsys):
 def test_metadata_is_json(tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text(SHORT.format(scheme="hybrid"))
-    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == UNVERIFIED
     with np.load(tmp_path / "o" / "hybrid.npz") as data:
         meta = json.loads(str(data["metadata"]))
     assert meta["design"]["mu"] > 0 and len(meta["design"]["K_F"]) == 3
@@ -109,7 +112,7 @@ def test_run_with_an_automatic_step_records_it(tmp_path):
     cfg.write_text(
         text.replace("[plant]  # the paper's arm (an empty table states it explicitly)", "[plant]\nn_modes = 4")
     )
-    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == UNVERIFIED
     _, meta = load_result(tmp_path / "o" / "computed_torque.npz")
     assert meta["integrator"] == "rk4" and meta["dt"] == pytest.approx(2.5e-4)
     assert meta["dt_rule"].startswith("auto: omega_max dt <= 0.5")

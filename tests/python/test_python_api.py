@@ -35,7 +35,7 @@ def test_with_modes_resizes_everything_and_runs(n):
     assert m.initial.eta[: min(n, 2)] == (1e-4, -2e-5)[: min(n, 2)]
     short = m.replace("simulation", duration=0.05, dt=1e-4, control_period=1e-4)
     r = run(short, "hybrid")
-    assert r.ok and r["q"].shape[1] == 3 + n
+    assert r.completed and r["q"].shape[1] == 3 + n
 
 
 def test_replacing_the_plant_alone_says_to_use_with_modes():
@@ -61,6 +61,9 @@ def test_reprs_are_short_and_say_what_they_are():
     s = load_scenario("paper")
     assert repr(s) == "<Scenario 'paper': hybrid, 2 modes, 8 s at dt = 0.001 s (continuous, rk4)>"
     r = run(s.replace("simulation", duration=0.1), "rbf")
-    assert repr(r).startswith("<Result 'paper'/rbf: ok, t = 0..0.1 s, 101 samples, 2 modes") and len(repr(r)) < 200
+    # 0.1 s ends before t_settle: the repr names the status kind, unverified (Result.status says why)
+    assert (
+        repr(r).startswith("<Result 'paper'/rbf: unverified, t = 0..0.1 s, 101 samples, 2 modes") and len(repr(r)) < 200
+    )
     roll = Plant(p).rollout(np.zeros(7), np.zeros(7), np.zeros(3), steps=5, dt=1e-3)
     assert repr(roll) == "<Rollout: 5 steps, t = 0..0.005 s, 7 coordinates, ok>"

@@ -20,7 +20,7 @@ def test_numpy_reference_matches_cpp(scheme, mode):
     s = dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, duration=0.2, mode=mode))
     cpp = run(s)
     ref = reference_control.simulate(s, specs.controller_spec(s), backend="numpy")
-    assert ref["status"] == "" and cpp.ok
+    assert ref["status"] == "" and cpp.completed  # 0.2 s: completed, tracking not yet verifiable
     n = ref["t"].shape[0]
     assert cpp["t"].shape[0] >= n
     for key in ("q", "qd", "tau", "th_h", "f_hat", "F", "weight_norm"):

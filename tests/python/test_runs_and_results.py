@@ -69,11 +69,12 @@ def _short_scenario(tmp_path: Path, duration: float) -> Path:
 
 def test_short_run_writes_its_report_and_replaces_the_previous_folder(tmp_path):
     out = tmp_path / "out"
-    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(out), "--scheme", "hybrid"]) == 0
+    # 0.05 s never reaches t_settle: complete but unverified (exit 3), and still a whole folder
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(out), "--scheme", "hybrid"]) == 3
     report = (out / "report.md").read_text()
     assert "n/a" in report  # the empty windows (t >= 4 s) are said to be empty
     (out / "hybrid_stale.png").write_bytes(b"")  # as if an earlier run had left it (it is flexspace's folder)
-    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(out), "--scheme", "rbf"]) == 0
+    assert cli.main(["run", str(_short_scenario(tmp_path, 0.05)), "--out", str(out), "--scheme", "rbf"]) == 3
     names = {p.name for p in out.iterdir()}
     assert "rbf.npz" in names and "report.md" in names
     assert not any(n.startswith("hybrid") for n in names), names  # nothing of the previous run

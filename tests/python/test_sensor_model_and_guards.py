@@ -31,7 +31,7 @@ def test_noise_is_reproducible_per_seed_and_changes_the_run(base):
     np.testing.assert_array_equal(a["q"], b["q"])
     np.testing.assert_array_equal(a["tau"], b["tau"])
     assert not np.array_equal(a["q"], c["q"])
-    assert a.ok and np.max(np.abs(a["tau"] - clean["tau"])) > 0
+    assert a.completed and np.max(np.abs(a["tau"] - clean["tau"])) > 0
 
 
 def test_computed_torque_responds_linearly_to_sensor_noise(base):

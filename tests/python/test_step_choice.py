@@ -75,7 +75,7 @@ def test_dt_must_be_a_number_or_auto(bad):
 def test_result_metadata_records_integrator_step_and_loop_time(tmp_path):
     sc = scenario(2, "generalized_alpha", duration=0.5, rho_inf=0.9)
     result = simulation.run(sc, "computed_torque")
-    assert result.ok, result.status
+    assert result.completed, result.status
     assert result.scenario.simulation.dt == pytest.approx(1e-3)
     assert result.wall_time_s > 0.0
     _, meta = simulation.load_result(result.save(tmp_path / "r"))

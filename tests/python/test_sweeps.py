@@ -191,12 +191,14 @@ def test_resume_with_another_sweep_is_refused_naming_what_differs(tmp_path):
 def test_a_second_sweep_into_a_locked_folder_is_refused(tmp_path):
     out = tmp_path / "o"
     out.mkdir()
-    (out / ".lock").write_text(str(os.getpid()))  # a live process holds it
-    with pytest.raises(ConfigError, match=r"another sweep \(pid \d+\) is writing into this folder"):
-        sw.execute(_sweep(tmp_path, runs=1, chunk=1, duration=0.4), out, threads=1)
+    with sw.SweepLock(out):  # a live sweep holds it (the lock records pid, host, start and a token)
+        with pytest.raises(ConfigError, match=r"another sweep \(pid \d+ on .*\) is writing into this folder"):
+            sw.execute(_sweep(tmp_path, runs=1, chunk=1, duration=0.4), out, threads=1)
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    (out / ".lock").write_text(str(dead.pid))  # its process is gone: a stale lock is taken over
+    with sw.SweepLock(out):  # the same record, but for a process that is gone: a stale lock is taken over
+        record = (out / ".lock").read_text()
+    (out / ".lock").write_text(record.replace(f'"pid": {os.getpid()}', f'"pid": {dead.pid}'))
     sw.execute(_sweep(tmp_path, runs=1, chunk=1, duration=0.4), out, threads=1)
     assert not (out / ".lock").exists()
 
