@@ -114,13 +114,13 @@ def _remove_stale_stages(out: Path) -> None:
     """Staging and discard folders of ``out`` left by a process that no longer runs (killed
     by SIGKILL, a power cut): named ``.OUT.new-PID-*`` / ``.OUT.old-PID-*``."""
     pattern = re.compile(rf"^\.{re.escape(out.name)}\.(?:new|old)-(\d+)-")
-    for p in out.parent.glob(f".{glob_escape(out.name)}.*-*"):
+    for p in out.parent.glob(f".{_glob_escape(out.name)}.*-*"):
         m = pattern.match(p.name)
         if m and p.is_dir() and not p.is_symlink() and not _pid_alive(int(m.group(1))):
             shutil.rmtree(p, ignore_errors=True)
 
 
-def glob_escape(name: str) -> str:
+def _glob_escape(name: str) -> str:
     return re.sub(r"([*?\[])", r"[\1]", name)
 
 
@@ -177,16 +177,16 @@ def _keep_incomplete(stage: Path, out: Path, state: dict) -> Path | None:
         return None
     with contextlib.suppress(OSError):  # a full disk may refuse even the marker
         _write_marker(stage, state)
-    previous = _marker(out) if out.is_dir() else None
-    target = out  # nothing complete to keep: the partial run takes its place
-    if previous is not None and previous.get("complete"):
-        target = out.with_name(out.name + ".incomplete")
-        if target.exists() and (not target.is_dir() or _marker(target) is None):  # not ours: never replaced
-            target = Path(tempfile.mkdtemp(prefix=f"{out.name}.incomplete-", dir=out.parent))
-            os.rmdir(target)
     try:
+        previous = _marker(out) if out.is_dir() else None
+        target = out  # nothing complete to keep: the partial run takes its place
+        if previous is not None and previous.get("complete"):
+            target = out.with_name(out.name + ".incomplete")
+            if target.exists() and (not target.is_dir() or _marker(target) is None):  # not ours: never replaced
+                target = Path(tempfile.mkdtemp(prefix=f"{out.name}.incomplete-", dir=out.parent))
+                os.rmdir(target)
         _install(stage, target)
-    except OSError:
+    except OSError:  # the error that stopped the command is the one to report; the stage stays
         return stage
     return target
 

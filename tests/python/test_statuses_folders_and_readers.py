@@ -274,6 +274,34 @@ def test_an_interrupted_cli_run_over_a_complete_folder_says_where_it_saved(tmp_p
     assert "nothing was saved" in capsys.readouterr().err
 
 
+def test_a_run_interrupted_in_the_loop_or_by_sigterm_keeps_the_previous_complete_folder(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    _complete_folder(out)
+
+    def loop_interrupted(scenario, scheme, stage):  # the C++ loop stopped: rows and report kept, exit 130
+        (stage / "report.md").write_text("interrupted at t = 1 s\n")
+        return cli.EXIT_INTERRUPTED
+
+    monkeypatch.setattr(cli, "_run_into", loop_interrupted)
+    assert cli.main(["run", str(_short(tmp_path)), "--out", str(out)]) == cli.EXIT_INTERRUPTED
+    assert (out / "report.md").read_text() == "the complete run\n"
+    assert (tmp_path / "out.incomplete" / "report.md").read_text() == "interrupted at t = 1 s\n"
+
+    def terminated(scenario, scheme, stage):
+        (stage / "hybrid.npz").write_bytes(b"rows so far")
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler interrupts this
+        raise AssertionError("SIGTERM did not end the command")
+
+    monkeypatch.setattr(cli, "_run_into", terminated)
+    before = signal.getsignal(signal.SIGTERM)
+    assert cli.main(["run", str(_short(tmp_path)), "--out", str(out)]) == cli.EXIT_INTERRUPTED
+    assert signal.getsignal(signal.SIGTERM) is before  # main restores the handler it found
+    assert (out / "report.md").read_text() == "the complete run\n"
+    assert (tmp_path / "out.incomplete" / "hybrid.npz").exists()
+    assert "what was computed is saved in" in capsys.readouterr().err
+
+
 def test_a_full_disk_names_the_file_and_keeps_the_previous_folder(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     _complete_folder(out)
