@@ -538,6 +538,29 @@ def test_one_closed_loop_is_refused_to_a_second_thread():
     assert out["status"] == "" and out["t"].size == loop.total_steps // 1000 + 1  # the first run is whole
 
 
+def test_one_plant_is_refused_to_a_second_thread_while_it_rolls_out():
+    from flexspace.plant import Plant
+
+    p = Plant()
+    q0 = np.array([0.1, 1.5, -0.5, 0.0, 0.0])
+    result = {}
+    worker = threading.Thread(
+        target=lambda: result.setdefault("r", p.rollout(q0, np.zeros(5), np.ones(3), steps=200_000, dt=1e-5))
+    )
+    worker.start()
+    refused = None
+    deadline = time.monotonic() + 60
+    while refused is None and worker.is_alive() and time.monotonic() < deadline:
+        try:
+            p.step(q0.copy(), np.zeros(5), np.zeros(3), 1e-3)  # shares the rollout's workspace
+        except RuntimeError as exc:
+            refused = str(exc)
+        time.sleep(0.001)
+    worker.join()
+    assert refused is not None and "Plant.step: this object is running a call in another thread" in refused
+    assert result["r"].ok and result["r"].q.shape == (200_001, 5)
+
+
 def test_closed_loop_refuses_a_record_no_machine_holds():
     sim = _core.SimulationConfig()
     sim.duration = 1e6  # 1e9 steps at 1 ms, every one recorded
