@@ -395,11 +395,12 @@ def stability_check(
     c = loop.ctl.packed_state
     times, radius, resolution = [], [], []
     diverged_at = None
-    late = 0.0 if desired is not None else math.nan
+    late = math.nan  # stays NaN unless a sample at or after t_settle is checked: never a false 0
     for k in range(samples):
         t = k * period
         if desired is not None and t >= t_settle:
-            late = max(late, float(np.max(np.abs(q[:3] - desired.evaluate(t)[0]))))
+            error = float(np.max(np.abs(q[:3] - desired.evaluate(t)[0])))
+            late = error if math.isnan(late) else max(late, error)
         if k in check_at:
             radius.append(loop.jacobian_radius(t, q, qd, c))
             times.append(t)
@@ -570,7 +571,8 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             t_settle=scenario.status.t_settle,
         )
         verdict = (
-            f"max radius {chk.max_radius:.6f}, late error on the nominal plant {chk.late_error:.3g} rad"
+            f"max radius {chk.max_radius:.6f}, late error on the nominal plant "
+            + (f"{chk.late_error:.3g} rad" if math.isfinite(chk.late_error) else "n/a (the run ends before t_settle)")
             if chk.stable
             else chk.summary().split(": ", 1)[1]
         )
@@ -579,7 +581,7 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             result.check = chk
             if best is None or chk.late_error < best.check.late_error:
                 best = result
-            if chk.late_error <= goal:
+            if chk.late_error <= goal or math.isnan(chk.late_error):  # NaN: nothing to rank candidates by
                 return result
     if best is not None:  # stable, though none reached the goal: the most accurate one
         return best

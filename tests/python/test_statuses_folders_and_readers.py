@@ -133,6 +133,23 @@ def test_the_stability_check_estimates_its_noise_where_the_radius_is_near_1(monk
     assert abs(1.0 - chk.max_radius) < 1e-4 and not chk.stable and "cannot resolve" in chk.summary()
 
 
+def test_the_stability_check_has_no_late_error_when_it_never_reaches_t_settle():
+    """A check shorter than t_settle measured no late error: NaN, never a perfect 0 that a design
+    would be chosen by."""
+    from flexspace import flight
+    from flexspace.specs import controller_spec, core_controller_config, core_trajectory, initial_state
+
+    s = load_scenario("bundled:flight").replace("simulation", duration=0.05, dt=2.5e-4)
+    s = s.replace("flight", bandwidth=100.0, observer_gain=1.0, schedule_nodes=1, check_points=2)
+    cfg = core_controller_config(controller_spec(s, check=False))
+    args = (s.nominal_params, cfg, *initial_state(s), 1e-3, 2.5e-4, 0.05)
+    desired = core_trajectory(s.trajectory)
+    short = flight.stability_check(*args, points=2, desired=desired, t_settle=4.0)
+    assert math.isnan(short.late_error)
+    measured = flight.stability_check(*args, points=2, desired=desired, t_settle=0.02)
+    assert math.isfinite(measured.late_error) and measured.late_error > 0
+
+
 def test_the_sweep_lock_tells_a_stranger_apart_from_a_live_sweep(tmp_path, capsys):
     s = _tiny_sweep(tmp_path)
     out = tmp_path / "o"
