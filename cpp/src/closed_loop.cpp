@@ -12,11 +12,14 @@
 #include <string>
 
 #include "format.hpp"
+#include "random.hpp"
 
 namespace flexspace {
 
 namespace {
 
+using detail::quantize;
+using detail::standard_normal;
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("SimulationConfig." + msg); }
 
@@ -70,6 +73,42 @@ const SimulationConfig& validated(const SimulationConfig& s) {
   }
   const double n = s.duration / s.dt;
   if (n > 1e9) fail("duration / dt = " + detail::format_number(n) + " steps is too many (at most 1e9)");
+  const ActuatorConfig& a = s.actuators;
+  const struct {
+    const char* name;
+    const Vector3& v;
+  } limits[] = {{"torque_limit", a.torque_limit}, {"torque_rate_limit", a.torque_rate_limit},
+                {"bandwidth", a.bandwidth}};
+  for (const auto& f : limits) {
+    for (int i = 0; i < kNumRigid; ++i) {
+      if (!(f.v(i) > 0.0)) {
+        fail(std::string("actuators.") + f.name + "[" + std::to_string(i) + "] = " + detail::format_number(f.v(i)) +
+             " must be positive (inf = none)");
+      }
+    }
+  }
+  for (int i = 0; i < kNumRigid; ++i) {
+    const double d = a.delay(i);
+    const std::string field = "actuators.delay[" + std::to_string(i) + "] = " + detail::format_number(d) + " s";
+    if (!(d >= 0.0) || !std::isfinite(d)) fail(field + " must be >= 0 and finite");
+    const double k = std::round(d / s.dt);
+    if (std::abs(d / s.dt - k) > 1e-9 * std::max(1.0, k)) {
+      fail(field + " is not a multiple of the plant step dt = " + detail::format_number(s.dt) +
+           " s (the delay is applied on the plant-step grid)");
+    }
+    if (k > 1e6) fail(field + " is more than 1e6 plant steps");
+  }
+  const bool legacy_noise = s.noise_angle_std > 0.0 || s.noise_rate_std > 0.0 || s.noise_modal_std > 0.0 ||
+                            s.noise_modal_rate_std > 0.0 || s.quantization_angle > 0.0 || s.quantization_rate > 0.0;
+  if (!s.sensors.ideal()) {
+    if (s.mode != ControlMode::kSampled) {
+      fail("sensors: a sensor model needs mode = sampled (the continuous law is evaluated at integrator stages)");
+    }
+    if (legacy_noise) fail("sensors cannot be combined with the noise_* / quantization_* sensor model: use one");
+  }
+  if (!a.pass_through() && s.mode != ControlMode::kSampled) {
+    fail("actuators: actuator limits, lag and delay need mode = sampled");
+  }
   return s;
 }
 
@@ -79,23 +118,6 @@ int step_count(const SimulationConfig& s) {
   const double steps = std::abs(n - k) <= 1e-9 * std::max(1.0, n) ? k : std::ceil(n);
   return std::max(1, static_cast<int>(steps));
 }
-
-// splitmix64: a tiny, portable generator, so a seed gives the same noise on every platform.
-inline std::uint64_t next_random(std::uint64_t& state) noexcept {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
-// Standard normal by Box-Muller from two uniforms in (0, 1].
-inline double standard_normal(std::uint64_t& state) noexcept {
-  const double u1 = (static_cast<double>(next_random(state) >> 11) + 1.0) * 0x1.0p-53;
-  const double u2 = static_cast<double>(next_random(state) >> 11) * 0x1.0p-53;
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-}
-
-inline double quantize(double x, double step) noexcept { return step > 0.0 ? step * std::round(x / step) : x; }
 
 // a = b + c * d over the controller state.
 inline void axpy(ControllerState& a, const ControllerState& b, double c, const ControllerState& d) noexcept {
@@ -110,10 +132,33 @@ namespace {
 constexpr ClosedLoop::Rk4StagesKernel kRk4Stages[kMaxModes] = {
     &ClosedLoop::rk4_stages_fixed<1>, &ClosedLoop::rk4_stages_fixed<2>, &ClosedLoop::rk4_stages_fixed<3>,
     &ClosedLoop::rk4_stages_fixed<4>, &ClosedLoop::rk4_stages_fixed<5>, &ClosedLoop::rk4_stages_fixed<6>};
+// The controller's model may have fewer modes than the plant, never more: checked before the
+// controller is built, so that the message names both numbers.
+int model_modes_for(const Model& plant, const ControllerConfig& controller) {
+  const int n_model = controller.nominal.params.n_modes, n_plant = plant.n_modes();
+  if (n_model > n_plant) {
+    throw std::invalid_argument("the controller's model has n_modes = " + std::to_string(n_model) +
+                                " but the plant only n_modes = " + std::to_string(n_plant) +
+                                ": the model may have fewer modes than the plant, not more");
+  }
+  return n_model;
+}
+
 }  // namespace
 
+bool ActuatorConfig::pass_through() const noexcept {
+  return torque_limit.array().isInf().all() && torque_rate_limit.array().isInf().all() &&
+         bandwidth.array().isInf().all() && delay.isZero(0.0);
+}
+
 ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& controller, const SimulationConfig& sim)
-    : plant_(plant), data_(plant_), ws_(plant_), controller_(controller, plant_.n_modes()), sim_(validated(sim)) {
+    : plant_(plant),
+      data_(plant_),
+      ws_(plant_),
+      controller_(controller, model_modes_for(plant_, controller)),
+      sim_(validated(sim)),
+      sensors_(plant_, sim_.sensors, sim_.control_period),
+      sensor_data_(plant_) {
   if (controller.structure == ControlStructure::kObserverLqr) {
     if (sim_.mode != ControlMode::kSampled) {
       fail("mode = continuous cannot run the sampled-data observer_lqr structure (use mode = sampled)");
@@ -145,6 +190,20 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
     ds_[i] = controller_.initial_state();
   }
   s_stage_ = controller_.initial_state();
+  ideal_sensors_ = sim_.sensors.ideal();
+  actuators_pass_through_ = sim_.actuators.pass_through();
+  int max_delay = 0;
+  for (int i = 0; i < kNumRigid; ++i) {
+    const ActuatorConfig& a = sim_.actuators;
+    delay_steps_[i] = static_cast<int>(std::round(a.delay(i) / sim_.dt));
+    max_delay = std::max(max_delay, delay_steps_[i]);
+    // The lag's exact step response over dt with its input held; inf: no lag.
+    lag_gain_(i) = std::isinf(a.bandwidth(i)) ? 1.0 : -std::expm1(-a.bandwidth(i) * sim_.dt);
+    rate_step_(i) = a.torque_rate_limit(i) * sim_.dt;
+  }
+  command_ring_.assign(static_cast<std::size_t>(max_delay) + 1, Vector3::Zero());
+  measurement_.eta = ModalVector::Zero(plant_.n_modes());
+  measurement_.eta_rate = ModalVector::Zero(plant_.n_modes());
   GeneralizedAlphaOptions ga;
   ga.rho_inf = sim_.rho_inf;
   ws_.set_generalized_alpha(ga);
@@ -174,6 +233,11 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
   qdd_prev_.setZero();
   thd_prev_ = qd0.head<kNumRigid>();
   tau_held_.setZero();
+  applied_.setZero();
+  command_clipped_ = saturated_now_ = false;
+  saturated_steps_ = 0;
+  for (Vector3& c : command_ring_) c.setZero();
+  sensors_.reset();
   ws_.restart();
   rng_state_ = sim_.noise_seed;
   draw_sensor_noise();
@@ -187,12 +251,13 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
   record_.t.assign(cap, 0.0);
   record_.q.assign(cap * nd, 0.0);
   record_.qd.assign(cap * nd, 0.0);
-  for (auto* v : {&record_.tau, &record_.th_d, &record_.th_h, &record_.e, &record_.f_hat, &record_.F}) {
+  for (auto* v : {&record_.tau, &record_.tau_command, &record_.th_d, &record_.th_h, &record_.e, &record_.f_hat, &record_.F}) {
     v->assign(cap * 3, 0.0);
   }
   record_.weight_norm.assign(cap, 0.0);
 
   status_ = sample_controller();
+  actuate();
   record_row();
 }
 
@@ -211,20 +276,75 @@ Status ClosedLoop::sample_controller() noexcept {
       qdd_prev_ = steps_ == 0 ? Vector3::Zero() : Vector3((measured_qd(qd_).head<kNumRigid>() - thd_prev_) / sim_.dt);
       thd_prev_ = measured_qd(qd_).head<kNumRigid>();
     }
-    st = controller_.evaluate(t_, measured_q(q_), measured_qd(qd_), qdd_prev_, controller_.state(), out_, ds_[0]);
+    st = controller_.evaluate(t_, model_part(measured_q(q_)), model_part(measured_qd(qd_)), qdd_prev_,
+                              controller_.state(), out_, ds_[0]);
   } else {
     if (steps_ % steps_per_control_ != 0) return Status::kOk;  // torque held
+    st = take_measurement();
+    if (st != Status::kOk) return st;
     Vector3 estimate = qdd_prev_;
     if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
-      estimate = steps_ == 0 ? Vector3::Zero() : Vector3((measured_qd(qd_).head<kNumRigid>() - thd_prev_) / sim_.control_period);
-      thd_prev_ = measured_qd(qd_).head<kNumRigid>();
+      estimate = steps_ == 0 ? Vector3::Zero() : Vector3((measurement_.rate - thd_prev_) / sim_.control_period);
+      thd_prev_ = measurement_.rate;
     }
-    st = controller_.step(t_, measured_q(q_), measured_qd(qd_), estimate, sim_.control_period, out_);
+    st = controller_.step(measurement_, estimate, sim_.control_period, out_);
   }
   if (st != Status::kOk) return st;
   st = check_torque(out_.tau);
   tau_held_ = saturate(out_.tau);
+  command_clipped_ = (out_.tau.cwiseAbs().array() > sim_.torque_saturation.array()).any();
   return st;
+}
+
+Status ClosedLoop::take_measurement() noexcept {
+  if (!ideal_sensors_) {
+    const VectorX* qdd = &qd_;  // any vector of the right size when there is no accelerometer
+    if (sim_.sensors.tip_accelerometer) {
+      // The acceleration just before the sample: the state now under the torque of the last step.
+      const Status st = forward_dynamics(plant_, sensor_data_, q_, qd_, applied_);
+      if (st != Status::kOk) return st;
+      qdd = &sensor_data_.acceleration;
+    }
+    return sensors_.sample(t_, q_, qd_, *qdd, measurement_);
+  }
+  // The plant state as it is, or through the noise_* model when that is on.
+  const VectorX& q = measured_q(q_);
+  const VectorX& qd = measured_qd(qd_);
+  const int n = plant_.n_modes();
+  measurement_.t = t_;
+  measurement_.angle = q.head<kNumRigid>();
+  measurement_.rate = qd.head<kNumRigid>();
+  measurement_.eta = q.tail(n);
+  measurement_.eta_rate = qd.tail(n);
+  return Status::kOk;
+}
+
+void ClosedLoop::actuate() noexcept {
+  if (actuators_pass_through_) {
+    applied_ = tau_held_;
+    saturated_now_ = command_clipped_;
+    return;
+  }
+  const ActuatorConfig& a = sim_.actuators;
+  const int size = static_cast<int>(command_ring_.size());
+  command_ring_[static_cast<std::size_t>(steps_ % size)] = tau_held_;
+  bool saturated = command_clipped_;
+  for (int i = 0; i < kNumRigid; ++i) {
+    const int from = steps_ - delay_steps_[i];
+    double c = from >= 0 ? command_ring_[static_cast<std::size_t>(from % size)](i) : 0.0;
+    if (std::abs(c) > a.torque_limit(i)) {
+      c = std::copysign(a.torque_limit(i), c);
+      saturated = true;
+    }
+    const double previous = applied_(i);
+    double next = lag_gain_(i) == 1.0 ? c : previous + lag_gain_(i) * (c - previous);
+    if (std::abs(next - previous) > rate_step_(i)) {
+      next = previous + std::copysign(rate_step_(i), next - previous);
+      saturated = true;
+    }
+    applied_(i) = next;
+  }
+  saturated_now_ = saturated;
 }
 
 Status ClosedLoop::plant_acceleration(const VectorX& q, const VectorX& qd, const Vector3& tau) noexcept {
@@ -288,8 +408,8 @@ Status ClosedLoop::rk4_stages_fixed() noexcept {
     // The last stage's time is written as the next step's time, so that the trajectory evaluated
     // there is the one the next sample asks for (the same number, not t + h rounded differently).
     const double t_stage = i == 3 ? (steps_ + 1) * sim_.dt : t_ + c[i - 1];
-    Status st = controller_.evaluate(t_stage, measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_,
-                                     s_stage_, stage_out_, ds_[i]);
+    Status st = controller_.evaluate(t_stage, model_part(measured_q(q_stage_)), model_part(measured_qd(qd_stage_)),
+                                     qdd_prev_, s_stage_, stage_out_, ds_[i]);
     if (st != Status::kOk) return st;
     st = check_torque(stage_out_.tau);
     if (st != Status::kOk) return st;
@@ -331,8 +451,8 @@ Status ClosedLoop::continuous_step() noexcept {
     st = generalized_alpha_step(plant_, data_, ws_, q_stage_, qd_stage_, tau_held_, h, in);
     if (st != Status::kOk) return st;
     axpy(s_stage_, s, h, ds_[0]);
-    st = controller_.evaluate(t_ + h, measured_q(q_stage_), measured_qd(qd_stage_), qdd_prev_, s_stage_, stage_out_,
-                              ds_[1]);
+    st = controller_.evaluate(t_ + h, model_part(measured_q(q_stage_)), model_part(measured_qd(qd_stage_)), qdd_prev_,
+                              s_stage_, stage_out_, ds_[1]);
     if (st != Status::kOk) return st;
     st = check_torque(stage_out_.tau);
     if (st != Status::kOk) return st;
@@ -372,7 +492,7 @@ Status ClosedLoop::continuous_step() noexcept {
 }
 
 Status ClosedLoop::sampled_step() noexcept {
-  const Status st = integrator_step(plant_, data_, ws_, sim_.integrator, q_, qd_, tau_held_, sim_.dt);
+  const Status st = integrator_step(plant_, data_, ws_, sim_.integrator, q_, qd_, applied_, sim_.dt);
   if (st != Status::kOk) return st;
   // The plant's rigid acceleration at the start of this plant step (RK4 keeps stage 1 in k_qd[0]).
   qdd_prev_ = sim_.integrator == Integrator::kRK4                 ? Vector3(ws_.k_qd[0].head<kNumRigid>())
@@ -392,6 +512,7 @@ Status ClosedLoop::after_step() noexcept {
   }
   draw_sensor_noise();
   const Status sample = sample_controller();  // outputs for this row = next step's first stage
+  actuate();
   if (st == Status::kOk) st = sample;
   if (st != Status::kOk || steps_ % sim_.record_every == 0 || steps_ == total_steps_) record_row();
   return st;
@@ -399,6 +520,7 @@ Status ClosedLoop::after_step() noexcept {
 
 Status ClosedLoop::step() noexcept {
   if (status_ != Status::kOk) return status_;
+  if (saturated_now_) ++saturated_steps_;  // a limit acts over this step
   Status st = sim_.mode == ControlMode::kContinuous ? continuous_step() : sampled_step();
   if (st == Status::kOk) st = after_step();
   status_ = st;
@@ -419,6 +541,7 @@ RunResult ClosedLoop::run() noexcept {
   r.status = status_;
   r.steps_completed = steps_;
   r.t_stop = t_;
+  r.saturated_steps = saturated_steps_;
   return r;
 }
 
@@ -433,7 +556,8 @@ void ClosedLoop::record_row() noexcept {
     record_.qd[r * nd + i] = qd_(i);
   }
   for (int i = 0; i < 3; ++i) {
-    record_.tau[3 * r + i] = tau_held_(i);
+    record_.tau[3 * r + i] = applied_(i);
+    record_.tau_command[3 * r + i] = out_.tau(i);
     record_.th_d[3 * r + i] = desired.position(i);
     record_.th_h[3 * r + i] = out_.reference.position(i);
     record_.e[3 * r + i] = q_(i) - desired.position(i);

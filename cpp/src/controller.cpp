@@ -151,6 +151,8 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
     }
   }
   features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
+  measured_q_ = VectorX::Zero(n_dof());
+  measured_qd_ = VectorX::Zero(n_dof());
   evaluate_kernel_ = kEvaluate[n_modes_ - 1];
   observer_lqr_kernel_ = observer_lqr_kernel_for(n_modes_);
   state_ = initial_state();
@@ -302,6 +304,39 @@ Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef&
     state_.eh += dt * state_.ehd;
   }
   return Status::kOk;
+}
+
+Status Controller::step(const Measurement& m, double dt, ControllerOutput& out) noexcept {
+  Vector3 estimate = Vector3::Zero();
+  if (state_.samples > 0 && dt > 0.0) estimate = (m.rate - state_.rate_prev) / dt;
+  return step(m, estimate, dt, out);
+}
+
+Status Controller::step(const Measurement& m, const Vector3& qdd_rigid_estimate, double dt,
+                        ControllerOutput& out) noexcept {
+  const int n = n_modes_;
+  const auto modal_size_ok = [n](const ModalVector& v) { return v.size() == 0 || v.size() >= n; };
+  if (!modal_size_ok(m.eta) || !modal_size_ok(m.eta_rate)) {
+    out.tau.setZero();
+    return Status::kBadSize;
+  }
+  measured_q_.head<kNumRigid>() = m.angle;
+  measured_qd_.head<kNumRigid>() = m.rate;
+  if (m.eta.size() > 0) {
+    measured_q_.tail(n) = m.eta.head(n);
+  } else {
+    measured_q_.tail(n).setZero();
+  }
+  if (m.eta_rate.size() > 0) {
+    measured_qd_.tail(n) = m.eta_rate.head(n);
+  } else {
+    measured_qd_.tail(n).setZero();
+  }
+  const Status st = step(m.t, measured_q_, measured_qd_, qdd_rigid_estimate, dt, out);
+  // The observer-LQR keeps its own previous rate; the paper's structure leaves the slot free, and
+  // it holds the rate the next backward difference starts from.
+  if (st == Status::kOk && config_.structure == ControlStructure::kPaper) state_.rate_prev = m.rate;
+  return st;
 }
 
 }  // namespace flexspace

@@ -9,6 +9,7 @@
 #include "stop_on_sigint.hpp"
 #include "flexspace/control/controller.hpp"
 #include "flexspace/sim/closed_loop.hpp"
+#include "flexspace/sim/sensors.hpp"
 
 namespace flexspace::py_bindings {
 
@@ -171,6 +172,24 @@ AccelerationSource parse_source(const std::string& s) {
                         "' is unknown: use 'previous' or 'finite_difference'");
 }
 
+const char* rate_source_name(RateSource r) {
+  return r == RateSource::kGyro ? "gyro" : r == RateSource::kEncoderDifference ? "encoder_difference" : "unknown";
+}
+RateSource parse_rate_source(const std::string& s) {
+  if (s == "gyro") return RateSource::kGyro;
+  if (s == "encoder_difference") return RateSource::kEncoderDifference;
+  throw py::value_error("SensorConfig.rate_source = '" + s + "' is unknown: use 'gyro' or 'encoder_difference'");
+}
+
+// A per-axis (3,) setting; NaN refused here, the range by the C++ validation that names the field.
+Vector3 axis_vector(const Array& v, const std::string& name) {
+  if (v.ndim() != 1 || v.shape(0) != 3) throw py::value_error(name + " must have shape (3,), got " + shape_text(v));
+  for (int i = 0; i < 3; ++i) {
+    if (std::isnan(v.data()[i])) throw py::value_error(name + "[" + std::to_string(i) + "] is NaN");
+  }
+  return Eigen::Map<const Vector3>(v.data());
+}
+
 std::string status_text(Status s) { return s == Status::kOk ? std::string() : std::string(to_string(s)); }
 
 // Handles ---------------------------------------------------------------------------------------
@@ -207,6 +226,7 @@ py::dict record_dict(const ClosedLoop& cl) {
   d["q"] = mat(r.q, nd);
   d["qd"] = mat(r.qd, nd);
   d["tau"] = mat(r.tau, 3);
+  d["tau_command"] = mat(r.tau_command, 3);
   d["th_d"] = mat(r.th_d, 3);
   d["th_h"] = mat(r.th_h, 3);
   d["e"] = mat(r.e, 3);
@@ -216,6 +236,7 @@ py::dict record_dict(const ClosedLoop& cl) {
   d["status"] = status_text(cl.status());
   d["steps_completed"] = cl.steps();
   d["t_stop"] = cl.time();
+  d["saturated_steps"] = cl.saturated_steps();
   return d;
 }
 
@@ -611,6 +632,17 @@ void expose_control(py::module_& m) {
           },
           py::arg("tau_out"), py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
           "As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.")
+      .def(
+          "step_measurement",
+          [](ControllerHandle& h, const Measurement& m, double dt) {
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + num(dt) + " must be positive and finite");
+            raise_on(h.ctl.step(m, dt, h.out), "Controller.step");
+            return Eigen::Vector3d(h.out.tau);
+          },
+          py::arg("measurement"), py::arg("dt"),
+          "The flight entry on sensor outputs: q = (angle, eta), q' = (rate, eta') with the first n_modes "
+          "entries of the measurement's modal oracle, zeros without it; th'' for the RBF by the backward "
+          "difference of the measured rates. Returns tau.")
       .def("reset", [](ControllerHandle& h) { h.ctl.reset(); }, "W = initial weights, e_h = e_h' = 0.")
       .def_property_readonly(
           "rbf_activations", [](const ControllerHandle& h) { return Eigen::VectorXd(h.ctl.rbf().activations()); },
@@ -642,6 +674,110 @@ void expose_control(py::module_& m) {
           "ehd", [](const ControllerHandle& h) { return Eigen::Vector3d(h.ctl.state().ehd); },
           [](ControllerHandle& h, const Array& v) { h.ctl.state().ehd = vec3(v, "ehd"); },
           "(3,) [rad/s] e_h'");
+
+  // ---- sensors and actuators
+  py::class_<Measurement>(m, "Measurement", "What a flight controller is given at one sample (measurement.hpp).")
+      .def(py::init<>())
+      .def_readwrite("t", &Measurement::t, "[s] sample instant")
+      .def_property(
+          "angle", [](const Measurement& x) { return Eigen::Vector3d(x.angle); },
+          [](Measurement& x, const Array& v) { x.angle = axis_vector(v, "Measurement.angle"); },
+          "(3,) [rad] th0, th1, th2")
+      .def_property(
+          "rate", [](const Measurement& x) { return Eigen::Vector3d(x.rate); },
+          [](Measurement& x, const Array& v) { x.rate = axis_vector(v, "Measurement.rate"); }, "(3,) [rad/s]")
+      .def_property(
+          "curvature", [](const Measurement& x) { return Eigen::VectorXd(x.curvature); },
+          [](Measurement& x, const Array& v) {
+            if (v.ndim() != 1 || v.shape(0) > kMaxStrainGauges) {
+              throw py::value_error("Measurement.curvature must be 1-D with at most " + std::to_string(kMaxStrainGauges) +
+                                    " entries, got " + shape_text(v));
+            }
+            x.curvature = Eigen::Map<const Eigen::VectorXd>(v.data(), v.shape(0));
+          },
+          "(gauges,) [1/m] u'' at the strain gauges")
+      .def_readwrite("has_tip_acceleration", &Measurement::has_tip_acceleration)
+      .def_readwrite("tip_acceleration", &Measurement::tip_acceleration, "[m/s^2] along n(phi2)")
+      .def_property(
+          "eta", [](const Measurement& x) { return Eigen::VectorXd(x.eta); },
+          [](Measurement& x, const Array& v) {
+            if (v.ndim() != 1 || v.shape(0) > kMaxModes) throw py::value_error("Measurement.eta: at most MAX_MODES entries");
+            x.eta = Eigen::Map<const Eigen::VectorXd>(v.data(), v.shape(0));
+          },
+          "[m] the modal oracle (empty: none)")
+      .def_property(
+          "eta_rate", [](const Measurement& x) { return Eigen::VectorXd(x.eta_rate); },
+          [](Measurement& x, const Array& v) {
+            if (v.ndim() != 1 || v.shape(0) > kMaxModes) throw py::value_error("Measurement.eta_rate: at most MAX_MODES entries");
+            x.eta_rate = Eigen::Map<const Eigen::VectorXd>(v.data(), v.shape(0));
+          },
+          "[m/s] the modal oracle's rates (empty: none)");
+
+  py::class_<SensorConfig>(m, "SensorConfig", "The sensor model of the sampled closed loop (sensors.hpp).")
+      .def(py::init<>(), "Ideal sensors: the plant's state as it is, with the modal oracle.")
+      .def_property(
+          "encoder_quantum", [](const SensorConfig& c) { return Eigen::Vector3d(c.encoder_quantum); },
+          [](SensorConfig& c, const Array& v) { c.encoder_quantum = axis_vector(v, "SensorConfig.encoder_quantum"); },
+          "(3,) [rad] encoder resolution per axis (0 = none)")
+      .def_property(
+          "angle_noise_std", [](const SensorConfig& c) { return Eigen::Vector3d(c.angle_noise_std); },
+          [](SensorConfig& c, const Array& v) { c.angle_noise_std = axis_vector(v, "SensorConfig.angle_noise_std"); },
+          "(3,) [rad]")
+      .def_property(
+          "rate_source", [](const SensorConfig& c) { return std::string(rate_source_name(c.rate_source)); },
+          [](SensorConfig& c, const std::string& s) { c.rate_source = parse_rate_source(s); },
+          "'gyro' (true rate + noise) or 'encoder_difference' (backward difference of the quantised angles)")
+      .def_property(
+          "rate_noise_std", [](const SensorConfig& c) { return Eigen::Vector3d(c.rate_noise_std); },
+          [](SensorConfig& c, const Array& v) { c.rate_noise_std = axis_vector(v, "SensorConfig.rate_noise_std"); },
+          "(3,) [rad/s] gyro noise")
+      .def_readwrite("strain_gauges", &SensorConfig::strain_gauges, "[m from joint 2] gauge stations")
+      .def_readwrite("strain_noise_std", &SensorConfig::strain_noise_std, "[1/m]")
+      .def_readwrite("tip_accelerometer", &SensorConfig::tip_accelerometer)
+      .def_readwrite("tip_acceleration_noise_std", &SensorConfig::tip_acceleration_noise_std, "[m/s^2]")
+      .def_readwrite("modal_oracle", &SensorConfig::modal_oracle, "hand the plant's eta, eta' over (idealised)")
+      .def_readwrite("seed", &SensorConfig::seed, "seed of the sensor noise")
+      .def("ideal", &SensorConfig::ideal, "True when the controller gets the plant state as it is");
+
+  py::class_<Sensors>(m, "Sensors", "The sensor model on its own, for tests and studies (sensors.hpp).")
+      .def(py::init([](const PlantParams& p, const SensorConfig& c, double period) {
+             const Model model(p);
+             return Sensors(model, c, period);
+           }),
+           py::arg("plant_params"), py::arg("config"), py::arg("period"),
+           "ValueError naming the field when the config is invalid.")
+      .def("reset", &Sensors::reset, "Back to the seed, no previous sample.")
+      .def(
+          "sample",
+          [](Sensors& s, double t, const Array& q, const Array& qd, const Array& qdd) {
+            const py::ssize_t nd = kNumRigid + s.n_modes();
+            const auto qv = checked_vector(q, "q", nd);
+            const auto qdv = checked_vector(qd, "qd", nd);
+            const auto qddv = checked_vector(qdd, "qdd", nd);
+            Measurement m;
+            raise_on(s.sample(t, qv, qdv, qddv, m), "Sensors.sample");
+            return m;
+          },
+          py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd"), "One sample of the plant state: a Measurement.");
+
+  py::class_<ActuatorConfig>(m, "ActuatorConfig", "The joint drives of the sampled closed loop (closed_loop.hpp).")
+      .def(py::init<>(), "Pass-through: no limit, no lag, no delay.")
+      .def_property(
+          "torque_limit", [](const ActuatorConfig& c) { return Eigen::Vector3d(c.torque_limit); },
+          [](ActuatorConfig& c, const Array& v) { c.torque_limit = axis_vector(v, "ActuatorConfig.torque_limit"); },
+          "(3,) [N m] (inf = none)")
+      .def_property(
+          "torque_rate_limit", [](const ActuatorConfig& c) { return Eigen::Vector3d(c.torque_rate_limit); },
+          [](ActuatorConfig& c, const Array& v) { c.torque_rate_limit = axis_vector(v, "ActuatorConfig.torque_rate_limit"); },
+          "(3,) [N m/s] (inf = none)")
+      .def_property(
+          "bandwidth", [](const ActuatorConfig& c) { return Eigen::Vector3d(c.bandwidth); },
+          [](ActuatorConfig& c, const Array& v) { c.bandwidth = axis_vector(v, "ActuatorConfig.bandwidth"); },
+          "(3,) [rad/s] first-order lag (inf = none)")
+      .def_property(
+          "delay", [](const ActuatorConfig& c) { return Eigen::Vector3d(c.delay); },
+          [](ActuatorConfig& c, const Array& v) { c.delay = axis_vector(v, "ActuatorConfig.delay"); },
+          "(3,) [s] from the sample to the torque acting, a multiple of dt");
 
   // ---- simulation
   py::class_<SimulationConfig>(m, "SimulationConfig", "Closed-loop run settings (see closed_loop.hpp).")
@@ -685,7 +821,9 @@ void expose_control(py::module_& m) {
       .def_readwrite("noise_modal_rate_std", &SimulationConfig::noise_modal_rate_std, "[m/s] measured eta' noise std")
       .def_readwrite("quantization_angle", &SimulationConfig::quantization_angle, "[rad] encoder resolution (0 = none)")
       .def_readwrite("quantization_rate", &SimulationConfig::quantization_rate, "[rad/s] rate resolution (0 = none)")
-      .def_readwrite("noise_seed", &SimulationConfig::noise_seed, "seed of the sensor noise");
+      .def_readwrite("noise_seed", &SimulationConfig::noise_seed, "seed of the sensor noise")
+      .def_readwrite("sensors", &SimulationConfig::sensors, "SensorConfig (sampled mode)")
+      .def_readwrite("actuators", &SimulationConfig::actuators, "ActuatorConfig (sampled mode)");
 
   // ---- the flight controller file, read and written by the C++ library itself
   m.def("load_controller_config", &load_controller_config, py::arg("path"),
@@ -705,6 +843,11 @@ void expose_control(py::module_& m) {
       .def_property_readonly("n_dof", [](const ClosedLoop& c) { return c.plant().n_dof(); }, "3 + n")
       .def_property_readonly("total_steps", &ClosedLoop::total_steps, "plant steps of the whole duration")
       .def_property_readonly("steps_per_control", &ClosedLoop::steps_per_control, "plant steps per control period")
+      .def_property_readonly("plant_modes", &ClosedLoop::plant_modes, "modal coordinates of the plant")
+      .def_property_readonly("model_modes", &ClosedLoop::model_modes, "modal coordinates of the controller's model")
+      .def_property_readonly("saturated_steps", &ClosedLoop::saturated_steps, "plant steps with a limit active")
+      .def_property_readonly("measurement", [](const ClosedLoop& c) { return c.last_measurement(); },
+                             "the last Measurement the controller was given (sampled mode)")
       .def(
           "run",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {

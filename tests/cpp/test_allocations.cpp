@@ -6,6 +6,7 @@
 // Eigen::internal::set_is_malloc_allowed(false), so an Eigen allocation asserts at its source.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -293,6 +294,58 @@ TEST_P(ClosedLoopAllocations, ObserverLqrFlightStepAllocatesNothing) {
   }
   EXPECT_EQ(steps, kSteps) << fs::to_string(loop.status());
   EXPECT_EQ(allocations, 0);
+}
+
+TEST_P(ClosedLoopAllocations, TestBenchSensorsAndDrivesAllocateNothing) {
+  // The bench: a plant of n modes under a controller designed on min(n, 2), every sensor (encoder
+  // quantum and difference, gauges, tip accelerometer, noise) and every drive effect (limit, rate
+  // limit, lag, delay); and Sensors::sample on its own.
+  const int n = GetParam(), n_model = std::min(n, 2);
+  fs::SimulationConfig sim = fs::testing::short_simulation(kSteps, 2.5e-4);
+  sim.mode = fs::ControlMode::kSampled;
+  sim.control_period = 1e-3;
+  sim.sensors.encoder_quantum = fs::Vector3::Constant(6e-6);
+  sim.sensors.rate_source = fs::RateSource::kEncoderDifference;
+  sim.sensors.strain_gauges = {0.05, 0.35, 0.65};
+  sim.sensors.strain_noise_std = 2e-4;
+  sim.sensors.tip_accelerometer = true;
+  sim.sensors.tip_acceleration_noise_std = 1e-2;
+  sim.sensors.modal_oracle = false;
+  sim.actuators.torque_limit = fs::Vector3::Constant(30.0);
+  sim.actuators.torque_rate_limit = fs::Vector3::Constant(1e4);
+  sim.actuators.bandwidth = fs::Vector3::Constant(500.0);
+  sim.actuators.delay = fs::Vector3(1e-3, 5e-4, 0.0);
+  fs::ClosedLoop loop(fs::testing::plant_params(n), fs::testing::observer_lqr_config(n_model), sim);
+  loop.reset(fs::testing::initial_q(n), fs::VectorX::Zero(fs::kNumRigid + n));  // may allocate
+  int steps = 0;
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (; steps < kSteps && loop.status() == fs::Status::kOk; ++steps) loop.step();
+    allocations = scope.total();
+  }
+  EXPECT_EQ(steps, kSteps) << fs::to_string(loop.status());
+  EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " bench steps, n_modes = " << n;
+  EXPECT_EQ(loop.last_measurement().curvature.size(), 3);
+
+  const fs::Model model(fs::testing::plant_params(n));
+  fs::Sensors sensors(model, sim.sensors, 1e-3);
+  fs::Measurement m;
+  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
+  fs::Status status = fs::Status::kOk;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      q(1) = 1.5 + 0.1 * std::sin(1e-3 * k);
+      status = sensors.sample(1e-3 * k, q, qd, qd, m);
+      g_sink = g_sink + m.curvature(0) + m.tip_acceleration;
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk);
+  EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " Sensors::sample, n_modes = " << n;
 }
 
 INSTANTIATE_TEST_SUITE_P(Modes, ClosedLoopAllocations, ::testing::Range(1, fs::kMaxModes + 1),

@@ -29,3 +29,4 @@
 #include "flexspace/sim/batch.hpp"
 #include "flexspace/sim/closed_loop.hpp"
 #include "flexspace/sim/plant.hpp"
+#include "flexspace/sim/sensors.hpp"

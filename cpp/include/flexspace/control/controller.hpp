@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "flexspace/control/gain_schedule.hpp"
+#include "flexspace/control/measurement.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/observer_lqr.hpp"
 #include "flexspace/control/rbf_network.hpp"
@@ -110,6 +111,17 @@ class Controller {
   Status step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
               const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
 
+  //! Flight-software entry on sensor outputs (the same law as the step above, at t = m.t). The law
+  //! is given q = (m.angle, eta) and q' = (m.rate, eta'), where eta, eta' are the first n_modes()
+  //! entries of m.eta, m.eta_rate when the measurement carries them (the modal oracle of idealised
+  //! studies; the plant may have more modes) and zeros otherwise: a structure that needs the modal
+  //! state then gets none, as on flight hardware. The th'' fed to the RBF is the backward
+  //! difference of m.rate over dt (zero at the first step after reset()). Returns kBadSize when
+  //! m.eta or m.eta_rate holds fewer than n_modes() entries but not 0, else as the step above.
+  Status step(const Measurement& m, double dt, ControllerOutput& out) noexcept;
+  //! The same with the th'' fed to the RBF given by the caller.
+  Status step(const Measurement& m, const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
+
   const NominalModel& nominal() const noexcept { return nominal_; }
   const RbfNetwork& rbf() const noexcept { return rbf_; }  //!< default (0 nodes) without RBF
   const LqrGain& lqr_gain() const noexcept { return K_F_; }  //!< zero without hybrid
@@ -170,6 +182,7 @@ class Controller {
   Eigen::Vector2d generator_Bd_[kNumRigid];
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
+  VectorX measured_q_, measured_qd_;  // the law's (q, q') built from a Measurement
 };
 
 }  // namespace flexspace

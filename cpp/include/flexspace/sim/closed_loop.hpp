@@ -18,16 +18,24 @@
 // projection weight bound, W is clamped onto |W|_F <= max_weight_norm after each step.
 //
 // Sampled mode in detail. Every steps_per_control = control_period / dt plant steps (at t = 0
-// included) Controller::step(t, q, q', th''_est, control_period) runs on the measured state; its
-// torque, clipped, is held while the plant is advanced by integrator_step. th''_est is the
-// plant's rigid acceleration at the start of the previous plant step (kPreviousComputed; zero at
-// t = 0) or (th'_k - th'_{k-1}) / control_period over the last control period
-// (kFiniteDifference; zero at t = 0).
+// included) the Sensors turn the plant state into a Measurement (SimulationConfig::sensors; the
+// ideal default hands over the plant's angles, rates and modal coordinates as they are) and
+// Controller::step(Measurement, th''_est, control_period) runs on it; its command, clipped by
+// torque_saturation, is held and reaches the plant through the actuators (ActuatorConfig) while
+// the plant is advanced by integrator_step. th''_est is the plant's rigid acceleration at the
+// start of the previous plant step (kPreviousComputed; zero at t = 0) or (rate_k - rate_{k-1}) /
+// control_period of the measured rates (kFiniteDifference; zero at t = 0). The tip accelerometer
+// reads the plant's acceleration just before the sample, under the torque acting then.
+//
+// Plant and model. The plant has plant_modes() modal coordinates, the controller's model
+// (ControllerConfig::nominal.params.n_modes) model_modes() <= plant_modes(): the law sees the
+// first model_modes() of them (the modal oracle, continuous mode and the noise_* model) or none.
 //
 // Recording. Row 0 is t = 0 (the controller is evaluated once in reset()), then one row every
 // record_every plant steps, plus the final step of the run and, on failure, the row at which the
 // failure was detected (when the state had been advanced). In every row: t, q, q' and th_d, e =
-// th - th_d at that time; tau (applied, after saturation), th_h, f_hat, F, weight_norm are the
+// th - th_d at that time; tau (what the plant gets over the next step), tau_command, th_h, f_hat,
+// F, weight_norm are the
 // controller's latest evaluation (continuous: at that row's time and state = the first stage of
 // the next step; sampled: the last sample, held).
 //
@@ -43,6 +51,7 @@
 
 #include "flexspace/control/controller.hpp"
 #include "flexspace/integrators/integrators.hpp"
+#include "flexspace/sim/sensors.hpp"
 
 namespace flexspace {
 
@@ -52,6 +61,25 @@ enum class ControlMode : int { kContinuous = 0, kSampled = 1 };
 enum class AccelerationSource : int {
   kPreviousComputed = 0,  //!< plant th'' computed at the start of the previous integration step
   kFiniteDifference = 1,  //!< (th'_k - th'_{k-1}) / control period, what sensors allow
+};
+
+//! The joint drives between the controller's command and the plant, per axis (th0, th1, th2),
+//! sampled mode only. Per plant step j of dt, with c_j the command held at t_j:
+//!   c' = c_{j - delay / dt} (0 before the first command arrives), clipped to |c'| <= torque_limit
+//!   target = c' (bandwidth inf) or tau_{j-1} + (1 - exp(-bandwidth dt)) (c' - tau_{j-1})
+//!   tau_j = target, its change from tau_{j-1} clipped to torque_rate_limit dt
+//! tau_j acts over [t_j, t_j + dt); tau_{-1} = 0 (the drives start at rest). The defaults (inf
+//! limits and bandwidth, no delay) pass the command through unchanged.
+struct ActuatorConfig {
+  Vector3 torque_limit = Vector3::Constant(std::numeric_limits<double>::infinity());       //!< [N m] > 0
+  Vector3 torque_rate_limit = Vector3::Constant(std::numeric_limits<double>::infinity());  //!< [N m/s] > 0
+  Vector3 bandwidth = Vector3::Constant(std::numeric_limits<double>::infinity());  //!< [rad/s] > 0, first-order lag
+  //! [s] >= 0 from the sample to the torque acting: a multiple of dt (0, a fraction of the control
+  //! period, or whole periods: one period is what flight software applying at t_{k+1} does).
+  Vector3 delay = Vector3::Zero();
+
+  //! True when every field is at its default (the command reaches the plant unchanged).
+  bool pass_through() const noexcept;
 };
 
 struct SimulationConfig {
@@ -81,6 +109,11 @@ struct SimulationConfig {
   double quantization_angle = 0.0;    //!< [rad] encoder resolution on th (0 = none)
   double quantization_rate = 0.0;     //!< [rad/s] resolution on th' (0 = none)
   std::uint64_t noise_seed = 1;
+  //! What the controller is given in sampled mode (SensorConfig::ideal(): the plant state, as
+  //! before sensors existed). Not combinable with the noise_* / quantization_* model above;
+  //! continuous mode takes the ideal sensors only.
+  SensorConfig sensors;
+  ActuatorConfig actuators;  //!< sampled mode only (continuous mode: pass-through only)
 };
 
 //! One recorded sample per row; arrays are row-major with the widths noted. The vectors are sized
@@ -90,7 +123,8 @@ struct SimulationRecord {
   int rows = 0;            //!< samples recorded so far
   std::vector<double> t;   //!< [s] (rows)
   std::vector<double> q, qd;     //!< (rows, n_dof)
-  std::vector<double> tau;       //!< (rows, 3) applied (after saturation)
+  std::vector<double> tau;       //!< (rows, 3) what the plant got (after saturation and the actuators)
+  std::vector<double> tau_command;  //!< (rows, 3) the controller's latest command, before any limit
   std::vector<double> th_d, th_h, e, f_hat, F;  //!< (rows, 3)
   std::vector<double> weight_norm;              //!< (rows)
 };
@@ -100,6 +134,9 @@ struct RunResult {
   int steps_completed = 0;
   double t_stop = 0.0;  //!< [s] time reached
   double wall_time_s = 0.0;  //!< [s] steady-clock time of run()'s stepping loop
+  //! Plant steps during which a limit was active on some axis: the command clipped by
+  //! torque_saturation or an actuator's torque_limit, or an actuator's rate limit reached.
+  int saturated_steps = 0;
 };
 
 class ClosedLoop {
@@ -120,6 +157,13 @@ class ClosedLoop {
   Status status() const noexcept { return status_; }  //!< kOk until a failure
   int steps() const noexcept { return steps_; }
   int steps_per_control() const noexcept { return steps_per_control_; }
+  //! Modal coordinates of the plant (its n_modes) and of the controller's model (<= the plant's).
+  int plant_modes() const noexcept { return plant_.n_modes(); }
+  int model_modes() const noexcept { return controller_.n_modes(); }
+  int saturated_steps() const noexcept { return saturated_steps_; }  //!< see RunResult
+  //! The last sample the controller was given (sampled mode).
+  const Measurement& last_measurement() const noexcept { return measurement_; }
+  const Sensors& sensors() const noexcept { return sensors_; }
   //! Steps until duration (or failure). Everything up to a failure stays in record(). A stop
   //! request (flexspace/sim/stop.hpp, e.g. Ctrl-C) is polled every kStopPollSteps steps and ends
   //! the run with Status::kInterrupted, the state reached recorded as the last row.
@@ -155,6 +199,21 @@ class ClosedLoop {
   Vector3 tau_held_ = Vector3::Zero(), qdd_prev_ = Vector3::Zero(), thd_prev_ = Vector3::Zero();
   Status status_ = Status::kOk;
   ControllerOutput out_, stage_out_;
+  // Sensors (sampled mode): the bench model, or the plant state as it is (ideal_sensors_), then
+  // through the noise_* model when that is on.
+  Sensors sensors_;
+  bool ideal_sensors_ = true;
+  Measurement measurement_;
+  Data sensor_data_;  // the plant's acceleration for the tip accelerometer
+  // Actuators (sampled mode): the commands of the last delay steps on the plant-step grid, the
+  // torque acting over the current plant step, per-axis constants.
+  bool actuators_pass_through_ = true;
+  std::vector<Vector3> command_ring_;
+  int delay_steps_[kNumRigid] = {0, 0, 0};
+  Vector3 lag_gain_ = Vector3::Ones(), rate_step_ = Vector3::Zero();
+  Vector3 applied_ = Vector3::Zero();
+  bool command_clipped_ = false, saturated_now_ = false;
+  int saturated_steps_ = 0;
   // Stage buffers of the augmented RK4 (continuous mode).
   ControllerState s_stage_, ds_[4];
   VectorX q_stage_, qd_stage_, kq_[4], kqd_[4];
@@ -174,6 +233,10 @@ class ClosedLoop {
   Status after_step() noexcept;  // guards, next sample, recording
   void record_row() noexcept;
   Status check_torque(const Vector3& tau) const noexcept;
+  Status take_measurement() noexcept;  // measurement_ at t_ (sampled mode)
+  void actuate() noexcept;             // applied_ for the plant step from t_, from tau_held_
+  // The law's view of a plant vector: its rigid part and the first model_modes() modal entries.
+  auto model_part(const VectorX& v) const noexcept { return v.head(controller_.n_dof()); }
   Vector3 saturate(const Vector3& tau) const noexcept;
 };
 
