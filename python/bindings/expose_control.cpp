@@ -677,7 +677,7 @@ void expose_control(py::module_& m) {
 
   // ---- sensors and actuators
   py::class_<Measurement>(m, "Measurement", "What a flight controller is given at one sample (measurement.hpp).")
-      .def(py::init<>())
+      .def(py::init<>(), "An empty sample: zero angles and rates, no gauge, no accelerometer, no modal oracle.")
       .def_readwrite("t", &Measurement::t, "[s] sample instant")
       .def_property(
           "angle", [](const Measurement& x) { return Eigen::Vector3d(x.angle); },
@@ -696,7 +696,7 @@ void expose_control(py::module_& m) {
             x.curvature = Eigen::Map<const Eigen::VectorXd>(v.data(), v.shape(0));
           },
           "(gauges,) [1/m] u'' at the strain gauges")
-      .def_readwrite("has_tip_acceleration", &Measurement::has_tip_acceleration)
+      .def_readwrite("has_tip_acceleration", &Measurement::has_tip_acceleration, "whether tip_acceleration was measured")
       .def_readwrite("tip_acceleration", &Measurement::tip_acceleration, "[m/s^2] along n(phi2)")
       .def_property(
           "eta", [](const Measurement& x) { return Eigen::VectorXd(x.eta); },
@@ -733,7 +733,8 @@ void expose_control(py::module_& m) {
           "(3,) [rad/s] gyro noise")
       .def_readwrite("strain_gauges", &SensorConfig::strain_gauges, "[m from joint 2] gauge stations")
       .def_readwrite("strain_noise_std", &SensorConfig::strain_noise_std, "[1/m]")
-      .def_readwrite("tip_accelerometer", &SensorConfig::tip_accelerometer)
+      .def_readwrite("tip_accelerometer", &SensorConfig::tip_accelerometer,
+                     "measure the tip's inertial acceleration along the link normal n(phi2)")
       .def_readwrite("tip_acceleration_noise_std", &SensorConfig::tip_acceleration_noise_std, "[m/s^2]")
       .def_readwrite("modal_oracle", &SensorConfig::modal_oracle, "hand the plant's eta, eta' over (idealised)")
       .def_readwrite("seed", &SensorConfig::seed, "seed of the sensor noise")

@@ -82,6 +82,8 @@ def _warn_if_unstable(result: Result) -> None:
         return
     if result.scenario.plant == result.scenario.nominal_params:
         return  # the design's own check ran on exactly this plant and passed
+    if not (result.scenario.sensors.ideal and result.scenario.actuators.pass_through):
+        return  # the check models neither sensors nor drives: the run's own status is the verdict
     from . import flight as fl
     from .specs import controller_spec, core_controller_config
 
@@ -111,7 +113,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         return 4
     f = spec.flight
     print(
-        f"design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}: bandwidth {f.bandwidth:.4g} rad/s, "
+        f"design for T = {f.design.period:g} s, n_modes = {scenario.n_model}: bandwidth {f.bandwidth:.4g} rad/s, "
         f"observer gain {f.observer_gain:g}, {f.design.schedule_theta1.size} x {f.design.schedule_theta2.size} "
         f"gain schedule; {f.check.summary()}"
     )

@@ -20,6 +20,7 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
+from . import _core
 from .params import PlantParams
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
@@ -99,6 +100,55 @@ class NominalConfig:
     mass_scale: float = 0.9
     bias_scale: float = 0.9
     params: Mapping[str, Any] = dataclasses.field(default_factory=dict)  # overrides of the plant's
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """What the controller is designed on and knows: the plant's fields with these replaced
+    (``n_modes`` too: the plant may have more modes than the model, never fewer). The paper
+    schemes' [nominal] scales and params apply on top of it."""
+
+    params: Mapping[str, Any] = dataclasses.field(default_factory=dict)  # overrides of the plant's
+
+
+RATE_SOURCES = ("gyro", "encoder_difference")
+MODAL_SENSING = ("oracle", "none")
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorSettings:
+    """What the controller is given at its samples (sampled mode; docs/flight.md, "The test
+    bench"). Per axis (th0, th1, th2) where three numbers are given; every noise is seeded."""
+
+    encoder_quantum: tuple[float, ...] = (0.0, 0.0, 0.0)  # [rad] angle resolution, 0 = exact
+    angle_noise_std: tuple[float, ...] = (0.0, 0.0, 0.0)  # [rad] added before the quantisation
+    rate_source: str = "gyro"  # gyro | encoder_difference
+    rate_noise_std: tuple[float, ...] = (0.0, 0.0, 0.0)  # [rad/s] gyro noise
+    strain_gauges: tuple[float, ...] = ()  # [m from joint 2] stations on the flexible link
+    strain_noise_std: float = 0.0  # [1/m] on the measured curvature
+    tip_accelerometer: bool = False
+    tip_acceleration_noise_std: float = 0.0  # [m/s^2]
+    modal: str = "oracle"  # oracle: the plant's eta, eta' handed over (idealised); none: not measured
+    seed: int = 1
+
+    @property
+    def ideal(self) -> bool:
+        """The controller gets the plant's state as it is (what runs did before sensors existed)."""
+        return self == SensorSettings()
+
+
+@dataclasses.dataclass(frozen=True)
+class ActuatorSettings:
+    """The joint drives between the command and the plant (sampled mode), per axis."""
+
+    torque_limit: tuple[float, ...] = (math.inf, math.inf, math.inf)  # [N m]
+    torque_rate_limit: tuple[float, ...] = (math.inf, math.inf, math.inf)  # [N m/s]
+    bandwidth: tuple[float, ...] = (math.inf, math.inf, math.inf)  # [rad/s] first-order lag, inf = none
+    delay: tuple[float, ...] = (0.0, 0.0, 0.0)  # [s] sample to torque, a multiple of the plant step
+
+    @property
+    def pass_through(self) -> bool:
+        return self == ActuatorSettings()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -230,6 +280,7 @@ class Scenario:
     name: str = "scenario"
     description: str = ""
     plant: PlantParams = dataclasses.field(default_factory=PlantParams.paper)
+    model: ModelConfig = dataclasses.field(default_factory=ModelConfig)
     nominal: NominalConfig = dataclasses.field(default_factory=NominalConfig)
     trajectory: TrajectoryConfig = dataclasses.field(default_factory=TrajectoryConfig)
     initial: InitialConfig = dataclasses.field(default_factory=InitialConfig)
@@ -239,24 +290,32 @@ class Scenario:
     simulation: SimulationSettings = dataclasses.field(default_factory=SimulationSettings)
     flight: FlightSettings = dataclasses.field(default_factory=FlightSettings)
     status: StatusLimits = dataclasses.field(default_factory=StatusLimits)
+    sensors: SensorSettings = dataclasses.field(default_factory=SensorSettings)
+    actuators: ActuatorSettings = dataclasses.field(default_factory=ActuatorSettings)
 
     def __post_init__(self) -> None:
-        # The sections sized by n_modes must agree with the plant; dataclasses.replace(plant=...)
-        # alone would otherwise fail deep in the LQR design.
-        n = self.plant.n_modes
+        # The sections sized by n_modes must agree with the plant (the initial state) or with the
+        # controller's model (the LQR); dataclasses.replace(plant=...) alone would otherwise fail
+        # deep in the LQR design.
+        n, n_model = self.plant.n_modes, self.model_params.n_modes
+        if n_model > n:
+            raise ConfigError(
+                f"the controller's model has n_modes = {n_model} but the plant only n_modes = {n}: the model may "
+                "have fewer modes than the plant ([model].n_modes <= [plant].n_modes), not more"
+            )
         checks = [
-            ("[initial].eta", len(self.initial.eta), (0, n)),
-            ("[initial].eta_rate", len(self.initial.eta_rate), (0, n)),
+            ("[initial].eta", len(self.initial.eta), (0, n), "[plant]", n),
+            ("[initial].eta_rate", len(self.initial.eta_rate), (0, n), "[plant]", n),
         ]
         if not isinstance(self.lqr.q, (int, float)):
-            checks.append(("[lqr].q", len(self.lqr.q), (2 * (3 + n),)))
+            checks.append(("[lqr].q", len(self.lqr.q), (2 * (3 + n_model),), "the model's", n_model))
         if not isinstance(self.lqr.design_point, str):
-            checks.append(("[lqr].design_point", len(self.lqr.design_point), (3 + n,)))
-        for key, size, allowed in checks:
+            checks.append(("[lqr].design_point", len(self.lqr.design_point), (3 + n_model,), "the model's", n_model))
+        for key, size, allowed, whose, modes in checks:
             if size not in allowed:
                 raise ConfigError(
-                    f"{key} has {size} entries but [plant].n_modes = {n} needs {allowed[-1]}: change the number of "
-                    "modes with scenario.with_modes(n), which resizes every section that depends on it, instead "
+                    f"{key} has {size} entries but {whose} n_modes = {modes} needs {allowed[-1]}: change the number "
+                    "of modes with scenario.with_modes(n), which resizes every section that depends on it, instead "
                     "of replacing the plant alone"
                 )
 
@@ -301,10 +360,12 @@ class Scenario:
         lqr = self.lqr
         if not isinstance(lqr.design_point, str):
             lqr = dataclasses.replace(lqr, design_point=tuple(lqr.design_point[:3]) + fit(lqr.design_point[3:]))
-        nominal = self.nominal
+        nominal, model = self.nominal, self.model
         if "n_modes" in nominal.params:
             nominal = dataclasses.replace(nominal, params={**nominal.params, "n_modes": n})
-        return dataclasses.replace(self, plant=plant, initial=initial, lqr=lqr, nominal=nominal)
+        if "n_modes" in model.params:
+            model = dataclasses.replace(model, params={**model.params, "n_modes": n})
+        return dataclasses.replace(self, plant=plant, initial=initial, lqr=lqr, nominal=nominal, model=model)
 
     def with_scheme(self, scheme: str) -> Scenario:
         _choice("controller", "scheme", scheme, SCHEMES)
@@ -321,25 +382,109 @@ class Scenario:
         return dataclasses.replace(self, **{section: updated})
 
     @property
+    def model_params(self) -> PlantParams:
+        """The plant as the controller's model has it: [plant] with [model] (then [nominal.params],
+        the older spelling of the same overrides) replaced; damping ratios follow its n_modes."""
+        return _model_params(self.plant, {**self.model.params, **self.nominal.params}, "model")
+
+    @property
     def nominal_params(self) -> PlantParams:
-        try:
-            return self.plant.replace(**dict(self.nominal.params))
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"[nominal.params]: {exc}") from exc
+        """The parameters the controller's nominal model is evaluated with (= model_params)."""
+        return self.model_params
+
+    @property
+    def n_model(self) -> int:
+        """Modal coordinates of the controller's model (<= the plant's)."""
+        return self.model_params.n_modes
+
+    @property
+    def uses_modal_oracle(self) -> bool:
+        """The controller is handed the plant's modal coordinates (continuous mode always does)."""
+        return self.simulation.mode == "continuous" or self.sensors.modal == "oracle"
 
 
 # ---------------------------------------------------------------------------------------------
 # Parsing
 
 
+def _model_params(plant: PlantParams, changes: Mapping[str, Any], where: str) -> PlantParams:
+    """`plant` with `changes`; a model with fewer modes keeps the plant's first damping ratios."""
+    changes = dict(changes)
+    n = changes.get("n_modes", plant.n_modes)
+    if "damping_ratio" not in changes and isinstance(n, int) and 1 <= n < len(plant.damping_ratio):
+        changes["damping_ratio"] = tuple(plant.damping_ratio[:n])
+    try:
+        return plant.replace(**changes)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"[{where}]: {exc}") from exc
+
+
+def _parse_model(t: Mapping[str, Any], plant: PlantParams) -> ModelConfig:
+    _check_keys(t, {f.name for f in dataclasses.fields(PlantParams)}, "model")
+    _model_params(plant, t, "model")
+    return ModelConfig(params=dict(t))
+
+
+def _parse_sensors(t: Mapping[str, Any]) -> SensorSettings:
+    _check_keys(t, {f.name for f in dataclasses.fields(SensorSettings)}, "sensors")
+    w, d = "sensors", SensorSettings()
+    gauges = t.get("strain_gauges", [])
+    if not isinstance(gauges, list):
+        raise ConfigError(f"[sensors].strain_gauges = {gauges!r} must be a list of stations [m from joint 2]")
+    if len(gauges) > _core.MAX_STRAIN_GAUGES:
+        raise ConfigError(f"[sensors].strain_gauges has {len(gauges)} stations, at most {_core.MAX_STRAIN_GAUGES}")
+    accel = t.get("tip_accelerometer", False)
+    if not isinstance(accel, bool):
+        raise ConfigError(f"[sensors].tip_accelerometer = {accel!r} must be true or false")
+    seed = t.get("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ConfigError(f"[sensors].seed = {seed!r} must be an integer from 0 to 2**63 - 1")
+
+    def nonneg3(key: str) -> tuple[float, ...]:
+        v = _vector(w, key, t.get(key, list(getattr(d, key))))
+        for i, x in enumerate(v):
+            if x < 0:
+                raise ConfigError(f"[sensors].{key}[{i}] = {x!r} must be >= 0")
+        return v
+
+    return SensorSettings(
+        encoder_quantum=nonneg3("encoder_quantum"),
+        angle_noise_std=nonneg3("angle_noise_std"),
+        rate_source=_choice(w, "rate_source", t.get("rate_source", d.rate_source), RATE_SOURCES),
+        rate_noise_std=nonneg3("rate_noise_std"),
+        strain_gauges=_vector(w, "strain_gauges", gauges, None),
+        strain_noise_std=_number(w, "strain_noise_std", t.get("strain_noise_std", 0.0), nonneg=True),
+        tip_accelerometer=accel,
+        tip_acceleration_noise_std=_number(
+            w, "tip_acceleration_noise_std", t.get("tip_acceleration_noise_std", 0.0), nonneg=True
+        ),
+        modal=_choice(w, "modal", t.get("modal", d.modal), MODAL_SENSING),
+        seed=seed,
+    )
+
+
+def _parse_actuators(t: Mapping[str, Any]) -> ActuatorSettings:
+    _check_keys(t, {f.name for f in dataclasses.fields(ActuatorSettings)}, "actuators")
+    w = "actuators"
+    delay = _vector(w, "delay", t.get("delay", 0.0))
+    for i, x in enumerate(delay):
+        if x < 0:
+            raise ConfigError(f"[actuators].delay[{i}] = {x!r} must be >= 0 [s]")
+    return ActuatorSettings(
+        torque_limit=_vector(w, "torque_limit", t.get("torque_limit", math.inf), positive=True, allow_inf=True),
+        torque_rate_limit=_vector(
+            w, "torque_rate_limit", t.get("torque_rate_limit", math.inf), positive=True, allow_inf=True
+        ),
+        bandwidth=_vector(w, "bandwidth", t.get("bandwidth", math.inf), positive=True, allow_inf=True),
+        delay=delay,
+    )
+
+
 def _parse_nominal(t: Mapping[str, Any], plant: PlantParams) -> NominalConfig:
     _check_keys(t, {"mass_scale", "bias_scale", "params"}, "nominal")
     params = _table("nominal.params", t.get("params", {}))
     _check_keys(params, {f.name for f in dataclasses.fields(PlantParams)}, "nominal.params")
-    try:
-        plant.replace(**params)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"[nominal.params]: {exc}") from exc
+    _model_params(plant, params, "nominal.params")
     return NominalConfig(
         mass_scale=_number("nominal", "mass_scale", t.get("mass_scale", 0.9), positive=True),
         bias_scale=_number("nominal", "bias_scale", t.get("bias_scale", 0.9), positive=True),
@@ -626,6 +771,9 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         "simulation",
         "flight",
         "status",
+        "model",
+        "sensors",
+        "actuators",
     }
     _check_keys(data, sections | {"name", "description"}, "top level")
     try:
@@ -635,25 +783,56 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     name = data.get("name", "scenario")
     if not isinstance(name, str):
         raise ConfigError(f"name = {name!r} must be a string")
+    model = _parse_model(_table("model", data.get("model", {})), plant)
+    nominal = _parse_nominal(data.get("nominal", {}), plant)
+    n_model = Scenario(plant=plant, model=model, nominal=nominal).n_model  # checks the pairing
     scenario = Scenario(
         name=name,
         description=str(data.get("description", "")),
         plant=plant,
-        nominal=_parse_nominal(data.get("nominal", {}), plant),
+        model=model,
+        nominal=nominal,
         trajectory=_parse_trajectory(data.get("trajectory", {})),
         initial=_parse_initial(data.get("initial", {}), plant.n_modes),
         controller=_parse_controller(data.get("controller", {})),
         rbf=_parse_rbf(data.get("rbf", {})),
-        lqr=_parse_lqr(data.get("lqr", {}), plant.n_modes),
+        lqr=_parse_lqr(data.get("lqr", {}), n_model),
         simulation=_parse_simulation(data.get("simulation", {})),
         flight=_parse_flight(data.get("flight", {})),
         status=_parse_status(data.get("status", {})),
+        sensors=_parse_sensors(_table("sensors", data.get("sensors", {}))),
+        actuators=_parse_actuators(_table("actuators", data.get("actuators", {}))),
     )
     if scenario.controller.scheme in FLIGHT_SCHEMES and scenario.simulation.mode != "sampled":
         raise ConfigError(
             f"[controller].scheme = {scenario.controller.scheme!r} is a sampled-data design: "
             f'it needs [simulation].mode = "sampled" (got {scenario.simulation.mode!r})'
         )
+    sim = scenario.simulation
+    if sim.mode != "sampled":
+        for section, default in (("sensors", scenario.sensors.ideal), ("actuators", scenario.actuators.pass_through)):
+            if not default:
+                raise ConfigError(
+                    f"[{section}] models flight hardware at the controller's samples: it needs [simulation].mode = "
+                    f'"sampled" (got {sim.mode!r})'
+                )
+    if not scenario.sensors.ideal and any(getattr(sim, k) > 0 for k in SENSOR_FIELDS):
+        raise ConfigError(
+            "[sensors] and the [simulation] noise_* / quantization_* sensor model cannot both be set: use [sensors]"
+        )
+    if sim.dt != "auto":
+        for i, d in enumerate(scenario.actuators.delay):
+            k = round(d / sim.dt)
+            if abs(d / sim.dt - k) > 1e-9 * max(1.0, k):
+                raise ConfigError(
+                    f"[actuators].delay[{i}] = {d:g} s is not a multiple of the plant step [simulation].dt = "
+                    f"{sim.dt:g} s (the delay acts on the plant-step grid)"
+                )
+    for j, x in enumerate(scenario.sensors.strain_gauges):
+        if not 0.0 <= x <= plant.l2:
+            raise ConfigError(
+                f"[sensors].strain_gauges[{j}] = {x:g} m must lie on the flexible link, in [0, l2 = {plant.l2:g} m]"
+            )
     return scenario
 
 

@@ -272,7 +272,13 @@ class SampledLoop:
     ):
         self.plant = Plant(plant_params)
         self.n = plant_params.n_modes
-        self.ctl = _core.Controller(controller_config, self.n)
+        # The controller's model may have fewer modes than this plant: it is given the first ones.
+        self.n_model = int(controller_config.nominal.params.n_modes)
+        if self.n_model > self.n:
+            raise ValueError(
+                f"the controller's model has n_modes = {self.n_model} but the plant only n_modes = {self.n}"
+            )
+        self.ctl = _core.Controller(controller_config, self.n_model)
         self.period, self.dt, self.integrator = period, dt, integrator
         self.steps = max(1, round(period / dt))
         self.saturation = np.asarray(saturation, float)
@@ -290,7 +296,8 @@ class SampledLoop:
 
     def map(self, t: float, q: np.ndarray, qd: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         self.ctl.packed_state = c
-        tau = self.ctl.step(t, q, qd, np.zeros(3), self.period)
+        nd = 3 + self.n_model
+        tau = self.ctl.step(t, q[:nd], qd[:nd], np.zeros(3), self.period)
         tau = np.clip(tau, -self.saturation, self.saturation)
         q1, qd1 = _integrate(self.plant, q, qd, tau, self.steps, self.dt, self.integrator)
         return q1, qd1, self.ctl.packed_state
@@ -475,7 +482,7 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
     """Design the flight structure for the scenario's control period from its nominal model and,
     with `check`, keep the first candidate whose sampled closed loop on the nominal plant has a
     spectral radius below 1 at every checked point. Raises FlightDesignError naming the radii."""
-    from .specs import initial_state
+    from .specs import model_initial_state as initial_state
 
     sim, fl = scenario.simulation, scenario.flight
     period, dt = sim.control_period, sim.dt
@@ -539,7 +546,7 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
     if best is not None:  # stable, though none reached the goal: the most accurate one
         return best
     raise FlightDesignError(
-        f"no flight design for control_period = {period:g} s and n_modes = {scenario.plant.n_modes} passed the "
+        f"no flight design for control_period = {period:g} s and the model's n_modes = {scenario.n_model} passed the "
         "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried)
     )
 
@@ -552,10 +559,12 @@ def check_scenario(scenario, controller_config, plant_params=None) -> StabilityC
 
     scenario = resolve_step(scenario)[0]
     s = scenario.simulation
+    plant_params = plant_params or scenario.nominal_params
+    nd = 3 + plant_params.n_modes  # the initial state as this plant has it (the model's: fewer modes)
     return stability_check(
-        plant_params or scenario.nominal_params,
+        plant_params,
         controller_config,
-        *initial_state(scenario),
+        *(x[:nd] for x in initial_state(scenario)),
         s.control_period,
         s.dt,
         s.duration,
@@ -602,14 +611,14 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
     )
     doc["flight"] = dict(doc.get("flight", {}), bandwidth=f.bandwidth, observer_gain=f.observer_gain, modal=f.modal)
     header = (
-        f"Scenario as designed by `flexspace design` for T = {f.design.period:g} s, n = {scenario.plant.n_modes}:\n"
+        f"Scenario as designed by `flexspace design` for T = {f.design.period:g} s, n = {scenario.n_model}:\n"
         f"bandwidth {f.bandwidth:.4g} rad/s, observer gain {f.observer_gain:g}, modal weight {f.modal:g}, "
         f"stability check max spectral radius {f.check.max_radius:.6f}."
     )
     (out / "scenario.toml").write_text(dumps_toml(doc, header))
     cfg_path = out / "controller.cfg"
     comment = (
-        f"flight design for control period T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}, "
+        f"flight design for control period T = {f.design.period:g} s, n_modes = {scenario.n_model}, "
         f"scenario {scenario.name!r}\nsampled-data stability check: {f.check.summary()}"
     )
     write_controller_config(core_controller_config(spec), cfg_path, trajectory=spec.trajectory, comment=comment)

@@ -66,9 +66,49 @@ def choices_table(s: Scenario) -> str:
             + (f", parameters {dict(s.nominal.params)}" if s.nominal.params else ""),
         ),
     ]
+    rows += bench_rows(s)
     out = ["| choice | value |", "|---|---|"]
     out += [f"| {a} | {b} |" for a, b in rows]
     return "\n".join(out)
+
+
+def bench_rows(s: Scenario) -> list[tuple[str, str]]:
+    """What the controller sees and drives, for a sampled run or a model smaller than the plant."""
+    if s.simulation.mode != "sampled" and s.n_model == s.plant.n_modes:
+        return []
+    se, a = s.sensors, s.actuators
+    rows = [("plant modes, controller's model modes", f"{s.plant.n_modes}, {s.n_model}")]
+    if s.simulation.mode != "sampled":
+        return rows + [("modal coordinates", "the plant's first modes, read directly (continuous mode)")]
+    gauges = ", ".join(f"{x:g}" for x in se.strain_gauges)
+    rows += [
+        (
+            "modal coordinates",
+            "modal oracle: the plant's eta, eta' handed to the controller (an idealised study)"
+            if se.modal == "oracle"
+            else "not measured (the controller gets none)",
+        ),
+        ("encoders: quantum, noise std [rad]", f"{list(se.encoder_quantum)}, {list(se.angle_noise_std)}"),
+        (
+            "rates",
+            f"gyro, noise std {list(se.rate_noise_std)} rad/s"
+            if se.rate_source == "gyro"
+            else "backward difference of the encoder angles over the control period",
+        ),
+        (
+            "strain gauges [m], noise std [1/m]",
+            f"{gauges}, {se.strain_noise_std:g}" if se.strain_gauges else "none",
+        ),
+        (
+            "tip accelerometer, noise std [m/s^2]",
+            f"yes, {se.tip_acceleration_noise_std:g}" if se.tip_accelerometer else "none",
+        ),
+        (
+            "drives: torque limit [N m], rate limit [N m/s], bandwidth [rad/s], delay [s]",
+            f"{list(a.torque_limit)}, {list(a.torque_rate_limit)}, {list(a.bandwidth)}, {list(a.delay)}",
+        ),
+    ]
+    return rows
 
 
 def scheme_table(metrics: Mapping[str, Mapping[str, Any]], statuses: Mapping[str, str]) -> str:

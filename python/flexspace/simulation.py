@@ -17,10 +17,10 @@ from . import _core
 from .config import Scenario
 from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
-from .status import OK, ControlLimits, control_status
+from .status import ControlLimits, control_status, is_ok
 from .step_choice import resolve_step
 
-SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
+SIGNALS = ("t", "q", "qd", "tau", "tau_command", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 
 
 @dataclasses.dataclass
@@ -35,11 +35,13 @@ class Result:
     numerics_status: str = ""  # the closed loop's own: "" when it reached its duration
     wall_time_s: float = float("nan")  # [s] the C++ stepping loop, measured in C++
     dt_rule: str = "fixed"  # how the plant step was set ("fixed" or the "auto" rule applied)
+    saturated_fraction: float = 0.0  # of the plant steps, with a torque or rate limit active
+    modal_oracle: bool = False  # the controller was handed the plant's modal coordinates
 
     @property
     def ok(self) -> bool:
         """The run did what it was for: reached its duration and held the trajectory."""
-        return self.status == OK
+        return is_ok(self.status)
 
     @property
     def completed(self) -> bool:
@@ -63,7 +65,12 @@ class Result:
     def metrics(self, t_settle: float = 4.0, t_late: float = 7.0, window: float = 0.1) -> dict[str, Any]:
         """:func:`compute_metrics` of this run (NumPy arrays; NaN where a window is empty)."""
         return compute_metrics(
-            self.signals, t_settle=t_settle, t_late=t_late, window=window, tip_shape=tip_shape(self.scenario.plant)
+            self.signals,
+            t_settle=t_settle,
+            t_late=t_late,
+            window=window,
+            tip_shape=tip_shape(self.scenario.plant),
+            saturated_fraction=self.saturated_fraction,
         )
 
     def save(self, path: str | Path) -> Path:
@@ -77,6 +84,9 @@ class Result:
             "numerics_status": self.numerics_status,
             "t_stop": self.t_stop,
             "n_modes": self.n_modes,
+            "model_n_modes": self.scenario.n_model,
+            "modal_oracle": self.modal_oracle,
+            "saturated_fraction": self.saturated_fraction,
             **run_metadata(self.scenario, self.wall_time_s, self.dt_rule),
             "design": self.design,
             "plant": self.scenario.plant.to_dict(),
@@ -142,6 +152,7 @@ def compute_metrics(
     t_late: float = 7.0,
     window: float = 0.1,
     tip_shape: np.ndarray | None = None,
+    saturated_fraction: float = float("nan"),
 ) -> dict[str, Any]:
     """The figures the report compares with the paper, for a run of any length.
 
@@ -156,6 +167,9 @@ def compute_metrics(
     slope of the quasi-static deflection as vibration.
     tip_deflection_max: max |u(l2)| over the run, given `tip_shape` = phi_i(l2) (else NaN).
     energy_used: sum |tau . th'| dt [J]; t_end: the last recorded time [s].
+    torque_rms: RMS of the applied tau_i over the run [N m]; peak_torque_command: max |tau_i| the
+    controller commanded (before any limit; NaN without a tau_command signal); saturated_fraction:
+    the fraction of the run's plant steps with a torque or rate limit active, as given.
 
     Vector metrics are float arrays (one entry per joint or mode). A metric whose time window
     holds no sample (a run that stopped before t_settle or t_late, or recorded nothing) is NaN
@@ -191,6 +205,11 @@ def compute_metrics(
         else float("nan"),
         "energy_used": float(np.sum(power) * dt) if t.size > 1 else float("nan"),
         "t_end": float(t[-1]) if t.size else float("nan"),
+        "torque_rms": rms(tau, every),
+        "peak_torque_command": amax(np.asarray(signals["tau_command"], dtype=float), every)
+        if "tau_command" in signals
+        else np.full(3, np.nan),
+        "saturated_fraction": float(saturated_fraction),
     }
 
 
@@ -203,7 +222,7 @@ def recording_bytes(scenario: Scenario) -> int:
     e, f_hat, F, weight_norm per recorded sample."""
     sim = scenario.simulation
     samples = int(sim.duration / (sim.dt * sim.record_every)) + 2
-    per_sample = 1 + 2 * (3 + scenario.plant.n_modes) + 6 * 3 + 1
+    per_sample = 1 + 2 * (3 + scenario.plant.n_modes) + 7 * 3 + 1
     return samples * per_sample * 8
 
 
@@ -249,8 +268,14 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if spec.sampled_check is not None:
         design["sampled_check_max_radius"] = spec.sampled_check.max_radius
     numerics = str(out["status"])
-    metrics = compute_metrics(signals, t_settle=scenario.status.t_settle, tip_shape=tip_shape(scenario.plant))
-    status = control_status(numerics, metrics, ControlLimits.from_scenario(scenario))
+    steps = int(out["steps_completed"])
+    saturated = int(out["saturated_steps"]) / steps if steps > 0 else 0.0
+    metrics = compute_metrics(
+        signals, t_settle=scenario.status.t_settle, tip_shape=tip_shape(scenario.plant), saturated_fraction=saturated
+    )
+    status = control_status(
+        numerics, metrics, ControlLimits.from_scenario(scenario), modal_oracle=oracle_note(scenario)
+    )
     return Result(
         scenario=scenario,
         signals=signals,
@@ -260,7 +285,16 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         numerics_status=numerics,
         wall_time_s=float(out["wall_time_s"]),
         dt_rule=dt_rule,
+        saturated_fraction=saturated,
+        modal_oracle=scenario.uses_modal_oracle,
     )
+
+
+def oracle_note(scenario: Scenario) -> bool:
+    """Whether the status says "(modal oracle)": a run that models flight hardware ([sensors] or
+    [actuators] set) but still hands the controller the plant's modal coordinates."""
+    bench = not (scenario.sensors.ideal and scenario.actuators.pass_through)
+    return bench and scenario.uses_modal_oracle
 
 
 def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

@@ -82,7 +82,7 @@ class ControllerSpec:
 
 def rbf_spec(scenario: Scenario) -> RbfSpec:
     s = scenario.rbf
-    slices = feature_slices(scenario.plant.n_modes)
+    slices = feature_slices(scenario.n_model)
     idx, scale = [], []
     for group in s.inputs:
         sl = slices[group]
@@ -124,11 +124,28 @@ def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return q0.astype(float), qd0.astype(float)
 
 
+def model_initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The initial state as the controller's model has it: the rigid part and its first modes."""
+    q0, qd0 = initial_state(scenario)
+    nd = 3 + scenario.n_model
+    return q0[:nd], qd0[:nd]
+
+
+def design_plant_params(scenario: Scenario, params: PlantParams | None = None) -> PlantParams:
+    """`params` (default: the plant) cut to the controller's model's modes: what a design that
+    reads the plant's own flexible blocks ([lqr].flexible_blocks = "plant") can know of them."""
+    params = params or scenario.plant
+    n = scenario.n_model
+    if params.n_modes == n:
+        return params
+    return params.replace(n_modes=n, damping_ratio=tuple(params.damping_ratio[:n]))
+
+
 def gain_schedule(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One LQR per (th1, th2) node of [lqr].schedule_theta1/2, at th0(0) and eta = 0, at rest."""
     lqr = scenario.lqr
     t1, t2 = np.asarray(lqr.schedule_theta1, float), np.asarray(lqr.schedule_theta2, float)
-    q0 = initial_state(scenario)[0]
+    q0 = model_initial_state(scenario)[0]
     gains = []
     for a in t1:
         row = []
@@ -145,9 +162,11 @@ def gain_schedule(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def hybrid_design(scenario: Scenario) -> HybridDesign:
     """The LQR of the hybrid trajectory at the scenario's design point (docs/conventions.md, E5)."""
     lqr = scenario.lqr
-    params = scenario.plant if lqr.flexible_blocks == "plant" else scenario.nominal_params
+    params = design_plant_params(scenario) if lqr.flexible_blocks == "plant" else scenario.nominal_params
     plant = Plant(params)
-    q_design = initial_state(scenario)[0] if lqr.design_point == "initial" else np.asarray(lqr.design_point, float)
+    q_design = (
+        model_initial_state(scenario)[0] if lqr.design_point == "initial" else np.asarray(lqr.design_point, float)
+    )
     D = plant.mass_matrix(q_design)
     nz = 2 * plant.n_dof
     q_w = np.diag(lqr.q) if isinstance(lqr.q, tuple) else lqr.q * np.eye(nz)
@@ -167,7 +186,7 @@ def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
     scheme = scenario.controller.scheme
     use_rbf = scheme in ("rbf", "hybrid", "rbf_normalized")
     hybrid = scheme in ("hybrid", "hybrid_without_rbf", "hybrid_observer_lqr")
-    n = scenario.plant.n_modes
+    n = scenario.n_model
     if scheme == "rbf_normalized":
         # PD gains from the rate: wn a tenth of the sampling frequency, critically damped.
         wn = 2.0 * math.pi / scenario.simulation.control_period / 10.0
@@ -306,6 +325,27 @@ def core_simulation_config(scenario: Scenario):
     for k in SENSOR_FIELDS:
         setattr(c, k, getattr(s, k))
     c.noise_seed = s.noise_seed
+    c.sensors = core_sensor_config(scenario.sensors)
+    a = scenario.actuators
+    actuators = _core.ActuatorConfig()
+    for k in ("torque_limit", "torque_rate_limit", "bandwidth", "delay"):
+        setattr(actuators, k, np.array(getattr(a, k), dtype=float))
+    c.actuators = actuators
+    return c
+
+
+def core_sensor_config(sensors) -> _core.SensorConfig:
+    """The C++ SensorConfig of a [sensors] section (flexspace.config.SensorSettings)."""
+    c = _core.SensorConfig()
+    for k in ("encoder_quantum", "angle_noise_std", "rate_noise_std"):
+        setattr(c, k, np.array(getattr(sensors, k), dtype=float))
+    c.rate_source = sensors.rate_source
+    c.strain_gauges = [float(x) for x in sensors.strain_gauges]
+    c.strain_noise_std = sensors.strain_noise_std
+    c.tip_accelerometer = sensors.tip_accelerometer
+    c.tip_acceleration_noise_std = sensors.tip_acceleration_noise_std
+    c.modal_oracle = sensors.modal == "oracle"
+    c.seed = sensors.seed
     return c
 
 
@@ -315,11 +355,13 @@ __all__ = [
     "RbfSpec",
     "controller_spec",
     "core_controller_config",
+    "core_sensor_config",
     "core_simulation_config",
     "core_trajectory",
     "feature_slices",
     "hybrid_design",
     "initial_state",
+    "model_initial_state",
     "rbf_spec",
 ]
 

@@ -6,11 +6,17 @@ trajectory: late tracking error, peak torque and tip deflection within the scena
 
 - ``interrupted``: stopped by the user (Ctrl-C); what was computed is kept.
 - ``non_finite: ...`` / ``diverged: ...``: the numerics or a divergence guard stopped the run.
-- ``torque_absurd: ...``: a commanded torque beyond the limit (no actuator of this arm gives it).
+- ``torque_absurd: ...``: a torque beyond the limit (no actuator of this arm gives it). With an
+  actuator torque limit set ([actuators].torque_limit), the applied torque cannot pass it, so the
+  controller's *command* is judged instead: beyond ABSURD_OVER_LIMIT times the drive's limit (or
+  [status].torque, whichever is lower) it is absurd.
 - ``deflection_absurd: ...``: a tip deflection no real link survives.
 - ``tracking_lost: ...``: max |e| after t_settle above the limit on some joint.
 
 A run that ends before t_settle has no tracking figure and is judged on the other criteria only.
+Notes in parentheses follow the status: ``ok (saturated 3.2 %)`` when a torque limit or rate
+limit was active more than SATURATION_NOTE of the run's time, ``(modal oracle)`` when a run with
+a sensor model was still handed the plant's modal coordinates (an idealised study).
 The report, ``flexspace run``'s exit message and the sweeps' success column all use this.
 """
 
@@ -24,6 +30,8 @@ from typing import Any
 import numpy as np
 
 OK = "ok"
+ABSURD_OVER_LIMIT = 10.0  # a command this many times the actuator's limit is absurd
+SATURATION_NOTE = 0.01  # fraction of the run's time at a limit from which the status says so
 FAILURE_KINDS = ("interrupted", "non_finite", "diverged", "torque_absurd", "deflection_absurd", "tracking_lost")
 
 
@@ -32,11 +40,17 @@ class ControlLimits:
     tracking_error: float = 0.05  # [rad] max |e| for t >= t_settle, any joint
     torque: float = 1e3  # [N m] peak |tau|, any axis
     tip_deflection: float = 0.5  # [m] peak |u(l2)|: half the paper's link, where the beam model means nothing
+    actuator_torque_limit: tuple[float, ...] = (math.inf, math.inf, math.inf)  # [N m] per axis
 
     @classmethod
     def from_scenario(cls, scenario) -> ControlLimits:
         s = scenario.status
-        return cls(tracking_error=s.tracking_error, torque=s.torque, tip_deflection=s.tip_deflection)
+        return cls(
+            tracking_error=s.tracking_error,
+            torque=s.torque,
+            tip_deflection=s.tip_deflection,
+            actuator_torque_limit=tuple(scenario.actuators.torque_limit),
+        )
 
 
 def _max(value: Any) -> float:
@@ -44,15 +58,45 @@ def _max(value: Any) -> float:
     return float(np.nanmax(np.abs(a))) if a.size and not np.all(np.isnan(a)) else math.nan
 
 
-def control_status(numerics_status: str, metrics: Mapping[str, Any], limits: ControlLimits) -> str:
-    """``ok`` or the first failure. `numerics_status` is the closed loop's own ("" when it reached
-    its duration); `metrics` needs tracking_error_after, peak_torque and tip_deflection_max."""
+def control_status(
+    numerics_status: str, metrics: Mapping[str, Any], limits: ControlLimits, modal_oracle: bool = False
+) -> str:
+    """``ok`` or the first failure, with its notes. `numerics_status` is the closed loop's own (""
+    when it reached its duration); `metrics` needs tracking_error_after, peak_torque and
+    tip_deflection_max, and with an actuator limit peak_torque_command; saturated_fraction (if
+    present) gives the saturation note; `modal_oracle` adds "(modal oracle)"."""
+    status = _status(numerics_status, metrics, limits)
+    if status == "interrupted":
+        return status
+    notes = []
+    saturated = metrics.get("saturated_fraction", math.nan)
+    if saturated is not None and saturated > SATURATION_NOTE:
+        notes.append(f"saturated {100.0 * saturated:.1f} %")
+    if modal_oracle:
+        notes.append("modal oracle")
+    return f"{status} ({', '.join(notes)})" if notes else status
+
+
+def _status(numerics_status: str, metrics: Mapping[str, Any], limits: ControlLimits) -> str:
     if numerics_status:
         text = numerics_status.strip()
         if text.startswith("interrupted"):
             return "interrupted"
         kind = "non_finite" if ("finite" in text or "nan" in text.lower()) else "diverged"
         return f"{kind}: {text}"
+    drive = np.asarray(limits.actuator_torque_limit, dtype=float)
+    if np.isfinite(drive).any():
+        command = np.abs(np.asarray(metrics.get("peak_torque_command", [math.nan] * 3), dtype=float))
+        bound = np.minimum(limits.torque, ABSURD_OVER_LIMIT * drive)
+        over = np.flatnonzero(command > bound)
+        if over.size:
+            i = int(over[0])
+            return (
+                f"torque_absurd: peak commanded |tau_{i}| = {command[i]:.4g} N m > {bound[i]:g} N m "
+                f"({ABSURD_OVER_LIMIT:g} x the actuator's {drive[i]:g} N m)"
+                if bound[i] < limits.torque
+                else f"torque_absurd: peak commanded |tau_{i}| = {command[i]:.4g} N m > {limits.torque:g} N m"
+            )
     torque = _max(metrics.get("peak_torque"))
     if torque > limits.torque:
         return f"torque_absurd: peak |tau| = {torque:.4g} N m > {limits.torque:g} N m"
@@ -72,4 +116,5 @@ def control_status(numerics_status: str, metrics: Mapping[str, Any], limits: Con
 
 
 def is_ok(status: str) -> bool:
-    return status == OK
+    """The run did what it was for (its notes, e.g. "ok (saturated 3.2 %)", do not change that)."""
+    return status == OK or status.startswith(OK + " (")

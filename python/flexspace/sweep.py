@@ -26,7 +26,7 @@ from . import _core
 from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping, scenario_path
 from .outputs import write_text_atomic
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
-from .status import OK, ControlLimits, control_status
+from .status import ControlLimits, control_status, is_ok
 
 DISTRIBUTIONS = ("uniform", "normal", "loguniform", "grid")
 METRICS = ("tracking_error_after", "deflection_late", "peak_torque", "energy_used", "diverged")
@@ -394,7 +394,7 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         ],
         dtype=object,
     )
-    out["success"] = np.array([c == OK for c in out["control_status"]])
+    out["success"] = np.array([is_ok(c) for c in out["control_status"]])
     names, _ = [p.name for p in sweep.parameters], None
     for c, name in enumerate(names):
         out[f"param_{name}"] = values[out["run"], c]
@@ -718,7 +718,7 @@ def summarize(table: Mapping[str, np.ndarray], sweep: Sweep) -> str:
         succ = int(table["success"][m].sum())
         kinds: dict[str, int] = {}
         for c in statuses[m] if statuses.size else []:
-            if c != OK:
+            if not is_ok(c):
                 kind = str(c).split(":", 1)[0]
                 kinds[kind] = kinds.get(kind, 0) + 1
         failures = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "-"
