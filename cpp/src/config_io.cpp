@@ -87,6 +87,10 @@ constexpr Range kInertia{1e-9, 1e12, false, false, "kg m^2"};
 constexpr Range kDensity{1e-9, 1e6, false, false, "kg/m"};
 constexpr Range kStiffness{1e-9, 1e12, false, false, "N m^2"};
 constexpr Range kDamping{1e-12, 10.0, false, true, "-"};
+constexpr Range kRotorInertia{1e-12, 1e6, false, true, "kg m^2"};
+constexpr Range kGearRatio{1e-3, 1e5, false, false, "-"};
+constexpr Range kTipMass{1e-9, 1e9, false, true, "kg"};
+constexpr Range kTipInertia{1e-12, 1e12, false, true, "kg m^2"};
 constexpr Range kModelScale{1e-3, 1e3, false, false, "-"};
 constexpr Range kBiasScale{1e-3, 1e3, false, true, "-"};
 constexpr Range kKp{1e-9, 1e12, false, false, "1/s^2"};
@@ -627,6 +631,19 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
                                                                             : ShapeFamily::kCantilever;
        }},
       {"nominal.damping_ratio", always, &kDamping, [&](const Entry& e) { e_damping = &e; }},
+      // The arm as built (optional: the paper's arm has neither rotors nor payload).
+      {"nominal.rotor_inertia", kOptional, &kRotorInertia,
+       [&](const Entry& e) {
+         rd.count(e, 2);
+         p.rotor_inertia = {rd.number(e, 0), rd.number(e, 1)};
+       }},
+      {"nominal.gear_ratio", kOptional, &kGearRatio,
+       [&](const Entry& e) {
+         rd.count(e, 2);
+         p.gear_ratio = {rd.number(e, 0), rd.number(e, 1)};
+       }},
+      {"nominal.tip_mass", kOptional, &kTipMass, plant_param(&PlantParams::tip_mass)},
+      {"nominal.tip_inertia", kOptional, &kTipInertia, plant_param(&PlantParams::tip_inertia)},
       {"nominal.mass_scale", always, &kModelScale, [&](const Entry& e) { c.nominal.mass_scale = rd.scalar(e); }},
       {"nominal.bias_scale", always, &kBiasScale, [&](const Entry& e) { c.nominal.bias_scale = rd.scalar(e); }},
       {"trajectory", always, nullptr,
@@ -829,6 +846,14 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
     std::vector<double> zeta(p.damping_ratio.begin(), p.damping_ratio.begin() + n);
     put_rows(os, "nominal.damping_ratio", zeta, 0);
   }
+  // Written only when set, so that a file of the paper's arm reads as it always did.
+  const PlantParams paper_arm;
+  if (p.rotor_inertia != paper_arm.rotor_inertia) {
+    put_rows(os, "nominal.rotor_inertia", {p.rotor_inertia[0], p.rotor_inertia[1]}, 0);
+  }
+  if (p.gear_ratio != paper_arm.gear_ratio) put_rows(os, "nominal.gear_ratio", {p.gear_ratio[0], p.gear_ratio[1]}, 0);
+  if (p.tip_mass != paper_arm.tip_mass) put(os, "nominal.tip_mass", p.tip_mass);
+  if (p.tip_inertia != paper_arm.tip_inertia) put(os, "nominal.tip_inertia", p.tip_inertia);
   put(os, "nominal.mass_scale", c.nominal.mass_scale);
   put(os, "nominal.bias_scale", c.nominal.bias_scale);
 

@@ -60,6 +60,19 @@ inline RigidBlock relative_rigid_block(const RigidInertia& a, double a22) noexce
   return {a.a00 + 2.0 * (a.a01 + a.a02) + d11, a.a01 + a.a02 + d11, a.a02 + d12, d11, d12, d22};
 }
 
+// The joint rotors' constant inertia added to D_rr (skipped without rotors, which keeps the bits).
+inline RigidBlock with_rotors(const Model& model, RigidBlock b) noexcept {
+  if (!model.has_rotors()) return b;
+  const Matrix3& R = model.rotor_block();
+  b.d00 += R(0, 0);
+  b.d01 += R(0, 1);
+  b.d02 += R(0, 2);
+  b.d11 += R(1, 1);
+  b.d12 += R(1, 2);
+  b.d22 += R(2, 2);
+  return b;
+}
+
 // The mass matrix and the bias forces in closed form (docs/model.md, "closed-form assembly").
 //
 // In absolute-rate coordinates psi' = (w0, w1, w2, eta') with w0 = th0', w1 = th0' + th1',
@@ -122,7 +135,8 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
         a22 += G(ki, 2 + j) * eta(i) * eta(j);
       }
     }
-    const RigidBlock r = relative_rigid_block(rigid_inertia<N>(model, c01, c02, s02, c12, s12, v0, v1), a22);
+    const RigidBlock r =
+        with_rotors(model, relative_rigid_block(rigid_inertia<N>(model, c01, c02, s02, c12, s12, v0, v1), a22));
     D(0, 0) = r.d00;
     D(1, 0) = D(0, 1) = r.d01;
     D(2, 0) = D(0, 2) = r.d02;
@@ -242,6 +256,10 @@ inline void inverse_dynamics_with_trig(const Model& model, const BaseFrameTrig& 
   out(2) = g2;
   out(1) = g1 + g2;
   out(0) = g0 + g1 + g2;
+  if (model.has_rotors()) {
+    const Matrix3& R = model.rotor_block();
+    for (int i = 0; i < kNumRigid; ++i) out(i) += R(i, 0) * qdd_data[0] + R(i, 1) * qdd_data[1] + R(i, 2) * qdd_data[2];
+  }
 }
 
 template <int N>
@@ -276,7 +294,8 @@ Status torque_response_kernel(const Model& model, const double* q, const double*
     v1 += U(i, 1) * eta(i);
     a22 += eta(i) * w[i];
   }
-  const RigidBlock r = relative_rigid_block(rigid_inertia<N>(model, t.c1, c02, s02, c12, s12, v0, v1), a22);
+  const RigidBlock r =
+      with_rotors(model, relative_rigid_block(rigid_inertia<N>(model, t.c1, c02, s02, c12, s12, v0, v1), a22));
   Matrix3 C;
   C << p.l0 * c02, 0.0, 0.0, c12, c12, 0.0, 1.0, 1.0, 1.0;
   Matrix3 Dreq;
@@ -497,7 +516,10 @@ double angular_momentum(const Model& model, const ConstVectorRef& q, const Const
   }
   L -= cross(mp, mv) / model.total_mass();  // transfer from O0 to the centre of mass
   const double w0 = qd(0), w1 = w0 + qd(1);
-  return L + p.J0 * w0 + p.J1 * w1;
+  // Each rotor adds J_rotor (r . q') about its own axis (its mass is part of the body carrying it).
+  const double rotors = p.rotor_inertia[0] * (w0 + p.gear_ratio[0] * qd(1)) +
+                        p.rotor_inertia[1] * (w1 + p.gear_ratio[1] * qd(2));
+  return L + p.J0 * w0 + p.J1 * w1 + rotors;
 }
 
 Vector2 center_of_mass_offset(const Model& model, const ConstVectorRef& q) noexcept {

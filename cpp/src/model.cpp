@@ -182,6 +182,12 @@ Model::Model(const PlantParams& params) : params_(params) {
     coupling_basis_(i, 1) = params.l1 * g0 + params.a1 * gc;
     coupling_basis_(i, 2) = effective_gram_(1, 2 + i);
   }
+  // Rotor i spins at r_i . q' (r_1 = (1, N_1, 0), r_2 = (1, 1, N_2)): a constant quadratic form in q'.
+  const double J1r = params.rotor_inertia[0], J2r = params.rotor_inertia[1];
+  const Vector3 r1(1.0, params.gear_ratio[0], 0.0), r2(1.0, 1.0, params.gear_ratio[1]);
+  rotor_block_ = J1r * r1 * r1.transpose() + J2r * r2 * r2.transpose();
+  has_rotors_ = J1r != 0.0 || J2r != 0.0;
+
   const RigidToModal Y = flexible_mass_factor_inverse_ * coupling_basis_;  // L_f^-1 U
   coupling_gram_ = Y.transpose() * Y;                                     // U^T D_ff^-1 U
   coupling_solve_ = flexible_mass_factor_inverse_.transpose() * Y;        // D_ff^-1 U

@@ -43,7 +43,9 @@ std::string describe(const char* field, double value, const char* requirement) {
 
 bool same_plant(const PlantParams& a, const PlantParams& b) noexcept {
   if (a.m0 != b.m0 || a.l0 != b.l0 || a.J0 != b.J0 || a.m1 != b.m1 || a.l1 != b.l1 || a.a1 != b.a1 || a.J1 != b.J1 ||
-      a.l2 != b.l2 || a.rho != b.rho || a.EI != b.EI || a.n_modes != b.n_modes || a.shapes != b.shapes) {
+      a.l2 != b.l2 || a.rho != b.rho || a.EI != b.EI || a.n_modes != b.n_modes || a.shapes != b.shapes ||
+      a.rotor_inertia != b.rotor_inertia || a.gear_ratio != b.gear_ratio || a.tip_mass != b.tip_mass ||
+      a.tip_inertia != b.tip_inertia) {
     return false;
   }
   for (int i = 0; i < a.n_modes && i < kMaxModes; ++i) {
@@ -84,6 +86,21 @@ std::string validation_error(const PlantParams& p) {
       return "PlantParams.damping_ratio[" + std::to_string(i) + "] = " + detail::format_number(z) +
              " is invalid: must be finite and >= 0";
     }
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    const std::string joint = "[" + std::to_string(i) + "]";
+    if (!std::isfinite(p.rotor_inertia[i]) || p.rotor_inertia[i] < 0.0) {
+      return "PlantParams.rotor_inertia" + joint + " = " + detail::format_number(p.rotor_inertia[i]) +
+             " is invalid: must be finite and >= 0";
+    }
+    if (!std::isfinite(p.gear_ratio[i]) || !(p.gear_ratio[i] > 0.0)) {
+      return "PlantParams.gear_ratio" + joint + " = " + detail::format_number(p.gear_ratio[i]) +
+             " is invalid: must be positive and finite";
+    }
+  }
+  if (!std::isfinite(p.tip_mass) || p.tip_mass < 0.0) return describe("tip_mass", p.tip_mass, "must be finite and >= 0");
+  if (!std::isfinite(p.tip_inertia) || p.tip_inertia < 0.0) {
+    return describe("tip_inertia", p.tip_inertia, "must be finite and >= 0");
   }
   return {};
 }

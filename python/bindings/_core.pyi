@@ -103,6 +103,14 @@ class PlantParamsCpp:
     def damping_ratio(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(6)"]) -> None:
         ...
     @property
+    def gear_ratio(self) -> typing.Annotated[list[float], "FixedSize(2)"]:
+        """
+        [-] (2,) gear ratios of joints 1 and 2 (rotor rate / joint rate)
+        """
+    @gear_ratio.setter
+    def gear_ratio(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> None:
+        ...
+    @property
     def l0(self) -> float:
         """
         [m] base centroid to joint 1
@@ -159,12 +167,36 @@ class PlantParamsCpp:
     def rho(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def rotor_inertia(self) -> typing.Annotated[list[float], "FixedSize(2)"]:
+        """
+        [kg m^2] (2,) motor rotor inertia of joints 1 and 2 (0 = none)
+        """
+    @rotor_inertia.setter
+    def rotor_inertia(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> None:
+        ...
+    @property
     def shapes(self) -> ShapeFamily:
         """
         ShapeFamily of the assumed modes
         """
     @shapes.setter
     def shapes(self, arg0: ShapeFamily) -> None:
+        ...
+    @property
+    def tip_inertia(self) -> float:
+        """
+        [kg m^2] payload inertia turning with the tip's tangent
+        """
+    @tip_inertia.setter
+    def tip_inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tip_mass(self) -> float:
+        """
+        [kg] payload point mass at the flexible link's tip
+        """
+    @tip_mass.setter
+    def tip_mass(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class PlantCore:
     """

@@ -93,7 +93,11 @@ void expose_dynamics(py::module_& m) {
       .def_readwrite("EI", &PlantParams::EI, "[N m^2] flexible link bending stiffness")
       .def_readwrite("n_modes", &PlantParams::n_modes, "assumed modes n, 1..MAX_MODES")
       .def_readwrite("shapes", &PlantParams::shapes, "ShapeFamily of the assumed modes")
-      .def_readwrite("damping_ratio", &PlantParams::damping_ratio, "modal damping ratio per mode (MAX_MODES entries, first n used)");
+      .def_readwrite("damping_ratio", &PlantParams::damping_ratio, "modal damping ratio per mode (MAX_MODES entries, first n used)")
+      .def_readwrite("rotor_inertia", &PlantParams::rotor_inertia, "[kg m^2] (2,) motor rotor inertia of joints 1 and 2 (0 = none)")
+      .def_readwrite("gear_ratio", &PlantParams::gear_ratio, "[-] (2,) gear ratios of joints 1 and 2 (rotor rate / joint rate)")
+      .def_readwrite("tip_mass", &PlantParams::tip_mass, "[kg] payload point mass at the flexible link's tip")
+      .def_readwrite("tip_inertia", &PlantParams::tip_inertia, "[kg m^2] payload inertia turning with the tip's tangent");
 
   m.def("validation_error", &validation_error, "validation_error(params) -> str: empty if the PlantParamsCpp is valid, else a message naming the field.");
   m.def("cantilever_root", &cantilever_root, py::arg("i"), "z_i = b_i l2, the i-th root (i >= 1) of 1 + cos z cosh z = 0 (dimensionless).");

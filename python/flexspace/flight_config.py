@@ -38,6 +38,8 @@ FORMAT = "flexspace-controller 2"
 END_PREFIX = "end = fnv1a64 "
 
 _PLANT_FIELDS = ("m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI")
+# Optional plant keys and the paper arm's value of each (rotors and payload absent).
+_BUILT_ARM_FIELDS = (("rotor_inertia", (0.0, 0.0)), ("gear_ratio", (1.0, 1.0)), ("tip_mass", 0.0), ("tip_inertia", 0.0))
 _TRAJECTORY_KINDS = ("paper", "sinusoid", "constant", "quintic", "table")
 
 
@@ -243,6 +245,15 @@ def controller_config_text(config: Any, trajectory: Any = None, comment: str | N
     out += _line("nominal.n_modes", str(n))
     out += _line("nominal.shapes", _enum_name(p.shapes))
     out += _rows("nominal.damping_ratio", list(p.damping_ratio)[:n], 0)
+    # The arm as built: written only when set (as the C++ writer does), so a file of the paper's
+    # arm reads as it always did.
+    for f, paper_value in _BUILT_ARM_FIELDS:
+        value = getattr(p, f)
+        if isinstance(paper_value, tuple):
+            if tuple(value) != paper_value:
+                out += _rows(f"nominal.{f}", list(value), 0)
+        elif value != paper_value:
+            out += _line(f"nominal.{f}", _num(value))
     out += _line("nominal.mass_scale", _num(nominal.mass_scale))
     out += _line("nominal.bias_scale", _num(nominal.bias_scale))
 

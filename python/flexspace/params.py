@@ -23,11 +23,32 @@ def _as_float(name: str, value: Any) -> float:
         raise ValueError(f"{name} = {text} is invalid: too large for a double (must be finite)") from None
 
 
+# Per-joint fields: one number for each of joints 1 and 2.
+_PAIRS = ("rotor_inertia", "gear_ratio")
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    """(a, b) from a sequence of two numbers (a TOML list), each named in the error."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise ValueError(f"{name} = {value!r} is invalid: must be two numbers, one per joint (joints 1 and 2)")
+    items = tuple(value)
+    if len(items) != 2:
+        raise ValueError(f"{name} = {value!r} is invalid: must be two numbers, one per joint (joints 1 and 2)")
+    for i, v in enumerate(items):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise ValueError(f"{name}[{i}] = {v!r} is invalid: must be a number")
+    return (_as_float(f"{name}[0]", items[0]), _as_float(f"{name}[1]", items[1]))
+
+
 @dataclasses.dataclass(frozen=True)
 class PlantParams:
     """Planar free-floating base + rigid link + flexible Euler-Bernoulli link.
 
     Units: kg, m, kg m^2, kg/m, N m^2. ``damping_ratio`` holds one ratio per mode (default 0).
+    ``rotor_inertia`` [kg m^2] and ``gear_ratio`` [-] are pairs (joints 1 and 2): the motor rotors,
+    whose reflected inertia is ``rotor_inertia * gear_ratio**2``; ``tip_mass`` [kg] and
+    ``tip_inertia`` [kg m^2] are the payload at the flexible link's tip. All default to the paper's
+    arm (no rotors, no payload).
     Construction validates every field; a bad one raises ``ValueError`` naming it and its value.
     """
 
@@ -44,6 +65,10 @@ class PlantParams:
     n_modes: int = 2
     shapes: str = "cantilever"
     damping_ratio: tuple[float, ...] = ()
+    rotor_inertia: tuple[float, float] = (0.0, 0.0)
+    gear_ratio: tuple[float, float] = (1.0, 1.0)
+    tip_mass: float = 0.0
+    tip_inertia: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -75,6 +100,8 @@ class PlantParams:
                         f"PlantParams.damping_ratio = {ratios!r} is invalid: give one ratio per "
                         f"mode ({self.n_modes}) or none"
                     )
+            elif f.name in _PAIRS:
+                object.__setattr__(self, f.name, _pair(f"PlantParams.{f.name}", value))
             elif isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ValueError(f"PlantParams.{f.name} = {value!r} is invalid: must be a number")
             else:
@@ -112,11 +139,13 @@ class PlantParams:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["damping_ratio"] = list(self.damping_ratio)
+        for name in _PAIRS:
+            d[name] = list(getattr(self, name))
         return d
 
     def to_cpp(self) -> _core.PlantParamsCpp:
         p = _core.PlantParamsCpp()
-        for name in ("m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI"):
+        for name in ("m0", "l0", "J0", "m1", "l1", "a1", "J1", "l2", "rho", "EI", "tip_mass", "tip_inertia"):
             setattr(p, name, float(getattr(self, name)))
         p.n_modes = int(self.n_modes)
         p.shapes = _SHAPES[self.shapes]
@@ -124,4 +153,6 @@ class PlantParams:
         for i, z in enumerate(self.damping_ratio[: _core.MAX_MODES]):
             ratios[i] = float(z)  # NaN and inf are passed on for the C++ check to name
         p.damping_ratio = ratios
+        p.rotor_inertia = list(self.rotor_inertia)
+        p.gear_ratio = list(self.gear_ratio)
         return p

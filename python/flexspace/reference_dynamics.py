@@ -210,12 +210,15 @@ def _kinematics(params: PlantParams, q: np.ndarray, qd: np.ndarray | None):
 
 
 def _add_rotational_inertia(params: PlantParams, D: np.ndarray) -> None:
-    """Adds J0 phi0'^2 + J1 phi1'^2 as a quadratic form in q' (phi0' = th0',
-    phi1' = th0' + th1')."""
-    D[0, 0] += params.J0 + params.J1
-    D[0, 1] += params.J1
-    D[1, 0] += params.J1
-    D[1, 1] += params.J1
+    """Adds J0 phi0'^2 + J1 phi1'^2 and the joint rotors' J_r,i (omega_up,i + N_i th_i')^2 as
+    quadratic forms in q' (phi0' = th0', phi1' = th0' + th1'; rotor 1 rides on the base, rotor 2
+    on the rigid link): each is J w w^T for the row w with w . q' the body's angular rate."""
+    rates = [(params.J0, [1.0, 0.0, 0.0]), (params.J1, [1.0, 1.0, 0.0])]
+    (n1, n2), (j1, j2) = params.gear_ratio, params.rotor_inertia
+    rates += [(j1, [1.0, n1, 0.0]), (j2, [1.0, 1.0, n2])]
+    for inertia, row in rates:
+        w = np.array(row)
+        D[:3, :3] += inertia * np.outer(w, w)
 
 
 def _relative(m: np.ndarray, J: np.ndarray, a: np.ndarray | None):

@@ -70,6 +70,12 @@ class Model {
   //! rho * int beta_k dx.
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
+  //! The joint rotors' constant share of the rigid block D_rr (relative angles):
+  //! sum_i J_rotor,i r_i r_i^T with r_1 = (1, N_1, 0), r_2 = (1, 1, N_2), the rotor rates over q'.
+  const Matrix3& rotor_block() const noexcept { return rotor_block_; }
+  //! Some rotor inertia is nonzero (without rotors the dynamics skip rotor_block()).
+  bool has_rotors() const noexcept { return has_rotors_; }
+
   //! The fixed-size instantiation of the dynamics for n_modes(), chosen once at construction so
   //! that no call dispatches on n (internal).
   const DynamicsKernels& kernels() const noexcept { return *kernels_; }
@@ -84,6 +90,8 @@ class Model {
   bool flexible_gram_structured_ = false;
   RigidToModal coupling_basis_, coupling_solve_;
   Matrix3 coupling_gram_ = Matrix3::Zero();
+  Matrix3 rotor_block_ = Matrix3::Zero();
+  bool has_rotors_ = false;
   ModalVector flexible_gram_diagonal_, flexible_gram_moment_;
   ModalVector shape_integral_, shape_first_moment_;
   BasisMatrix beam_gram_;

@@ -29,6 +29,16 @@ struct PlantParams {
   ShapeFamily shapes = ShapeFamily::kCantilever;
   //! [-] modal damping ratio per mode (only the first n_modes are used); 0 = undamped (paper)
   std::array<double, kMaxModes> damping_ratio{};
+  //! [kg m^2] rotor inertia of the motors of joints 1 and 2 about their own axes; rotor i sits on the
+  //! body upstream of joint i (the base, the rigid link) and spins at gear_ratio[i] th_i' relative to
+  //! it, so its reflected inertia is rotor_inertia[i] gear_ratio[i]^2. 0 = no rotor (paper).
+  std::array<double, 2> rotor_inertia{};
+  //! [-] gear ratios N_1, N_2 of the joints' gearboxes (rotor rate over joint rate), > 0.
+  std::array<double, 2> gear_ratio{1.0, 1.0};
+  //! [kg] payload at the flexible link's deformed tip (a point mass). 0 = none (paper).
+  double tip_mass = 0.0;
+  //! [kg m^2] the payload's inertia about the tip, turning with the tip's tangent. 0 = none (paper).
+  double tip_inertia = 0.0;
 
   //! The paper's Section 4 parameter set (n = 2 cantilever modes, undamped).
   static PlantParams paper() noexcept { return PlantParams{}; }
