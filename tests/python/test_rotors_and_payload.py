@@ -34,13 +34,13 @@ STEP = 1e-5  # central-difference step in q: truncation ~1e-11, rounding ~1e-11 
 ROTORS = {"rotor_inertia": (1e-5, 2e-6), "gear_ratio": (100.0, 100.0)}  # reflected 0.1 and 0.02 kg m^2
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cantilever_root_mp(i: int) -> mpmath.mpf:
     with mpmath.workdps(50):
         return mpmath.findroot(lambda z: mpmath.cos(z) + 1 / mpmath.cosh(z), (i - 0.5) * mpmath.pi)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def shape_mp(i: int, l2: float, x: float, derivative: int) -> float:
     """phi_i^(derivative)(x) in 50 digits from cosh bx - cos bx - s (sinh bx - sin bx)."""
     with mpmath.workdps(50):
@@ -62,7 +62,7 @@ def beam_nodes(l2: float) -> tuple[np.ndarray, np.ndarray]:
     return x, np.tile(0.5 * h * w, PANELS)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def beam_shapes(n: int, l2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Nodes, weights, phi (n, G) at the nodes, and (phi(l2), phi'(l2)) of each mode."""
     x, w = beam_nodes(l2)
