@@ -92,7 +92,9 @@ def test_controller_config_errors_name_the_field(factory, path, value, message):
     cfg = edit(factory, path, value)
     with pytest.raises(ValueError, match=message):
         _core.Controller(cfg, 2)
-    # the closed loop reports the same error
+    # the closed loop reports the same error (a model larger than the plant: in its own words)
+    if path == "nominal.params.n_modes":
+        message = r"the controller's model has n_modes = 3 but the plant only n_modes = 2"
     with pytest.raises(ValueError, match=message):
         _core.ClosedLoop(_core.PlantParamsCpp(), cfg, _core.SimulationConfig())
 
@@ -194,11 +196,15 @@ def test_simulation_config_errors_name_the_field(edits, message):
         _core.ClosedLoop(_core.PlantParamsCpp(), _core.ControllerConfig(), s)
 
 
-def test_plant_and_controller_mode_counts_must_agree():
+def test_the_controllers_model_may_have_fewer_modes_than_the_plant_never_more():
     p = _core.PlantParamsCpp()
     p.n_modes = 3
-    with pytest.raises(ValueError, match=r"ControllerConfig.nominal.params.n_modes = 2 must equal the plant's"):
-        _core.ClosedLoop(p, _core.ControllerConfig(), _core.SimulationConfig())
+    loop = _core.ClosedLoop(p, _core.ControllerConfig(), _core.SimulationConfig())  # a 2-mode model
+    assert (loop.plant_modes, loop.model_modes) == (3, 2)
+    cfg = _core.ControllerConfig()
+    cfg.nominal.params.n_modes = 4
+    with pytest.raises(ValueError, match=r"model has n_modes = 4 but the plant only n_modes = 3"):
+        _core.ClosedLoop(p, cfg, _core.SimulationConfig())
     with pytest.raises(ValueError, match=r"n_modes = 0 must be in 1..6"):
         _core.Controller(_core.ControllerConfig(), 0)
     bad = _core.PlantParamsCpp()
