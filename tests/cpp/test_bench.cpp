@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "flexspace/dynamics/dynamics.hpp"
+#include "flexspace/dynamics/mode_shapes.hpp"
 #include "flexspace/integrators/integrators.hpp"
 #include "flexspace/sim/closed_loop.hpp"
 #include "flexspace/sim/sensors.hpp"
