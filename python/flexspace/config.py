@@ -304,17 +304,19 @@ class Scenario:
                 "have fewer modes than the plant ([model].n_modes <= [plant].n_modes), not more"
             )
         checks = [
-            ("[initial].eta", len(self.initial.eta), (0, n), "[plant]", n),
-            ("[initial].eta_rate", len(self.initial.eta_rate), (0, n), "[plant]", n),
+            ("[initial].eta", len(self.initial.eta), (0, n), "[plant].n_modes", n),
+            ("[initial].eta_rate", len(self.initial.eta_rate), (0, n), "[plant].n_modes", n),
         ]
         if not isinstance(self.lqr.q, (int, float)):
-            checks.append(("[lqr].q", len(self.lqr.q), (2 * (3 + n_model),), "the model's", n_model))
+            checks.append(("[lqr].q", len(self.lqr.q), (2 * (3 + n_model),), "the model's n_modes", n_model))
         if not isinstance(self.lqr.design_point, str):
-            checks.append(("[lqr].design_point", len(self.lqr.design_point), (3 + n_model,), "the model's", n_model))
+            checks.append(
+                ("[lqr].design_point", len(self.lqr.design_point), (3 + n_model,), "the model's n_modes", n_model)
+            )
         for key, size, allowed, whose, modes in checks:
             if size not in allowed:
                 raise ConfigError(
-                    f"{key} has {size} entries but {whose} n_modes = {modes} needs {allowed[-1]}: change the number "
+                    f"{key} has {size} entries but {whose} = {modes} needs {allowed[-1]}: change the number "
                     "of modes with scenario.with_modes(n), which resizes every section that depends on it, instead "
                     "of replacing the plant alone"
                 )
