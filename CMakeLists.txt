@@ -13,6 +13,12 @@ option(FLEXSPACE_BUILD_TESTS "Build the C++ unit tests (needs GoogleTest: libgte
 option(FLEXSPACE_BUILD_BENCHMARKS "Build the Google Benchmark suite (needs libbenchmark-dev)" OFF)
 option(FLEXSPACE_BUILD_EXAMPLES "Build the C++ examples" OFF)
 option(FLEXSPACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Only the embeddable controller flexspace::control (and its own test): for flight builds, e.g.
+# with -fno-exceptions -fno-rtti (preset no-exceptions). No simulator, no Python, no GoogleTest.
+option(FLEXSPACE_CONTROL_ONLY "Build only the embeddable controller target flexspace::control" OFF)
+if(FLEXSPACE_CONTROL_ONLY AND FLEXSPACE_BUILD_PYTHON)
+  message(FATAL_ERROR "FLEXSPACE_CONTROL_ONLY builds no Python extension (it needs flexspace::core)")
+endif()
 
 # The system's Eigen first; for the Python build only, PyPI's (cmeel-eigen) when there is none.
 include(cmake/flexspaceEigen.cmake)
@@ -57,9 +63,9 @@ if(FLEXSPACE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests/cpp)
 endif()
-if(FLEXSPACE_BUILD_BENCHMARKS)
+if(FLEXSPACE_BUILD_BENCHMARKS AND NOT FLEXSPACE_CONTROL_ONLY)
   add_subdirectory(bench)
 endif()
-if(FLEXSPACE_BUILD_EXAMPLES)
+if(FLEXSPACE_BUILD_EXAMPLES AND NOT FLEXSPACE_CONTROL_ONLY)
   add_subdirectory(examples)
 endif()

@@ -6,7 +6,13 @@
 // plausible range, handler) -> cross-key counts -> Controller construction -> one evaluation.
 #include "flexspace/control/config_io.hpp"
 
+#include <Eigen/Eigenvalues>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -17,11 +23,14 @@
 #include <ostream>
 #include <set>
 #include <sstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <system_error>
 #include <utility>
 #include <vector>
+
+#include "refuse.hpp"
 
 namespace flexspace {
 
@@ -53,6 +62,8 @@ std::vector<std::string> split_ws(const std::string& s) {
   while (is >> tok) out.push_back(tok);
   return out;
 }
+
+std::string fmt(double v);  // shortest round-trip text (the writer's)
 
 std::string printable(std::string_view s, std::size_t max_chars = 60) {
   std::string out;
@@ -113,6 +124,14 @@ constexpr Range kRate{1e-300, 1e4, true, true, "rad/s"};
 constexpr Range kAcceleration{1e-300, 1e6, true, true, "rad/s^2"};
 constexpr Range kTime{1e-300, 1e7, true, true, "s"};
 constexpr Range kDuration{1e-6, 1e7, false, false, "s"};
+constexpr Range kTimeTolerance{1e-6, 0.5, false, false, "periods"};
+constexpr Range kAngleBound{1e-6, 1e3, false, false, "rad"};
+constexpr Range kRateBound{1e-6, 1e4, false, false, "rad/s"};
+constexpr Range kModalBound{1e-12, 1e3, false, false, "m"};
+constexpr Range kModalRateBound{1e-12, 1e6, false, false, "m/s"};
+constexpr Range kTorqueLimit{1e-6, 1e9, false, false, "N m"};
+constexpr Range kErrorBound{1e-12, 1e3, false, false, "rad"};
+constexpr Range kSettleTime{1e-300, 1e7, false, true, "s"};
 
 std::string range_text(const Range& r) {
   std::ostringstream os;
@@ -123,21 +142,28 @@ std::string range_text(const Range& r) {
   return os.str();
 }
 
+// Reads without throwing: fail() records the first refusal and returns, every accessor stays
+// safe to call after it (dummy values, bounds-checked), and the parse returns at the next check
+// of failed(). So the same code serves the throwing API and the error-code one, with or without
+// C++ exceptions.
 class Reader {
  public:
   explicit Reader(std::string source) : source_(std::move(source)) {}
 
-  [[noreturn]] void fail(int line, const std::string& key, const std::string& what) const {
+  void fail(int line, const std::string& key, const std::string& what) const {
+    if (failed()) return;
     std::ostringstream os;
     os << source_ << ":" << line << ": ";
     if (!key.empty()) os << "key '" << key << "': ";
     os << what;
-    throw std::invalid_argument(os.str());
+    error_ = os.str();
   }
-  [[noreturn]] void fail(const Entry& e, const std::string& what) const { fail(e.line, e.key, what); }
-  [[noreturn]] void fail_file(const std::string& what) const {
-    throw std::invalid_argument(source_ + ": " + what);
+  void fail(const Entry& e, const std::string& what) const { fail(e.line, e.key, what); }
+  void fail_file(const std::string& what) const {
+    if (!failed()) error_ = source_ + ": " + what;
   }
+  bool failed() const noexcept { return !error_.empty(); }
+  const std::string& error() const noexcept { return error_; }
 
   //! Splits `text` (every line ends with '\n') into entries.
   std::vector<Entry> lex(std::string_view text) const {
@@ -155,19 +181,26 @@ class Reader {
       while (!trim(value).empty() && trim(value).back() == '\\') {
         value = trim(value);
         value.pop_back();
-        if (++i >= lines.size()) fail(first_line, "", "the file ends after a continuation backslash");
+        if (++i >= lines.size()) {
+          fail(first_line, "", "the file ends after a continuation backslash");
+          return entries;
+        }
         value += ' ';
         value += strip_comment(lines[i]);
       }
       value = trim(value);
       if (value.empty()) continue;
       const auto eq = value.find('=');
-      if (eq == std::string::npos) fail(first_line, "", "expected 'key = value', got '" + printable(value) + "'");
+      if (eq == std::string::npos) {
+        fail(first_line, "", "expected 'key = value', got '" + printable(value) + "'");
+        return entries;
+      }
       Entry e;
       e.key = trim(value.substr(0, eq));
       e.line = first_line;
       if (e.key.empty()) fail(first_line, "", "missing key before '='");
       if (e.key.find_first_of(" \t") != std::string::npos) fail(first_line, printable(e.key), "a key has no spaces");
+      if (failed()) return entries;
       e.tokens = split_ws(value.substr(eq + 1));
       entries.push_back(std::move(e));
     }
@@ -176,14 +209,16 @@ class Reader {
 
   // --- value conversions -------------------------------------------------------------------
   double number(const Entry& e, std::size_t i) const {
+    if (i >= e.tokens.size()) return 0.0;  // only after a count refusal
     const std::string& t = e.tokens[i];
     const char* b = t.data();
     const char* end = t.data() + t.size();
-    if (b != end && *b == '+') ++b;
+    if (b != end && *b == '+') ++b;  // from_chars takes no '+'; one sign only ("+-1" is no number)
     double v = 0.0;
     const auto r = std::from_chars(b, end, v);
-    if (r.ec != std::errc() || r.ptr != end) {
+    if (r.ec != std::errc() || r.ptr != end || (b != t.data() && b != end && (*b == '-' || *b == '+'))) {
       fail(e, "value #" + std::to_string(i + 1) + " '" + printable(t) + "' is not a number");
+      return 0.0;
     }
     return v;
   }
@@ -207,11 +242,13 @@ class Reader {
     return Vector3(number(e, 0), number(e, 1), number(e, 2));
   }
   int integer(const Entry& e, std::size_t i) const {
+    if (i >= e.tokens.size()) return 0;  // only after a count refusal
     const std::string& t = e.tokens[i];
     int v = 0;
     const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
     if (r.ec != std::errc() || r.ptr != t.data() + t.size()) {
       fail(e, "value #" + std::to_string(i + 1) + " '" + printable(t) + "' is not an integer");
+      return 0;
     }
     return v;
   }
@@ -221,18 +258,23 @@ class Reader {
   }
   bool boolean(const Entry& e) const {
     count(e, 1);
+    if (e.tokens.size() != 1) return false;
     const std::string& t = e.tokens[0];
     if (t == "true" || t == "1") return true;
     if (t == "false" || t == "0") return false;
     fail(e, "'" + printable(t) + "' is not a boolean (true or false)");
+    return false;
   }
-  const std::string& word(const Entry& e, std::initializer_list<const char*> choices) const {
+  //! One of `choices`, or "" after a refusal.
+  std::string word(const Entry& e, std::initializer_list<const char*> choices) const {
     count(e, 1);
+    if (e.tokens.size() != 1) return {};
     for (const char* c : choices)
       if (e.tokens[0] == c) return e.tokens[0];
     std::string list;
     for (const char* c : choices) list += std::string(list.empty() ? "" : ", ") + c;
     fail(e, "'" + printable(e.tokens[0]) + "' is not one of: " + list);
+    return {};
   }
   //! Every value of `e` within `r`; returns the value furthest (in decades) from 1, for naming
   //! suspects when a later check fails.
@@ -246,6 +288,7 @@ class Reader {
       if (!ok) {
         fail(e, (e.tokens.size() > 1 ? "value #" + std::to_string(i + 1) + " " : std::string("value ")) +
                     printable(e.tokens[i]) + " is not plausible (" + range_text(r) + ")");
+        return extreme;
       }
       if (v != 0.0 && std::fabs(std::log10(a)) > std::fabs(std::log10(std::fabs(extreme)))) extreme = v;
     }
@@ -258,6 +301,7 @@ class Reader {
     return h == std::string::npos ? s : s.substr(0, h);
   }
   std::string source_;
+  mutable std::string error_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -269,12 +313,16 @@ int line_of(std::string_view text, std::size_t pos) {
 
 //! Checks bytes, header and end marker; returns the content before the end marker.
 std::string_view check_frame(const Reader& rd, std::string_view text) {
-  if (text.empty()) rd.fail_file("the file is empty (a controller configuration starts with 'format = " +
-                                 std::string(kControllerConfigFormat) + "')");
+  if (text.empty()) {
+    rd.fail_file("the file is empty (a controller configuration starts with 'format = " +
+                 std::string(kControllerConfigFormat) + "')");
+    return {};
+  }
   if (const auto cr = text.find('\r'); cr != std::string_view::npos) {
     rd.fail(line_of(text, cr), "",
             "carriage return (CR) found: the file must use LF line endings; CR-only and CRLF files are refused "
             "rather than guessed at (convert with dos2unix, then reseal)");
+    return {};
   }
   for (std::size_t i = 0; i < text.size(); ++i) {
     const auto u = static_cast<unsigned char>(text[i]);
@@ -283,6 +331,7 @@ std::string_view check_frame(const Reader& rd, std::string_view text) {
       std::snprintf(buf, sizeof buf, "0x%02x", u);
       rd.fail(line_of(text, i), "", std::string("control byte ") + buf + " at offset " + std::to_string(i) +
                                         ": not a controller configuration text file");
+      return {};
     }
   }
   // Header: line 1 must be the format line (no comment before it, so `head -c` of another file
@@ -298,8 +347,10 @@ std::string_view check_frame(const Reader& rd, std::string_view text) {
                   kControllerConfigFormat +
                   "'; version 1 files carry no checksum and let the controller kind default: regenerate them "
                   "with a flexspace writer)");
+      return {};
     }
     rd.fail(1, "", "the first line must be the header '" + header + "', got '" + printable(first) + "'");
+    return {};
   }
   // End marker: the last line, followed by nothing but its newline.
   const std::string marker_help = std::string("the last line must be the end marker '") + kEndPrefix +
@@ -307,6 +358,7 @@ std::string_view check_frame(const Reader& rd, std::string_view text) {
   if (text.back() != '\n') {
     rd.fail(line_of(text, text.size() - 1), "",
             "the file does not end with a newline: it is truncated (" + marker_help + ")");
+    return {};
   }
   const std::size_t last_begin = text.rfind('\n', text.size() - 2) == std::string_view::npos
                                      ? 0
@@ -321,6 +373,7 @@ std::string_view check_frame(const Reader& rd, std::string_view text) {
     rd.fail(last_line, "",
             marker_help + ", got '" + printable(last) + "': the file is truncated, or was not written by a flexspace "
                                                         "writer");
+    return {};
   }
   const std::string_view content = text.substr(0, last_begin);
   const std::string expected = controller_config_end_line(content);
@@ -330,6 +383,7 @@ std::string_view check_frame(const Reader& rd, std::string_view text) {
                 ", the content before it hashes to " + expected.substr(prefix.size(), kHexDigits) +
                 ": the file was damaged or edited after it was written (after a deliberate edit, reseal it with "
                 "'python -m flexspace.flight_config seal FILE')");
+    return {};
   }
   return content;
 }
@@ -343,6 +397,7 @@ std::string read_bounded(std::istream& in, const Reader& rd) {
     if (text.size() > kMaxControllerConfigBytes) {
       rd.fail_file("larger than " + std::to_string(kMaxControllerConfigBytes) +
                    " bytes (16 MiB): not a controller configuration file");
+      return {};
     }
   }
   if (in.bad()) rd.fail_file("read error (a directory, or an I/O error)");
@@ -408,11 +463,15 @@ struct TrajectoryFields {
   std::map<std::string, const Entry*> fields;  // "offset" -> entry
 };
 
+//! The trajectory the fields describe; the paper's after a refusal (recorded in rd).
 DesiredTrajectory build_trajectory(const Reader& rd, const TrajectoryFields& tf) {
   const std::string kind = tf.kind->tokens[0];
   for (const auto& [name, entry] : tf.fields) {
     const TrajectoryField* f = trajectory_field(kind, name);
-    if (!f) rd.fail(*entry, "not used by trajectory = " + kind);
+    if (!f) {
+      rd.fail(*entry, "not used by trajectory = " + kind);
+      return DesiredTrajectory::paper();
+    }
     rd.check_range(*entry, *f->range);
   }
   for (const TrajectoryField& f : trajectory_fields_by_kind().at(kind)) {
@@ -420,50 +479,54 @@ DesiredTrajectory build_trajectory(const Reader& rd, const TrajectoryFields& tf)
       rd.fail(tf.kind->line, "trajectory", "trajectory = " + kind + " needs trajectory." + f.name);
     }
   }
+  if (rd.failed()) return DesiredTrajectory::paper();
   const auto get = [&](const char* name) -> const Entry* {
     const auto it = tf.fields.find(name);
     return it == tf.fields.end() ? nullptr : it->second;
   };
-  const int line = tf.kind->line;
-  try {
-    if (kind == "paper") return DesiredTrajectory::paper();
-    if (kind == "sinusoid") {
-      SinusoidSpec s;
-      if (const Entry* e = get("offset")) s.offset = rd.vector3(*e);
-      s.amplitude = rd.vector3(*get("amplitude"));
-      s.angular_frequency = rd.vector3(*get("angular_frequency"));
-      if (const Entry* e = get("phase")) s.phase = rd.vector3(*e);
-      return DesiredTrajectory::sinusoid(s);
-    }
-    if (kind == "constant") return DesiredTrajectory::constant(rd.vector3(*get("position")));
-    if (kind == "quintic") {
-      QuinticSpec s;
-      s.start = rd.vector3(*get("start"));
-      s.goal = rd.vector3(*get("goal"));
-      if (const Entry* e = get("t_start")) s.t_start = rd.scalar(*e);
-      s.duration = rd.scalar(*get("duration"));
-      return DesiredTrajectory::quintic(s);
-    }
-    // table: time has N knots, the three others 3N numbers (one row of 3 per knot).
-    TableSpec s;
-    s.time = rd.numbers(*get("time"));
-    const auto rows = [&](const char* name, std::vector<Vector3>& out) {
-      const Entry& e = *get(name);
-      rd.count(e, 3 * s.time.size());
-      const std::vector<double> v = rd.numbers(e);
-      out.resize(s.time.size());
-      for (std::size_t k = 0; k < s.time.size(); ++k) out[k] = Vector3(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
-    };
-    rows("table_position", s.position);
-    rows("table_velocity", s.velocity);
-    rows("table_acceleration", s.acceleration);
-    return DesiredTrajectory::table(s);
-  } catch (const std::invalid_argument& ex) {
-    const std::string what = ex.what();
-    // Our own messages already carry "<source>:<line>:"; the factories' do not.
-    if (what.find(": key '") == std::string::npos) rd.fail(line, "trajectory", what);
-    throw;
+  // The factories' own checks, asked first (they would throw).
+  const auto accept = [&](const std::string& error) {
+    if (!error.empty()) rd.fail(tf.kind->line, "trajectory", error);
+    return !rd.failed();
+  };
+  if (kind == "paper") return DesiredTrajectory::paper();
+  if (kind == "sinusoid") {
+    SinusoidSpec s;
+    if (const Entry* e = get("offset")) s.offset = rd.vector3(*e);
+    s.amplitude = rd.vector3(*get("amplitude"));
+    s.angular_frequency = rd.vector3(*get("angular_frequency"));
+    if (const Entry* e = get("phase")) s.phase = rd.vector3(*e);
+    return accept(validation_error(s)) ? DesiredTrajectory::sinusoid(s) : DesiredTrajectory::paper();
   }
+  if (kind == "constant") {
+    const Vector3 position = rd.vector3(*get("position"));
+    return accept(position.allFinite() ? std::string() : "constant position is not finite")
+               ? DesiredTrajectory::constant(position)
+               : DesiredTrajectory::paper();
+  }
+  if (kind == "quintic") {
+    QuinticSpec s;
+    s.start = rd.vector3(*get("start"));
+    s.goal = rd.vector3(*get("goal"));
+    if (const Entry* e = get("t_start")) s.t_start = rd.scalar(*e);
+    s.duration = rd.scalar(*get("duration"));
+    return accept(validation_error(s)) ? DesiredTrajectory::quintic(s) : DesiredTrajectory::paper();
+  }
+  // table: time has N knots, the three others 3N numbers (one row of 3 per knot).
+  TableSpec s;
+  s.time = rd.numbers(*get("time"));
+  const auto rows = [&](const char* name, std::vector<Vector3>& out) {
+    const Entry& e = *get(name);
+    rd.count(e, 3 * s.time.size());
+    const std::vector<double> v = rd.numbers(e);
+    out.resize(s.time.size());
+    if (v.size() != 3 * s.time.size()) return;  // refused by count
+    for (std::size_t k = 0; k < s.time.size(); ++k) out[k] = Vector3(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
+  };
+  rows("table_position", s.position);
+  rows("table_velocity", s.velocity);
+  rows("table_acceleration", s.acceleration);
+  return accept(validation_error(s)) ? DesiredTrajectory::table(s) : DesiredTrajectory::paper();
 }
 
 bool is_paper_trajectory(const DesiredTrajectory& t) {
@@ -512,9 +575,95 @@ Status first_evaluation(Controller& controller, const DesiredTrajectory& traject
       }
       controller.reset();
     }
-    if (st != Status::kOk) return st;
+    // The monitor may judge the probe's offset (a tight tracking_error): that is not a failure.
+    if (st != Status::kOk && !is_monitor_status(st)) return st;
   }
+  controller.reset();
   return Status::kOk;
+}
+
+//! Empty, or why the observer-LQR gains cannot hold even the rigid arm. Under computed torque the
+//! rigid error obeys e'' = u exactly on the nominal model; with u = -K x held over T and the
+//! integral xi_{k+1} = xi_k + T e_k, the rigid part (xi, e, e') of x has the 9 x 9 one-period
+//! map below. Its spectral radius is below 1 for every design that works (the modal columns
+//! only perturb it); a negated or mis-scaled K puts it far above.
+std::string rigid_loop_error(const ControllerConfig& c) {
+  if (c.structure != ControlStructure::kObserverLqr) return {};
+  const ObserverLqrConfig& o = c.observer_lqr;
+  const int n = c.nominal.params.n_modes, m = 2 * n + 3 * kNumRigid;
+  const double T = o.period;
+  using Matrix9 = Eigen::Matrix<double, 3 * kNumRigid, 3 * kNumRigid>;
+  Matrix9 A = Matrix9::Identity();
+  Eigen::Matrix<double, 3 * kNumRigid, kNumRigid> B = Eigen::Matrix<double, 3 * kNumRigid, kNumRigid>::Zero();
+  A.block<kNumRigid, kNumRigid>(0, kNumRigid).diagonal().setConstant(T);      // xi += T e
+  A.block<kNumRigid, kNumRigid>(kNumRigid, 2 * kNumRigid).diagonal().setConstant(T);  // e += T e'
+  B.block<kNumRigid, kNumRigid>(kNumRigid, 0).diagonal().setConstant(0.5 * T * T);
+  B.block<kNumRigid, kNumRigid>(2 * kNumRigid, 0).diagonal().setConstant(T);
+  const std::size_t nodes = o.K.size() / (kNumRigid * static_cast<std::size_t>(m));
+  const std::size_t n2 = o.schedule_theta2.empty() ? 1 : o.schedule_theta2.size();
+  for (std::size_t k = 0; k < nodes; ++k) {
+    Eigen::Matrix<double, kNumRigid, 3 * kNumRigid> Kr;
+    const int rigid_columns[3] = {0, kNumRigid, 2 * kNumRigid + n};  // xi, e, e' within x
+    for (int i = 0; i < kNumRigid; ++i) {
+      for (int b = 0; b < 3; ++b) {
+        for (int j = 0; j < kNumRigid; ++j) {
+          Kr(i, b * kNumRigid + j) = o.K[(k * kNumRigid + i) * static_cast<std::size_t>(m) + rigid_columns[b] + j];
+        }
+      }
+    }
+    const Matrix9 closed = A - B * Kr;
+    const double radius = Eigen::EigenSolver<Matrix9>(closed, false).eigenvalues().cwiseAbs().maxCoeff();
+    if (!(radius < 1.0)) {
+      std::string node;
+      if (!o.schedule_theta1.empty()) {
+        node = " at schedule node (th1, th2) = (" + fmt(o.schedule_theta1[k / n2]) + ", " +
+               fmt(o.schedule_theta2[k % n2]) + ") rad";
+      }
+      return "observer_lqr.K" + node + ": the rigid-body error loop (xi, e, e') under u = -K x at T = " + fmt(T) +
+             " s has spectral radius " + fmt(radius) +
+             " >= 1: these gains do not hold even the rigid arm (a sign or unit error, or gains of another period)";
+    }
+  }
+  return {};
+}
+
+//! Empty, or where the nominal model needs more torque than safety.torque_limit to follow the
+//! trajectory at zero error (D0 th_d'' + C0 along it): a nominal plant or trajectory other than
+//! the one the limits were designed for (an edited mass, a faster manoeuvre).
+std::string feed_forward_error(const Controller& controller, const ControllerConfig& c) {
+  const Vector3& limit = c.safety.torque_limit;
+  if (!(limit.minCoeff() < SafetyConfig::kNone)) return {};
+  const DesiredTrajectory& traj = c.trajectory;
+  double t0 = 0.0, t1 = 10.0;  // periodic and constant kinds: the first 10 s
+  if (traj.kind() == TrajectoryKind::kQuintic) {
+    t1 = traj.quintic_spec().t_start + traj.quintic_spec().duration;
+  } else if (traj.kind() == TrajectoryKind::kTable) {
+    t0 = traj.table_spec().time.front();
+    t1 = traj.table_spec().time.back();
+  }
+  NominalModel nominal = controller.nominal();
+  const int n = controller.n_modes();
+  VectorX q = VectorX::Zero(kNumRigid + n), qd = VectorX::Zero(kNumRigid + n);
+  TrajectorySample d;
+  constexpr int kSamples = 2000;
+  for (int k = 0; k <= kSamples; ++k) {
+    const double t = t0 + (t1 - t0) * k / kSamples;
+    traj.evaluate(t, d);
+    q.head<kNumRigid>() = d.position;
+    qd.head<kNumRigid>() = d.velocity;
+    nominal.evaluate(q, qd);
+    const Vector3 tau = nominal.D0() * d.acceleration + nominal.C0();
+    for (int i = 0; i < kNumRigid; ++i) {
+      if (std::abs(tau(i)) > limit(i)) {
+        return "the nominal model needs |tau_" + std::to_string(i) + "| = " + fmt(std::abs(tau(i))) +
+               " N m at t = " + fmt(t) + " s to follow the trajectory with no error, above safety.torque_limit[" +
+               std::to_string(i) + "] = " + fmt(limit(i)) +
+               " N m: the nominal plant (masses, lengths) or the trajectory is not the one these limits were "
+               "designed for";
+      }
+    }
+  }
+  return {};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -573,15 +722,20 @@ std::string controller_config_end_line(std::string_view content) {
   return std::string(kEndPrefix) + hex + "\n";
 }
 
-ControllerConfig parse_controller_config_text(std::string_view text, const std::string& source_name) {
-  const Reader rd(source_name);
+namespace {
+
+//! The configuration `text` describes, or the first refusal recorded in `rd` (then the returned
+//! value is meaningless).
+ControllerConfig parse_text(std::string_view text, const Reader& rd) {
+  ControllerConfig c;
   if (text.size() > kMaxControllerConfigBytes) {
     rd.fail_file("larger than " + std::to_string(kMaxControllerConfigBytes) +
                  " bytes (16 MiB): not a controller configuration file");
+    return c;
   }
   const std::vector<Entry> entries = rd.lex(check_frame(rd, text));
+  if (rd.failed()) return c;
 
-  ControllerConfig c;
   PlantParams& p = c.nominal.params;
   RbfConfig& r = c.rbf;
   TrajectoryFields traj;
@@ -590,6 +744,7 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
               *e_weights = nullptr, *e_kf = nullptr, *e_indices = nullptr, *e_damping = nullptr,
               *e_observer_k = nullptr;
   ObserverLqrConfig& o = c.observer_lqr;
+  SafetyConfig& g = c.safety;
 
   const auto plant_param = [&](double PlantParams::*field) {
     return [&rd, &p, field](const Entry& e) { p.*field = rd.scalar(e); };
@@ -699,6 +854,18 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
        [&](const Entry& e) { o.schedule_theta1 = rd.numbers(e); }},
       {"observer_lqr.schedule_theta2", kOptional, &kScheduleAngle,
        [&](const Entry& e) { o.schedule_theta2 = rd.numbers(e); }},
+      // The safety layer (every structure; all optional: an absent bound is no bound).
+      {"safety.time_tolerance", kOptional, &kTimeTolerance, [&](const Entry& e) { g.time_tolerance = rd.scalar(e); }},
+      {"safety.angle_bound", kOptional, &kAngleBound, [&](const Entry& e) { g.angle_bound = rd.vector3(e); }},
+      {"safety.rate_bound", kOptional, &kRateBound, [&](const Entry& e) { g.rate_bound = rd.vector3(e); }},
+      {"safety.modal_bound", kOptional, &kModalBound, [&](const Entry& e) { g.modal_bound = rd.scalar(e); }},
+      {"safety.modal_rate_bound", kOptional, &kModalRateBound,
+       [&](const Entry& e) { g.modal_rate_bound = rd.scalar(e); }},
+      {"safety.torque_limit", kOptional, &kTorqueLimit, [&](const Entry& e) { g.torque_limit = rd.vector3(e); }},
+      {"safety.tracking_error", kOptional, &kErrorBound, [&](const Entry& e) { g.tracking_error = rd.scalar(e); }},
+      {"safety.t_settle", kOptional, &kSettleTime, [&](const Entry& e) { g.t_settle = rd.scalar(e); }},
+      {"safety.diverged_error", kOptional, &kErrorBound, [&](const Entry& e) { g.diverged_error = rd.scalar(e); }},
+      {"safety.diverged_torque", kOptional, &kTorqueLimit, [&](const Entry& e) { g.diverged_torque = rd.scalar(e); }},
   };
 
   std::map<std::string, int> seen;  // key -> first line
@@ -710,18 +877,27 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
     const auto [it, inserted] = seen.emplace(e.key, e.line);
     if (!inserted) rd.fail(e, "repeated (first set on line " + std::to_string(it->second) + ")");
     if (e.key == "end") rd.fail(e, "the end marker must be the last line of the file");
+    if (rd.failed()) return c;
     if (e.key.rfind("trajectory.", 0) == 0) {
       const std::string field = e.key.substr(11);
       bool known = false;
       for (const auto& kind : trajectory_fields_by_kind()) known = known || trajectory_field(kind.first, field);
-      if (!known) rd.fail(e, "unknown key");
+      if (!known) {
+        rd.fail(e, "unknown key");
+        return c;
+      }
       traj.fields[field] = &e;
       continue;
     }
     const auto k = std::find_if(keys.begin(), keys.end(), [&](const Key& key) { return e.key == key.name; });
-    if (k == keys.end()) rd.fail(e.line, printable(e.key), "unknown key");
+    if (k == keys.end()) {
+      rd.fail(e.line, printable(e.key), "unknown key");
+      return c;
+    }
     if (k->range) note_extreme(e, rd.check_range(e, *k->range));
+    if (rd.failed()) return c;
     k->read(e);
+    if (rd.failed()) return c;
   }
 
   // Required keys: those a flight build must not take from defaults.
@@ -733,12 +909,14 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
     rd.fail_file("missing required key(s): " + missing +
                  " (a flight configuration states the controller kind, gains, sizes and nominal model; what "
                  "use_rbf = true and hybrid.enabled = true need is required with them)");
+    return c;
   }
 
   // Sizes that depend on other keys.
   if (e_damping) {
     rd.count(*e_damping, static_cast<std::size_t>(p.n_modes));  // one ratio per mode
     p.damping_ratio.fill(0.0);
+    if (rd.failed()) return c;
     for (std::size_t i = 0; i < e_damping->tokens.size(); ++i) p.damping_ratio[i] = rd.number(*e_damping, i);
   }
   const std::size_t n_in = r.input_indices.size();
@@ -748,18 +926,35 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
   if (e_centres) rd.count(*e_centres, nodes * n_in);
   if (e_widths) rd.count(*e_widths, nodes);
   if (e_weights && !r.initial_weights.empty()) rd.count(*e_weights, nodes * kNumRigid);
+  // A schedule needs both axes: one alone is refused here, not counted as a single node.
+  const auto schedule_nodes = [&](const char* part, const std::vector<double>& ax1, const std::vector<double>& ax2,
+                                  const Entry* gain) -> std::size_t {
+    if (ax1.empty() != ax2.empty()) {
+      const std::string key = std::string(part) + (ax1.empty() ? ".schedule_theta1" : ".schedule_theta2");
+      rd.fail(gain ? gain->line : 0, key,
+              "missing: " + std::string(part) + ".schedule_theta1 and " + part +
+                  ".schedule_theta2 come together (a gain schedule is a grid over both joint angles)");
+    }
+    return ax1.empty() ? 1 : ax1.size() * ax2.size();
+  };
+  const auto unchecked_nodes = [](const std::vector<double>& ax1, const std::vector<double>& ax2) {
+    return ax1.empty() || ax2.empty() ? std::size_t{1} : ax1.size() * ax2.size();
+  };
   if (e_kf && !c.hybrid.K_F.empty()) {
-    const std::size_t grid = c.hybrid.schedule_theta1.empty() || c.hybrid.schedule_theta2.empty()
-                                 ? 1
-                                 : c.hybrid.schedule_theta1.size() * c.hybrid.schedule_theta2.size();
-    rd.count(*e_kf, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
+    const std::size_t grid = c.hybrid.enabled
+                                 ? schedule_nodes("hybrid", c.hybrid.schedule_theta1, c.hybrid.schedule_theta2, e_kf)
+                                 : unchecked_nodes(c.hybrid.schedule_theta1, c.hybrid.schedule_theta2);
+    if (!rd.failed()) rd.count(*e_kf, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 2 * kNumRigid));
   }
   if (e_observer_k) {
-    const std::size_t grid = o.schedule_theta1.empty() || o.schedule_theta2.empty()
-                                 ? 1
-                                 : o.schedule_theta1.size() * o.schedule_theta2.size();
-    rd.count(*e_observer_k, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 3 * kNumRigid));
+    const std::size_t grid = c.structure == ControlStructure::kObserverLqr
+                                 ? schedule_nodes("observer_lqr", o.schedule_theta1, o.schedule_theta2, e_observer_k)
+                                 : unchecked_nodes(o.schedule_theta1, o.schedule_theta2);
+    if (!rd.failed()) {
+      rd.count(*e_observer_k, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 3 * kNumRigid));
+    }
   }
+  if (rd.failed()) return c;
   if (e_indices) {
     const int n_features = 3 * kNumRigid + 2 * p.n_modes;
     for (std::size_t i = 0; i < n_in; ++i) {
@@ -769,40 +964,113 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
       }
     }
   }
+  if (rd.failed()) return c;
   c.trajectory = build_trajectory(rd, traj);
+  if (rd.failed()) return c;
 
   // A config that loads is a config that runs: it builds, and its first evaluation is finite.
   const std::string params_error = validation_error(p);
-  if (!params_error.empty()) rd.fail_file("invalid nominal parameters: " + params_error);
-  Status first = Status::kOk;
-  try {
-    Controller check(c, p.n_modes);
-    first = first_evaluation(check, c.trajectory);
-  } catch (const std::invalid_argument& ex) {
-    rd.fail_file(std::string("invalid configuration: ") + ex.what());
+  if (!params_error.empty()) {
+    rd.fail_file("invalid nominal parameters: " + params_error);
+    return c;
   }
+  std::optional<Controller> check;
+  char why[512];
+  if (Controller::create(c, p.n_modes, check, why, sizeof why) != Status::kOk) {
+    rd.fail_file(std::string("invalid configuration: ") + why);
+    return c;
+  }
+  const Status first = first_evaluation(*check, c.trajectory);
   if (first != Status::kOk) {
     std::sort(extremes.begin(), extremes.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     std::string suspects;
     for (std::size_t i = 0; i < std::min<std::size_t>(3, extremes.size()); ++i) {
       suspects += (i ? ", " : "") + extremes[i].second;
     }
-    rd.fail_file(std::string("the controller's first evaluation at the trajectory's t = 0 state is not finite (") +
-                 to_string(first) + "): implausible value(s), the most extreme being " +
-                 (suspects.empty() ? std::string("(none noted)") : suspects));
+    if (first == Status::kImplausibleMeasurement) {
+      rd.fail_file("the trajectory's t = 0 state (and 0.01 rad, 0.01 rad/s, 1 mm beside it) is outside the "
+                   "safety.*_bound plausibility bounds: they would refuse every sample");
+    } else {
+      rd.fail_file(std::string("the controller's first evaluation at the trajectory's t = 0 state is not finite (") +
+                   to_string(first) + "): implausible value(s), the most extreme being " +
+                   (suspects.empty() ? std::string("(none noted)") : suspects));
+    }
+    return c;
   }
+  // Sense, beyond integrity: what the gains and the limits say about the arm they act on.
+  if (std::string e = rigid_loop_error(c); !e.empty()) {
+    rd.fail_file(e);
+    return c;
+  }
+  if (std::string e = feed_forward_error(*check, c); !e.empty()) rd.fail_file(e);
   return c;
+}
+
+ControllerConfig loaded_or_refused(const ControllerConfig& c, const Reader& rd) {
+  if (rd.failed()) detail::refuse(rd.error());
+  return c;
+}
+
+Status outcome(const Reader& rd, const ControllerConfig& parsed, ControllerConfig& out, char* message,
+               std::size_t capacity) noexcept {
+  if (rd.failed()) {
+    detail::copy_message(rd.error(), message, capacity);
+    return Status::kBadConfig;
+  }
+  out = parsed;
+  detail::copy_message("", message, capacity);
+  return Status::kOk;
+}
+
+std::string read_file_bounded(const std::string& path, const Reader& rd) {
+  // A FIFO or a device would block or never end: only a regular file is opened.
+  struct stat info {};
+  if (::stat(path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) {
+    rd.fail_file("not a regular file (a directory, FIFO or device is never a controller configuration)");
+    return {};
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    rd.fail_file("cannot open the controller configuration file");
+    return {};
+  }
+  return read_bounded(in, rd);
+}
+
+}  // namespace
+
+ControllerConfig parse_controller_config_text(std::string_view text, const std::string& source_name) {
+  const Reader rd(source_name);
+  return loaded_or_refused(parse_text(text, rd), rd);
 }
 
 ControllerConfig parse_controller_config(std::istream& in, const std::string& source_name) {
   const Reader rd(source_name);
-  return parse_controller_config_text(read_bounded(in, rd), source_name);
+  const std::string text = read_bounded(in, rd);
+  if (rd.failed()) detail::refuse(rd.error());
+  return parse_controller_config_text(text, source_name);
 }
 
 ControllerConfig load_controller_config(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot open the controller configuration file");
-  return parse_controller_config(in, path);
+  const Reader rd(path);
+  const std::string text = read_file_bounded(path, rd);
+  if (rd.failed()) detail::refuse(rd.error());
+  return parse_controller_config_text(text, path);
+}
+
+Status read_controller_config_text(std::string_view text, const std::string& source_name, ControllerConfig& out,
+                                   char* message, std::size_t capacity) noexcept {
+  const Reader rd(source_name);
+  const ControllerConfig parsed = parse_text(text, rd);
+  return outcome(rd, parsed, out, message, capacity);
+}
+
+Status read_controller_config(const std::string& path, ControllerConfig& out, char* message,
+                              std::size_t capacity) noexcept {
+  const Reader rd(path);
+  const std::string text = read_file_bounded(path, rd);
+  const ControllerConfig parsed = rd.failed() ? ControllerConfig() : parse_text(text, rd);
+  return outcome(rd, parsed, out, message, capacity);
 }
 
 void write_controller_config(const ControllerConfig& c, std::ostream& out) {
@@ -924,6 +1192,29 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
     }
     put_rows(os, "observer_lqr.K", o.K, 2 * static_cast<std::size_t>(c.nominal.params.n_modes) + 3 * kNumRigid);
   }
+  // The safety layer: only what differs from "no bound", so a file without one reads back as it was.
+  const SafetyConfig& g = c.safety;
+  const SafetyConfig none;
+  std::ostringstream safety;
+  if (g.time_tolerance != none.time_tolerance) put(safety, "safety.time_tolerance", g.time_tolerance);
+  const std::pair<const char*, const Vector3&> vectors[] = {
+      {"safety.angle_bound", g.angle_bound}, {"safety.rate_bound", g.rate_bound}, {"safety.torque_limit", g.torque_limit}};
+  for (const auto& [key, v] : vectors) {
+    if (v.minCoeff() < SafetyConfig::kNone) put(safety, key, v);
+  }
+  const std::pair<const char*, double> scalars[] = {{"safety.modal_bound", g.modal_bound},
+                                                    {"safety.modal_rate_bound", g.modal_rate_bound},
+                                                    {"safety.tracking_error", g.tracking_error},
+                                                    {"safety.diverged_error", g.diverged_error},
+                                                    {"safety.diverged_torque", g.diverged_torque}};
+  for (const auto& [key, v] : scalars) {
+    if (v < SafetyConfig::kNone) put(safety, key, v);
+  }
+  if (g.t_settle != none.t_settle) put(safety, "safety.t_settle", g.t_settle);
+  if (!safety.str().empty()) {
+    os << "\n# Safety layer of step(): plausibility bounds, torque limit, tracking monitor (absent: none)\n"
+       << safety.str();
+  }
   os << "\n";
   const std::string content = os.str();
   out << content << controller_config_end_line(content);
@@ -932,21 +1223,26 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
 void save_controller_config(const ControllerConfig& config, const std::string& path) {
   std::ostringstream os;
   write_controller_config(config, os);
-  // Temporary file beside the target, then rename: a reader sees the old file or the new one.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc | std::ios::binary);
-    if (!out) throw std::invalid_argument(path + ": cannot open '" + tmp + "' for writing");
-    out << os.str();
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::invalid_argument(path + ": write failed (disk full?)");
-    }
+  const std::string text = os.str();
+  // A temporary file of our own beside the target (created exclusively: two writers never share
+  // one), then rename: a reader sees the old file or a new one, never a mix.
+  std::string tmp;
+  std::FILE* out = nullptr;
+  static std::atomic<unsigned> counter{0};
+  for (int attempt = 0; attempt < 100 && out == nullptr; ++attempt) {
+    tmp = path + ".tmp." + std::to_string(static_cast<long>(::getpid())) + "." +
+          std::to_string(counter.fetch_add(1, std::memory_order_relaxed));
+    out = std::fopen(tmp.c_str(), "wbx");  // C11 exclusive mode: fails if the name exists
+  }
+  if (out == nullptr) detail::refuse(path + ": cannot create a temporary file '" + tmp + "' beside it");
+  const bool written = std::fwrite(text.data(), 1, text.size(), out) == text.size();
+  if (std::fclose(out) != 0 || !written) {
+    std::remove(tmp.c_str());
+    detail::refuse(path + ": write failed (disk full?)");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());
-    throw std::invalid_argument(path + ": cannot replace the file (rename from '" + tmp + "' failed)");
+    detail::refuse(path + ": cannot replace the file (rename from '" + tmp + "' failed)");
   }
 }
 

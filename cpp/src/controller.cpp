@@ -6,31 +6,34 @@
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 #include <string>
 
 #include "format.hpp"
+#include "refuse.hpp"
 
 namespace flexspace {
 
 namespace {
 
-
-void check_positive(const Vector3& v, const char* field) {
+std::string positive_error(const Vector3& v, const char* field) {
   for (int i = 0; i < 3; ++i) {
     if (!(v(i) > 0.0) || !std::isfinite(v(i))) {
-      throw std::invalid_argument(std::string(field) + "[" + std::to_string(i) + "] = " + detail::format_number(v(i)) +
-                                  " must be positive and finite");
+      return std::string(field) + "[" + std::to_string(i) + "] = " + detail::format_number(v(i)) +
+             " must be positive and finite";
     }
   }
+  return {};
 }
 
 // A gain (schedule) of `what`.`gain`: axes both empty or both strictly increasing, one 3 x m gain
 // per node, all finite.
-void validate_schedule(const char* what, const char* gain, const char* shape, const std::vector<double>& ax1,
-                       const std::vector<double>& ax2, const std::vector<double>& K, std::size_t m, int n_modes) {
+std::string schedule_error(const char* what, const char* gain, const char* shape, const std::vector<double>& ax1,
+                           const std::vector<double>& ax2, const std::vector<double>& K, std::size_t m, int n_modes) {
   const std::string where(what);
   if (ax1.empty() != ax2.empty()) {
-    throw std::invalid_argument(where + ".schedule_theta1 and schedule_theta2 must both be given or both be empty");
+    return where + ".schedule_theta1 and schedule_theta2 must both be given or both be empty (got " +
+           std::to_string(ax1.size()) + " and " + std::to_string(ax2.size()) + " knots)";
   }
   const struct {
     const char* name;
@@ -39,24 +42,76 @@ void validate_schedule(const char* what, const char* gain, const char* shape, co
   for (const auto& a : axes) {
     for (std::size_t i = 0; i < a.axis.size(); ++i) {
       if (!std::isfinite(a.axis[i]) || (i > 0 && !(a.axis[i] > a.axis[i - 1]))) {
-        throw std::invalid_argument(where + "." + a.name + "[" + std::to_string(i) + "] = " +
-                                    detail::format_number(a.axis[i]) + " must be finite and increasing");
+        return where + "." + a.name + "[" + std::to_string(i) + "] = " + detail::format_number(a.axis[i]) +
+               " must be finite and strictly increasing" +
+               (i > 0 ? " (previous knot " + detail::format_number(a.axis[i - 1]) + ")" : std::string());
       }
     }
   }
   const std::size_t nodes = ax1.empty() ? 1 : ax1.size() * ax2.size();
   if (K.size() != nodes * kNumRigid * m) {
     const std::string expected = nodes == 1 ? std::string(shape) : std::to_string(nodes) + " grid nodes x " + shape;
-    throw std::invalid_argument(where + "." + gain + " has " + std::to_string(K.size()) + " entries, expected " +
-                                expected + " = " + std::to_string(nodes * kNumRigid * m) +
-                                " (n = " + std::to_string(n_modes) + ")");
+    return where + "." + gain + " has " + std::to_string(K.size()) + " entries, expected " + expected + " = " +
+           std::to_string(nodes * kNumRigid * m) + " (n = " + std::to_string(n_modes) + ")";
   }
   for (std::size_t i = 0; i < K.size(); ++i) {
     if (!std::isfinite(K[i])) {
-      throw std::invalid_argument(where + "." + gain + "[" + std::to_string(i / m) + "][" + std::to_string(i % m) +
-                                  "] = " + detail::format_number(K[i]) + " is not finite");
+      return where + "." + gain + "[" + std::to_string(i / m) + "][" + std::to_string(i % m) +
+             "] = " + detail::format_number(K[i]) + " is not finite";
     }
   }
+  return {};
+}
+
+// value > 0 (infinity allowed: "no bound"), never NaN.
+std::string bound_error(double v, const char* field) {
+  return v > 0.0 ? std::string()
+                 : std::string("SafetyConfig.") + field + " = " + detail::format_number(v) +
+                       " must be positive (inf: no bound)";
+}
+
+std::string safety_error(const SafetyConfig& g) {
+  if (!(g.time_tolerance > 0.0 && g.time_tolerance <= 0.5)) {
+    return "SafetyConfig.time_tolerance = " + detail::format_number(g.time_tolerance) +
+           " must be in (0, 0.5] periods";
+  }
+  const std::pair<const Vector3&, const char*> vectors[] = {
+      {g.angle_bound, "angle_bound"}, {g.rate_bound, "rate_bound"}, {g.torque_limit, "torque_limit"}};
+  for (const auto& [v, field] : vectors) {
+    for (int i = 0; i < kNumRigid; ++i) {
+      if (std::string e = bound_error(v(i), field); !e.empty()) {
+        return "SafetyConfig." + std::string(field) + "[" + std::to_string(i) + "]" + e.substr(e.find(" = "));
+      }
+    }
+  }
+  const std::pair<double, const char*> scalars[] = {{g.modal_bound, "modal_bound"},
+                                                    {g.modal_rate_bound, "modal_rate_bound"},
+                                                    {g.tracking_error, "tracking_error"},
+                                                    {g.diverged_error, "diverged_error"},
+                                                    {g.diverged_torque, "diverged_torque"}};
+  for (const auto& [v, field] : scalars) {
+    if (std::string e = bound_error(v, field); !e.empty()) return e;
+  }
+  if (!(g.t_settle >= 0.0) || !std::isfinite(g.t_settle)) {
+    return "SafetyConfig.t_settle = " + detail::format_number(g.t_settle) + " must be finite and >= 0 s";
+  }
+  return {};
+}
+
+std::string observer_lqr_error(const ObserverLqrConfig& o, int n_modes) {
+  if (!(o.period >= kMinControlPeriod && o.period <= kMaxControlPeriod)) {
+    return "ObserverLqrConfig.period = " + detail::format_number(o.period) + " must be in " +
+           detail::format_number(kMinControlPeriod) + ".." + detail::format_number(kMaxControlPeriod) + " s";
+  }
+  if (!(o.observer_gain > 0.0 && o.observer_gain <= 1.0)) {
+    return "ObserverLqrConfig.observer_gain = " + detail::format_number(o.observer_gain) + " must be in (0, 1]";
+  }
+  if (o.prediction != ObserverLqrConfig::Prediction::kCommanded &&
+      o.prediction != ObserverLqrConfig::Prediction::kNominalNow) {
+    return "ObserverLqrConfig.prediction = " + std::to_string(static_cast<int>(o.prediction)) + " is unknown";
+  }
+  return schedule_error("ObserverLqrConfig", "K", "3*(2n+9)", o.schedule_theta1, o.schedule_theta2, o.K,
+                        2 * static_cast<std::size_t>(n_modes) + 3 * kNumRigid, n_modes);
 }
 
 // One gain per node from the flat row-major vector.
@@ -76,43 +131,56 @@ GainSchedule<Gain> make_schedule(const std::vector<double>& ax1, const std::vect
 }
 
 const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
-  if (n_modes < 1 || n_modes > kMaxModes) {
-    throw std::invalid_argument("Controller: n_modes = " + std::to_string(n_modes) + " must be in 1.." +
-                                std::to_string(kMaxModes));
-  }
-  check_positive(c.kp, "ControllerConfig.kp");
-  check_positive(c.kv, "ControllerConfig.kv");
-  if (c.nominal.params.n_modes != n_modes) {
-    throw std::invalid_argument("ControllerConfig.nominal.params.n_modes = " + std::to_string(c.nominal.params.n_modes) +
-                                " must equal the plant's (measured) n_modes = " + std::to_string(n_modes));
-  }
-  if (c.hybrid.enabled) {
-    check_positive(c.hybrid.a, "HybridConfig.a");
-    check_positive(c.hybrid.b, "HybridConfig.b");
-    validate_schedule("HybridConfig", "K_F", "3*(2n+6)", c.hybrid.schedule_theta1, c.hybrid.schedule_theta2,
-                      c.hybrid.K_F, 2 * static_cast<std::size_t>(n_modes) + 2 * kNumRigid, n_modes);
-  }
+  if (std::string e = validation_error(c, n_modes); !e.empty()) detail::refuse(e);
   return c;
 }
 
-NominalModel make_nominal(const NominalModelConfig& c) {
-  try {
-    return NominalModel(c);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("ControllerConfig.nominal: ") + e.what());
-  }
-}
-
 RbfNetwork make_rbf(const ControllerConfig& c, int n_modes) {
-  if (!c.use_rbf) return RbfNetwork();
-  try {
-    return RbfNetwork(c.rbf, n_modes);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("ControllerConfig.rbf: ") + e.what());
-  }
+  return c.use_rbf ? RbfNetwork(c.rbf, n_modes) : RbfNetwork();
 }
 
 }  // namespace
+
+std::string validation_error(const ControllerConfig& c, int n_modes) {
+  if (n_modes < 1 || n_modes > kMaxModes) {
+    return "Controller: n_modes = " + std::to_string(n_modes) + " must be in 1.." + std::to_string(kMaxModes);
+  }
+  if (std::string e = validation_error(c.nominal); !e.empty()) return "ControllerConfig.nominal: " + e;
+  if (c.nominal.params.n_modes != n_modes) {
+    return "ControllerConfig.nominal.params.n_modes = " + std::to_string(c.nominal.params.n_modes) +
+           " must equal the plant's (measured) n_modes = " + std::to_string(n_modes);
+  }
+  const bool observer = c.structure == ControlStructure::kObserverLqr;
+  if (!observer && c.structure != ControlStructure::kPaper) {
+    return "ControllerConfig.structure = " + std::to_string(static_cast<int>(c.structure)) + " is unknown";
+  }
+  if (std::string e = positive_error(c.kp, "ControllerConfig.kp"); !e.empty()) return e;
+  if (std::string e = positive_error(c.kv, "ControllerConfig.kv"); !e.empty()) return e;
+  if (c.use_rbf) {
+    if (observer) {
+      return "ControllerConfig.use_rbf = true with structure = observer_lqr: the flight structure has no RBF "
+             "compensation (use_rbf = false)";
+    }
+    if (std::string e = RbfNetwork::validation_error(c.rbf, n_modes); !e.empty()) return "ControllerConfig.rbf: " + e;
+  }
+  if (c.hybrid.enabled) {
+    if (std::string e = positive_error(c.hybrid.a, "HybridConfig.a"); !e.empty()) return e;
+    if (std::string e = positive_error(c.hybrid.b, "HybridConfig.b"); !e.empty()) return e;
+    if (std::string e = schedule_error("HybridConfig", "K_F", "3*(2n+6)", c.hybrid.schedule_theta1,
+                                       c.hybrid.schedule_theta2, c.hybrid.K_F,
+                                       2 * static_cast<std::size_t>(n_modes) + 2 * kNumRigid, n_modes);
+        !e.empty()) {
+      return e;
+    }
+  }
+  if (observer) {
+    if (std::string e = observer_lqr_error(c.observer_lqr, n_modes); !e.empty()) return e;
+  }
+  if (!(c.start_blend.time >= 0.0) || !std::isfinite(c.start_blend.time)) {
+    return "StartBlendConfig.time = " + detail::format_number(c.start_blend.time) + " must be finite and >= 0 s";
+  }
+  return safety_error(c.safety);
+}
 
 namespace {
 constexpr Controller::EvaluateKernel kEvaluate[kMaxModes] = {
@@ -121,10 +189,10 @@ constexpr Controller::EvaluateKernel kEvaluate[kMaxModes] = {
 }  // namespace
 
 Controller::Controller(const ControllerConfig& config, int n_modes)
-    : config_(validated(config, n_modes)),
-      n_modes_(n_modes),
-      nominal_(make_nominal(config_.nominal)),
-      rbf_(make_rbf(config_, n_modes)) {
+    : Controller(Prevalidated{}, validated(config, n_modes), n_modes) {}
+
+Controller::Controller(Prevalidated, const ControllerConfig& config, int n_modes)
+    : config_(config), n_modes_(n_modes), nominal_(config_.nominal), rbf_(make_rbf(config_, n_modes)) {
   const int m = 2 * n_modes_ + 2 * kNumRigid;
   K_F_ = LqrGain::Zero(kNumRigid, m);
   if (config_.hybrid.enabled) {
@@ -156,6 +224,30 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
   state_ = initial_state();
   scratch_derivative_ = initial_state();
   scratch_derivative_.W.setZero();
+}
+
+Status Controller::create(const ControllerConfig& config, int n_modes, std::optional<Controller>& out, char* message,
+                          std::size_t capacity) noexcept {
+  out.reset();
+  std::string error = validation_error(config, n_modes);
+  if (error.empty()) {
+#if FLEXSPACE_HAS_EXCEPTIONS
+    try {
+      out.emplace(Prevalidated{}, config, n_modes);
+    } catch (const std::exception& e) {  // what validation cannot foresee (a singular beam Gram)
+      error = std::string("ControllerConfig.nominal: ") + e.what();
+    }
+#else
+    out.emplace(Prevalidated{}, config, n_modes);
+#endif
+    if (error.empty() && out && !out->nominal().model().construction_error().empty()) {
+      error = "ControllerConfig.nominal: " + out->nominal().model().construction_error();
+    }
+  }
+  if (error.empty()) return Status::kOk;
+  out.reset();
+  detail::copy_message(error, message, capacity);
+  return Status::kBadConfig;
 }
 
 ControllerState Controller::initial_state() const noexcept {
@@ -275,12 +367,85 @@ Status Controller::evaluate_fixed(double t, const ConstVectorRef& q_in, const Co
 
 Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
                         const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept {
-  if (config_.structure == ControlStructure::kObserverLqr) return step_observer_lqr(t, q, qd, dt, out);
+  const auto refuse = [&out](Status st) {
+    out.tau.setZero();
+    out.tau_demand.setZero();
+    out.clipped = 0;
+    return st;
+  };
+  if (q.size() != n_dof() || qd.size() != n_dof()) return refuse(Status::kBadSize);
+  if (!q.allFinite() || !qd.allFinite() || !std::isfinite(t) || !std::isfinite(dt)) {
+    return refuse(Status::kNonFiniteInput);
+  }
+  const Status screened = screen_sample(t, dt, q.head<kNumRigid>(), qd.head<kNumRigid>(), q.tail(n_modes_),
+                                        qd.tail(n_modes_));
+  if (screened != Status::kOk) return refuse(screened);
+  const bool first = state_.samples == 0;
+  torque_limited_ = false;
+  const Status st = config_.structure == ControlStructure::kObserverLqr
+                        ? step_observer_lqr(t, q, qd, dt, out)
+                        : step_paper(t, q, qd, qdd_rigid_estimate, dt, out);
+  if (st != Status::kOk) return refuse(st);
+  return finish_sample(t, dt, first, out);
+}
+
+Status Controller::screen_sample(double t, double dt, const Vector3& angle, const Vector3& rate,
+                                 const ConstVectorRef& eta, const ConstVectorRef& eta_rate) const noexcept {
+  if (!(dt > 0.0)) return Status::kBadPeriod;
+  if (config_.structure == ControlStructure::kObserverLqr &&
+      std::abs(dt - config_.observer_lqr.period) > 1e-9 * config_.observer_lqr.period) {
+    return Status::kBadPeriod;
+  }
+  const SafetyConfig& g = config_.safety;
+  // Against the sample grid, not the previous sample: a clock that drifts by a fraction of a
+  // period each sample is caught once the drift reaches the tolerance.
+  if (state_.samples > 0 && !(std::abs(t - state_.t_next) <= g.time_tolerance * dt)) return Status::kBadTime;
+  if (g.bounds_measurements()) {
+    const bool plausible = (angle.cwiseAbs().array() <= g.angle_bound.array()).all() &&
+                           (rate.cwiseAbs().array() <= g.rate_bound.array()).all() &&
+                           (eta.size() == 0 || eta.cwiseAbs().maxCoeff() <= g.modal_bound) &&
+                           (eta_rate.size() == 0 || eta_rate.cwiseAbs().maxCoeff() <= g.modal_rate_bound);
+    if (!plausible) return Status::kImplausibleMeasurement;
+  }
+  return Status::kOk;
+}
+
+void Controller::limit_torque(ControllerOutput& out) noexcept {
+  const Vector3& limit = config_.safety.torque_limit;
+  out.tau_demand = out.tau;
+  out.clipped = 0;
+  for (int i = 0; i < kNumRigid; ++i) {
+    if (std::abs(out.tau(i)) > limit(i)) {
+      out.tau(i) = std::copysign(limit(i), out.tau(i));
+      out.clipped |= 1 << i;
+    }
+  }
+  torque_limited_ = true;
+}
+
+Status Controller::finish_sample(double t, double dt, bool first, ControllerOutput& out) noexcept {
+  if (!torque_limited_) limit_torque(out);
+  ControllerState& s = state_;
+  if (first) s.t_first = s.t_next = t;
+  s.t_next += dt;
+  const SafetyConfig& g = config_.safety;
+  const double error = out.e.cwiseAbs().maxCoeff(), demand = out.tau_demand.cwiseAbs().maxCoeff();
+  if (demand > g.diverged_torque || error > g.diverged_error) {
+    s.monitor = Status::kDiverged;
+  } else if (s.monitor == Status::kOk && t - s.t_first >= g.t_settle && error > g.tracking_error) {
+    s.monitor = Status::kTrackingLost;
+  }
+  return s.monitor;
+}
+
+Status Controller::step_paper(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
+                              const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept {
   const bool capture = state_.samples == 0 && config_.start_blend.time > 0.0;
   if (capture && q.size() == n_dof() && qd.size() == n_dof()) {
     out.desired = desired_at(t);
     state_.blend_e0 = q.head<kNumRigid>() - out.desired.position;
     state_.blend_ed0 = qd.head<kNumRigid>() - out.desired.velocity;
+    state_.t_first = t;
     state_.samples = 1;  // the blend is active from this evaluation on
   }
   const Status st = evaluate(t, q, qd, qdd_rigid_estimate, state_, out, scratch_derivative_);

@@ -10,6 +10,7 @@
 #include "flexspace/dynamics/mode_shapes.hpp"
 #include "dynamics_kernels.hpp"
 #include "small_cholesky.hpp"
+#include "refuse.hpp"
 
 namespace flexspace {
 
@@ -42,9 +43,18 @@ void gauss_legendre(int m, std::vector<double>& nodes, std::vector<double>& weig
 
 }  // namespace
 
+void Model::refuse_construction(const std::string& why) {
+#if FLEXSPACE_HAS_EXCEPTIONS
+  detail::refuse(why);
+#else
+  construction_error_ = why;
+#endif
+}
+
 Model::Model(const PlantParams& params) : params_(params) {
   if (const std::string err = validation_error(params); !err.empty()) {
-    throw std::invalid_argument(err);
+    refuse_construction(err);
+    return;
   }
   const int n = params.n_modes;
   const double l2 = params.l2, rho = params.rho;
@@ -149,7 +159,8 @@ Model::Model(const PlantParams& params) : params_(params) {
     os << "PlantParams.l2 = " << l2 << ", rho = " << rho << ", n_modes = " << n
        << ": the beam's mass Gram of (1, x, phi_1..phi_n) is numerically singular (link too small or shape"
           " functions dependent)";
-    throw std::invalid_argument(os.str());
+    refuse_construction(os.str());
+    return;
   }
   effective_gram_ = ExtendedBasisMatrix::Zero(nb + 1, nb + 1);
   effective_gram_.topLeftCorner(nb, nb) = beam_gram_;
@@ -167,7 +178,8 @@ Model::Model(const PlantParams& params) : params_(params) {
   flexible_gram_moment_ = beam_moment_.segment(2, n) / std::sqrt(total_mass_);
   flexible_mass_factor_ = effective_gram_.block(2, 2, n, n);
   if (!detail::cholesky_in_place(flexible_mass_factor_, n)) {
-    throw std::invalid_argument("the flexible block of the mass matrix is not positive definite (degenerate shapes)");
+    refuse_construction("the flexible block of the mass matrix is not positive definite (degenerate shapes)");
+    return;
   }
   flexible_mass_factor_inverse_ = ModalMatrix::Identity(n, n);
   for (int j = 0; j < n; ++j) detail::forward_substitute(flexible_mass_factor_, n, flexible_mass_factor_inverse_.col(j));

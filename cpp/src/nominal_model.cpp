@@ -3,27 +3,31 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
-#include <stdexcept>
+#include <utility>
 #include <string>
 
 #include "format.hpp"
+#include "refuse.hpp"
 
 namespace flexspace {
 
+std::string validation_error(const NominalModelConfig& c) {
+  const std::string err = validation_error(c.params);
+  if (!err.empty()) return "NominalModelConfig.params: " + err;
+  const std::pair<double, const char*> scales[] = {{c.mass_scale, "mass_scale"}, {c.bias_scale, "bias_scale"}};
+  for (const auto& [v, field] : scales) {
+    if (!(v > 0.0) || !std::isfinite(v)) {
+      return std::string("NominalModelConfig.") + field + " = " + detail::format_number(v) +
+             " must be positive and finite";
+    }
+  }
+  return {};
+}
+
 namespace {
 
-
 const NominalModelConfig& validated(const NominalModelConfig& c) {
-  const std::string err = validation_error(c.params);
-  if (!err.empty()) throw std::invalid_argument("NominalModelConfig.params: " + err);
-  const auto check = [](double v, const char* field) {
-    if (!(v > 0.0) || !std::isfinite(v)) {
-      throw std::invalid_argument(std::string("NominalModelConfig.") + field + " = " + detail::format_number(v) +
-                                  " must be positive and finite");
-    }
-  };
-  check(c.mass_scale, "mass_scale");
-  check(c.bias_scale, "bias_scale");
+  if (const std::string err = validation_error(c); !err.empty()) detail::refuse(err);
   return c;
 }
 

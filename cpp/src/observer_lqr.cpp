@@ -85,7 +85,7 @@ void add_start_blend(double t, double tb, const Vector3& e0, const Vector3& ed0,
 
 void Controller::apply_start_blend(double t, const ControllerState& s, TrajectorySample& sample) const noexcept {
   if (config_.start_blend.time > 0.0 && s.samples > 0) {
-    add_start_blend(t, config_.start_blend.time, s.blend_e0, s.blend_ed0, sample);
+    add_start_blend(blend_clock(t, s), config_.start_blend.time, s.blend_e0, s.blend_ed0, sample);
   }
 }
 
@@ -119,7 +119,7 @@ Status Controller::step_observer_lqr_fixed(double t, const ConstVectorRef& q_in,
     blend_ed0 = config_.start_blend.time > 0.0 ? out.ed : Vector3::Zero();
   }
   TrajectorySample target = out.desired;
-  add_start_blend(t, config_.start_blend.time, blend_e0, blend_ed0, target);
+  add_start_blend(blend_clock(t, s), config_.start_blend.time, blend_e0, blend_ed0, target);
 
   // Hybrid trajectory on top: F = -K_F z on the error to the target, generator held over T.
   Vector3 F = Vector3::Zero();
@@ -174,12 +174,16 @@ Status Controller::step_observer_lqr_fixed(double t, const ConstVectorRef& q_in,
     out.tau.setZero();
     return Status::kNonFiniteState;
   }
+  // The observer is told the torque actually commanded: a clip is not read as a disturbance.
+  limit_torque(out);
+  Vector3 acc_commanded = acc;
+  if (out.clipped != 0) acc_commanded = nominal_.D0().ldlt().solve(out.tau - nominal_.C0());
 
   // Commit the state only now: a failed step leaves it as it was.
   s.xi += T * out.er;
   s.d_hat = d_hat;
   s.rate_prev = thd;
-  s.acc_prev = acc;
+  s.acc_prev = acc_commanded;
   s.tau_prev = out.tau;
   s.blend_e0 = blend_e0;
   s.blend_ed0 = blend_ed0;
@@ -207,7 +211,7 @@ Controller::ObserverLqrKernel Controller::observer_lqr_kernel_for(int n_modes) n
 }
 
 int Controller::packed_state_size() const noexcept {
-  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 1;
+  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 4;
 }
 
 void Controller::pack_state(double* out) const noexcept {
@@ -218,7 +222,10 @@ void Controller::pack_state(double* out) const noexcept {
   for (const Vector3* v : {&s.eh, &s.ehd, &s.xi, &s.d_hat, &s.rate_prev, &s.acc_prev, &s.tau_prev, &s.blend_e0, &s.blend_ed0}) {
     for (int i = 0; i < kNumRigid; ++i) out[k++] = (*v)(i);
   }
-  out[k] = static_cast<double>(s.samples);
+  out[k++] = static_cast<double>(s.samples);
+  out[k++] = s.t_first;
+  out[k++] = s.t_next;
+  out[k] = static_cast<double>(static_cast<int>(s.monitor));
 }
 
 void Controller::unpack_state(const double* in) noexcept {
@@ -229,7 +236,14 @@ void Controller::unpack_state(const double* in) noexcept {
   for (Vector3* v : {&s.eh, &s.ehd, &s.xi, &s.d_hat, &s.rate_prev, &s.acc_prev, &s.tau_prev, &s.blend_e0, &s.blend_ed0}) {
     for (int i = 0; i < kNumRigid; ++i) (*v)(i) = in[k++];
   }
-  s.samples = static_cast<long>(in[k]);
+  s.samples = static_cast<long>(in[k++]);
+  s.t_first = in[k++];
+  s.t_next = in[k++];
+  // Only the monitor's own verdicts are states; anything else reads as none.
+  const double m = in[k];
+  s.monitor = m == static_cast<int>(Status::kTrackingLost) ? Status::kTrackingLost
+              : m == static_cast<int>(Status::kDiverged)   ? Status::kDiverged
+                                                           : Status::kOk;
 }
 
 }  // namespace flexspace

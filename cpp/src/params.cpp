@@ -1,10 +1,14 @@
 #include "flexspace/dynamics/params.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
 #include <cstdlib>
 #include <sstream>
 
 #include "format.hpp"
+#include "refuse.hpp"
 
 namespace flexspace {
 
@@ -19,8 +23,29 @@ const char* to_string(Status status) noexcept {
     case Status::kBadPeriod: return "control period differs from the period the controller was designed for";
     case Status::kInterrupted: return "interrupted (stop request, e.g. Ctrl-C)";
     case Status::kNotConverged: return "implicit integrator: Newton iteration did not converge (step too large?)";
+    case Status::kBadTime: return "sample time went backwards or left the controller's sample grid";
+    case Status::kImplausibleMeasurement: return "a measurement is outside the configuration's plausibility bounds";
+    case Status::kTrackingLost: return "tracking lost (error above the configured limit after settling)";
+    case Status::kBadConfig: return "controller configuration refused";
   }
   return "unknown status";
+}
+
+void detail::refuse(const std::string& message) {
+#if FLEXSPACE_HAS_EXCEPTIONS
+  throw std::invalid_argument(message);
+#else
+  std::fprintf(stderr, "flexspace: %s (a build without exceptions must use the error-code entry points)\n",
+               message.c_str());
+  std::abort();
+#endif
+}
+
+void detail::copy_message(std::string_view message, char* buf, std::size_t capacity) noexcept {
+  if (buf == nullptr || capacity == 0) return;
+  const std::size_t n = message.size() < capacity - 1 ? message.size() : capacity - 1;
+  std::memcpy(buf, message.data(), n);
+  buf[n] = '\0';
 }
 
 std::string detail::format_number(double v) {

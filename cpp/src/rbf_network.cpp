@@ -4,52 +4,54 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
-#include <stdexcept>
 #include <string>
 
 #include "format.hpp"
+#include "refuse.hpp"
 
 namespace flexspace {
 
 namespace {
 
-[[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("RbfConfig." + msg); }
+std::string fail(const std::string& msg) { return "RbfConfig." + msg; }
 
 
-void check_count(std::size_t got, std::size_t expected, const char* field, const char* expected_text) {
+std::string check_count(std::size_t got, std::size_t expected, const char* field, const char* expected_text) {
   if (got != expected) {
-    fail(std::string(field) + " has " + std::to_string(got) + " entries, expected " + expected_text + " = " +
+    return fail(std::string(field) + " has " + std::to_string(got) + " entries, expected " + expected_text + " = " +
          std::to_string(expected));
   }
+  return {};
 }
 
-void check_finite(const std::vector<double>& v, const char* field) {
+std::string check_finite(const std::vector<double>& v, const char* field) {
   for (std::size_t i = 0; i < v.size(); ++i) {
-    if (!std::isfinite(v[i])) fail(std::string(field) + "[" + std::to_string(i) + "] = " + detail::format_number(v[i]) + " is not finite");
+    if (!std::isfinite(v[i])) return fail(std::string(field) + "[" + std::to_string(i) + "] = " + detail::format_number(v[i]) + " is not finite");
   }
+  return {};
 }
 
 }  // namespace
 
-RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
+std::string RbfNetwork::build(const RbfConfig& c, int n_modes) {
   if (n_modes < 1 || n_modes > kMaxModes) {
-    throw std::invalid_argument("RbfNetwork: n_modes = " + std::to_string(n_modes) + " must be in 1.." +
+    return std::string("RbfNetwork: n_modes = " + std::to_string(n_modes) + " must be in 1.." +
                                 std::to_string(kMaxModes));
   }
   n_features_ = 3 * kNumRigid + 2 * n_modes;
   if (c.n_nodes < 1 || c.n_nodes > kMaxRbfNodes) {
-    fail("n_nodes = " + std::to_string(c.n_nodes) + " must be in 1.." + std::to_string(kMaxRbfNodes));
+    return fail("n_nodes = " + std::to_string(c.n_nodes) + " must be in 1.." + std::to_string(kMaxRbfNodes));
   }
   n_nodes_ = c.n_nodes;
   const std::size_t n_in = c.input_indices.size();
-  if (n_in == 0) fail("input_indices is empty: select at least one of the 9 + 2n features");
+  if (n_in == 0) return fail("input_indices is empty: select at least one of the 9 + 2n features");
   if (n_in > static_cast<std::size_t>(kMaxRbfFeatures)) {
-    fail("input_indices has " + std::to_string(n_in) + " entries, at most " + std::to_string(kMaxRbfFeatures));
+    return fail("input_indices has " + std::to_string(n_in) + " entries, at most " + std::to_string(kMaxRbfFeatures));
   }
   for (std::size_t i = 0; i < n_in; ++i) {
     const int k = c.input_indices[i];
     if (k < 0 || k >= n_features_) {
-      fail("input_indices[" + std::to_string(i) + "] = " + std::to_string(k) + " is out of range 0.." +
+      return fail("input_indices[" + std::to_string(i) + "] = " + std::to_string(k) + " is out of range 0.." +
            std::to_string(n_features_ - 1) + " (features X = (th, th', th'', eta, eta'), length 9 + 2n = " +
            std::to_string(n_features_) + ")");
     }
@@ -61,54 +63,54 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
   offset_ = RbfInput::Zero(ni);
   inv_scale_ = RbfInput::Ones(ni);
   if (!c.input_offset.empty()) {
-    check_count(c.input_offset.size(), n_in, "input_offset", "len(input_indices)");
-    check_finite(c.input_offset, "input_offset");
+    if (std::string e = check_count(c.input_offset.size(), n_in, "input_offset", "len(input_indices)"); !e.empty()) return e;
+    if (std::string e = check_finite(c.input_offset, "input_offset"); !e.empty()) return e;
     for (int i = 0; i < ni; ++i) offset_(i) = c.input_offset[i];
   }
   if (!c.input_scale.empty()) {
-    check_count(c.input_scale.size(), n_in, "input_scale", "len(input_indices)");
+    if (std::string e = check_count(c.input_scale.size(), n_in, "input_scale", "len(input_indices)"); !e.empty()) return e;
     for (int i = 0; i < ni; ++i) {
       const double s = c.input_scale[i];
       if (!(s > 0.0) || !std::isfinite(s)) {
-        fail("input_scale[" + std::to_string(i) + "] = " + detail::format_number(s) + " must be positive and finite");
+        return fail("input_scale[" + std::to_string(i) + "] = " + detail::format_number(s) + " must be positive and finite");
       }
       inv_scale_(i) = 1.0 / s;
     }
   }
 
-  check_count(c.centres.size(), static_cast<std::size_t>(n_nodes_) * n_in, "centres", "n_nodes*n_inputs");
-  check_finite(c.centres, "centres");
+  if (std::string e = check_count(c.centres.size(), static_cast<std::size_t>(n_nodes_) * n_in, "centres", "n_nodes*n_inputs"); !e.empty()) return e;
+  if (std::string e = check_finite(c.centres, "centres"); !e.empty()) return e;
   padded_nodes_ = (n_nodes_ + kNodeBlock - 1) / kNodeBlock * kNodeBlock;
   centres_ = Eigen::MatrixXd::Zero(padded_nodes_, ni);
   for (int j = 0; j < n_nodes_; ++j)
     for (int i = 0; i < ni; ++i) centres_(j, i) = c.centres[static_cast<std::size_t>(j) * n_in + i];
 
-  check_count(c.widths.size(), static_cast<std::size_t>(n_nodes_), "widths", "n_nodes");
+  if (std::string e = check_count(c.widths.size(), static_cast<std::size_t>(n_nodes_), "widths", "n_nodes"); !e.empty()) return e;
   inv_width_sq_ = RbfActivations::Zero(padded_nodes_);  // the padding nodes: width infinite, never read
   for (int j = 0; j < n_nodes_; ++j) {
     const double w = c.widths[j];
-    if (!(w > 0.0) || !std::isfinite(w)) fail("widths[" + std::to_string(j) + "] = " + detail::format_number(w) + " must be positive and finite");
+    if (!(w > 0.0) || !std::isfinite(w)) return fail("widths[" + std::to_string(j) + "] = " + detail::format_number(w) + " must be positive and finite");
     inv_width_sq_(j) = 1.0 / (w * w);
   }
 
-  if (!(c.gamma >= 0.0) || !std::isfinite(c.gamma)) fail("gamma = " + detail::format_number(c.gamma) + " must be non-negative and finite");
+  if (!(c.gamma >= 0.0) || !std::isfinite(c.gamma)) return fail("gamma = " + detail::format_number(c.gamma) + " must be non-negative and finite");
   gamma_ = c.gamma;
 
-  check_count(c.P.size(), 36, "P", "6*6");
-  check_finite(c.P, "P");
+  if (std::string e = check_count(c.P.size(), 36, "P", "6*6"); !e.empty()) return e;
+  if (std::string e = check_finite(c.P, "P"); !e.empty()) return e;
   const Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> P(c.P.data());
   const double tol = 1e-8 * P.cwiseAbs().maxCoeff();
   for (int i = 0; i < 6; ++i) {
     for (int j = i + 1; j < 6; ++j) {
       if (std::abs(P(i, j) - P(j, i)) > tol) {
-        fail("P is not symmetric: P[" + std::to_string(i) + "][" + std::to_string(j) + "] = " + detail::format_number(P(i, j)) +
+        return fail("P is not symmetric: P[" + std::to_string(i) + "][" + std::to_string(j) + "] = " + detail::format_number(P(i, j)) +
              " but P[" + std::to_string(j) + "][" + std::to_string(i) + "] = " + detail::format_number(P(j, i)));
       }
     }
   }
   const Matrix6 Ps = 0.5 * (P + P.transpose());
   Eigen::LLT<Matrix6> llt(Ps);
-  if (llt.info() != Eigen::Success) fail("P is not positive definite (solve P A + A^T P = -Q with Q > 0)");
+  if (llt.info() != Eigen::Success) return fail("P is not positive definite (solve P A + A^T P = -Q with Q > 0)");
   PB_ = Ps.rightCols<kNumRigid>();  // P B with B = [0; I3]
 
   bound_ = c.bound;
@@ -116,24 +118,24 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
     case WeightBound::kNone: break;
     case WeightBound::kProjection:
       if (!(c.max_weight_norm > 0.0) || !std::isfinite(c.max_weight_norm)) {
-        fail("max_weight_norm = " + detail::format_number(c.max_weight_norm) + " must be positive and finite with bound = projection");
+        return fail("max_weight_norm = " + detail::format_number(c.max_weight_norm) + " must be positive and finite with bound = projection");
       }
       break;
     case WeightBound::kSigma:
       if (!(c.sigma > 0.0) || !std::isfinite(c.sigma)) {
-        fail("sigma = " + detail::format_number(c.sigma) + " must be positive and finite with bound = sigma");
+        return fail("sigma = " + detail::format_number(c.sigma) + " must be positive and finite with bound = sigma");
       }
       break;
-    default: fail("bound = " + std::to_string(static_cast<int>(c.bound)) + " is unknown");
+    default: return fail("bound = " + std::to_string(static_cast<int>(c.bound)) + " is unknown");
   }
   max_weight_norm_ = c.max_weight_norm;
   sigma_ = c.sigma;
 
   initial_weights_ = RbfWeights::Zero(n_nodes_, kNumRigid);
   if (!c.initial_weights.empty()) {
-    check_count(c.initial_weights.size(), static_cast<std::size_t>(n_nodes_) * kNumRigid, "initial_weights",
-                "n_nodes*3 (or empty for zero)");
-    check_finite(c.initial_weights, "initial_weights");
+    if (std::string e = check_count(c.initial_weights.size(), static_cast<std::size_t>(n_nodes_) * kNumRigid, "initial_weights",
+                "n_nodes*3 (or empty for zero)"); !e.empty()) return e;
+    if (std::string e = check_finite(c.initial_weights, "initial_weights"); !e.empty()) return e;
     for (int j = 0; j < n_nodes_; ++j)
       for (int i = 0; i < kNumRigid; ++i) initial_weights_(j, i) = c.initial_weights[j * kNumRigid + i];
   }
@@ -141,6 +143,16 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
   activations_ = RbfActivations::Zero(n_nodes_);
   distance_sq_ = RbfActivations::Zero(padded_nodes_);
   scaled_ = RbfInput::Zero(ni);
+  return {};
+}
+
+RbfNetwork::RbfNetwork(const RbfConfig& config, int n_modes) {
+  if (std::string err = build(config, n_modes); !err.empty()) detail::refuse(err);
+}
+
+std::string RbfNetwork::validation_error(const RbfConfig& config, int n_modes) {
+  RbfNetwork probe;
+  return probe.build(config, n_modes);
 }
 
 void RbfNetwork::compute_activations(const RbfInput& features) noexcept {

@@ -5,10 +5,11 @@
 #include <cstdlib>
 #include <limits>
 #include <sstream>
-#include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "format.hpp"
+#include "refuse.hpp"
 
 namespace flexspace {
 
@@ -19,11 +20,61 @@ constexpr double kPi = 3.14159265358979323846;
 
 std::string vec_str(const Vector3& v) { return "(" + detail::format_number(v(0)) + ", " + detail::format_number(v(1)) + ", " + detail::format_number(v(2)) + ")"; }
 
-void require_finite(const Vector3& v, const char* field) {
-  if (!v.allFinite()) throw std::invalid_argument(std::string(field) + " = " + vec_str(v) + " must be finite");
+std::string finite_error(const Vector3& v, const std::string& field) {
+  return v.allFinite() ? std::string() : field + " = " + vec_str(v) + " must be finite";
 }
 
 }  // namespace
+
+std::string validation_error(const SinusoidSpec& spec) {
+  for (const auto& [v, field] : {std::pair<const Vector3&, const char*>{spec.offset, "SinusoidSpec.offset"},
+                                 {spec.amplitude, "SinusoidSpec.amplitude"},
+                                 {spec.angular_frequency, "SinusoidSpec.angular_frequency"},
+                                 {spec.phase, "SinusoidSpec.phase"}}) {
+    if (std::string e = finite_error(v, field); !e.empty()) return e;
+  }
+  return {};
+}
+
+std::string validation_error(const QuinticSpec& spec) {
+  if (std::string e = finite_error(spec.start, "QuinticSpec.start"); !e.empty()) return e;
+  if (std::string e = finite_error(spec.goal, "QuinticSpec.goal"); !e.empty()) return e;
+  if (!std::isfinite(spec.t_start)) {
+    return "QuinticSpec.t_start = " + detail::format_number(spec.t_start) + " must be finite";
+  }
+  if (!(spec.duration > 0.0) || !std::isfinite(spec.duration)) {
+    return "QuinticSpec.duration = " + detail::format_number(spec.duration) + " must be positive and finite";
+  }
+  return {};
+}
+
+std::string validation_error(const TableSpec& spec) {
+  const std::size_t n = spec.time.size();
+  if (n < 2) return "TableSpec.time has " + std::to_string(n) + " knots, at least 2 are needed";
+  const std::pair<std::size_t, const char*> sizes[] = {
+      {spec.position.size(), "position"}, {spec.velocity.size(), "velocity"}, {spec.acceleration.size(), "acceleration"}};
+  for (const auto& [size, field] : sizes) {
+    if (size != n) {
+      return std::string("TableSpec.") + field + " has " + std::to_string(size) + " rows, expected len(time) = " +
+             std::to_string(n);
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!std::isfinite(spec.time[k])) {
+      return "TableSpec.time[" + std::to_string(k) + "] = " + detail::format_number(spec.time[k]) + " is not finite";
+    }
+    if (k > 0 && !(spec.time[k] > spec.time[k - 1])) {
+      return "TableSpec.time must be strictly increasing: time[" + std::to_string(k) + "] = " +
+             detail::format_number(spec.time[k]) + " <= time[" + std::to_string(k - 1) +
+             "] = " + detail::format_number(spec.time[k - 1]);
+    }
+    const std::string idx = "[" + std::to_string(k) + "]";
+    if (std::string e = finite_error(spec.position[k], "TableSpec.position" + idx); !e.empty()) return e;
+    if (std::string e = finite_error(spec.velocity[k], "TableSpec.velocity" + idx); !e.empty()) return e;
+    if (std::string e = finite_error(spec.acceleration[k], "TableSpec.acceleration" + idx); !e.empty()) return e;
+  }
+  return {};
+}
 
 DesiredTrajectory::DesiredTrajectory() { *this = paper(); }
 
@@ -37,10 +88,7 @@ DesiredTrajectory DesiredTrajectory::paper() {
 }
 
 DesiredTrajectory DesiredTrajectory::sinusoid(const SinusoidSpec& spec) {
-  require_finite(spec.offset, "SinusoidSpec.offset");
-  require_finite(spec.amplitude, "SinusoidSpec.amplitude");
-  require_finite(spec.angular_frequency, "SinusoidSpec.angular_frequency");
-  require_finite(spec.phase, "SinusoidSpec.phase");
+  if (std::string e = validation_error(spec); !e.empty()) detail::refuse(e);
   DesiredTrajectory d(Tag{});
   d.kind_ = TrajectoryKind::kSinusoid;
   d.sinusoid_ = spec;
@@ -52,7 +100,7 @@ DesiredTrajectory DesiredTrajectory::sinusoid(const SinusoidSpec& spec) {
 }
 
 DesiredTrajectory DesiredTrajectory::constant(const Vector3& position) {
-  require_finite(position, "constant position");
+  if (std::string e = finite_error(position, "constant position"); !e.empty()) detail::refuse(e);
   DesiredTrajectory d(Tag{});
   d.kind_ = TrajectoryKind::kConstant;
   d.constant_ = position;
@@ -60,15 +108,7 @@ DesiredTrajectory DesiredTrajectory::constant(const Vector3& position) {
 }
 
 DesiredTrajectory DesiredTrajectory::quintic(const QuinticSpec& spec) {
-  require_finite(spec.start, "QuinticSpec.start");
-  require_finite(spec.goal, "QuinticSpec.goal");
-  if (!std::isfinite(spec.t_start)) {
-    throw std::invalid_argument("QuinticSpec.t_start = " + detail::format_number(spec.t_start) + " must be finite");
-  }
-  if (!(spec.duration > 0.0) || !std::isfinite(spec.duration)) {
-    throw std::invalid_argument("QuinticSpec.duration = " + detail::format_number(spec.duration) +
-                                " must be positive and finite");
-  }
+  if (std::string e = validation_error(spec); !e.empty()) detail::refuse(e);
   DesiredTrajectory d(Tag{});
   d.kind_ = TrajectoryKind::kQuintic;
   d.quintic_ = spec;
@@ -76,34 +116,7 @@ DesiredTrajectory DesiredTrajectory::quintic(const QuinticSpec& spec) {
 }
 
 DesiredTrajectory DesiredTrajectory::table(const TableSpec& spec) {
-  const std::size_t n = spec.time.size();
-  if (n < 2) {
-    throw std::invalid_argument("TableSpec.time has " + std::to_string(n) + " knots, at least 2 are needed");
-  }
-  const auto check_size = [n](std::size_t size, const char* field) {
-    if (size != n) {
-      throw std::invalid_argument(std::string("TableSpec.") + field + " has " + std::to_string(size) +
-                                  " rows, expected len(time) = " + std::to_string(n));
-    }
-  };
-  check_size(spec.position.size(), "position");
-  check_size(spec.velocity.size(), "velocity");
-  check_size(spec.acceleration.size(), "acceleration");
-  for (std::size_t k = 0; k < n; ++k) {
-    if (!std::isfinite(spec.time[k])) {
-      throw std::invalid_argument("TableSpec.time[" + std::to_string(k) + "] = " + detail::format_number(spec.time[k]) +
-                                  " is not finite");
-    }
-    if (k > 0 && !(spec.time[k] > spec.time[k - 1])) {
-      throw std::invalid_argument("TableSpec.time must be strictly increasing: time[" + std::to_string(k) +
-                                  "] = " + detail::format_number(spec.time[k]) + " <= time[" + std::to_string(k - 1) +
-                                  "] = " + detail::format_number(spec.time[k - 1]));
-    }
-    const std::string idx = "[" + std::to_string(k) + "]";
-    require_finite(spec.position[k], ("TableSpec.position" + idx).c_str());
-    require_finite(spec.velocity[k], ("TableSpec.velocity" + idx).c_str());
-    require_finite(spec.acceleration[k], ("TableSpec.acceleration" + idx).c_str());
-  }
+  if (std::string e = validation_error(spec); !e.empty()) detail::refuse(e);
   DesiredTrajectory d(Tag{});
   d.kind_ = TrajectoryKind::kTable;
   d.table_ = spec;

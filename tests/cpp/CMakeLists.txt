@@ -1,4 +1,20 @@
 # C++ unit tests (GoogleTest, Debian libgtest-dev), run by ctest.
+
+# The embeddable controller alone (flexspace::control, error-code entry points, no GoogleTest):
+# built in every test build, and the only test of a FLEXSPACE_CONTROL_ONLY build (preset
+# no-exceptions: -fno-exceptions -fno-rtti).
+add_executable(flexspace_test_control_embedded test_control_embedded.cpp)
+target_link_libraries(flexspace_test_control_embedded PRIVATE flexspace::control)
+target_compile_definitions(flexspace_test_control_embedded PRIVATE FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(flexspace_test_control_embedded PRIVATE -Wall -Wextra)
+endif()
+add_test(NAME control_embedded COMMAND flexspace_test_control_embedded)
+set_tests_properties(control_embedded PROPERTIES LABELS cpp TIMEOUT 120)
+if(FLEXSPACE_CONTROL_ONLY)
+  return()
+endif()
+
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -29,7 +45,7 @@ flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_
 
 if(FLEXSPACE_HAVE_CONTROLLER)
   flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp
-    test_controller_contract.cpp test_observer_lqr.cpp test_stop_request.cpp)
+    test_controller_contract.cpp test_observer_lqr.cpp test_stop_request.cpp test_safety.cpp)
   target_compile_definitions(flexspace_test_closed_loop PRIVATE
     FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   # Loads a controller configuration file and prints a summary (used by the Python

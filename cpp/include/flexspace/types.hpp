@@ -38,7 +38,17 @@ enum class Status : int {
   kBadPeriod = 6,          // step() called with a period the controller was not designed for
   kInterrupted = 7,        // a stop request (Ctrl-C) ended the run; what was computed is kept
   kNotConverged = 8,       // the implicit integrator's Newton iteration missed its tolerance
+  // Controller::step's safety layer (docs/flight.md, "What the step checks"):
+  kBadTime = 9,                  // sample time went backwards, or is off the sample grid t0 + k T
+  kImplausibleMeasurement = 10,  // a measured value outside the configuration's plausibility bounds
+  kTrackingLost = 11,            // |th - th_d| above safety.tracking_error after safety.t_settle
+  kBadConfig = 12,               // a controller configuration was refused (the message names the field)
 };
+
+//! The monitor's verdicts (kTrackingLost, kDiverged from Controller::step): the step ran, its
+//! torque is valid and the state advanced; the caller decides what to do with a lost arm.
+//! Every other non-ok status of a step means nothing was computed (zero torque, state unchanged).
+constexpr bool is_monitor_status(Status s) noexcept { return s == Status::kTrackingLost || s == Status::kDiverged; }
 
 const char* to_string(Status status) noexcept;
 

@@ -8,12 +8,16 @@
 //   W' = gamma alpha(X) x^T P B,  x = (e_r, e_r'),  X = (th, th', th''_est, eta, eta')
 #pragma once
 
+#include <cstddef>
 #include <limits>
+#include <optional>
+#include <string>
 
 #include "flexspace/control/gain_schedule.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/observer_lqr.hpp"
 #include "flexspace/control/rbf_network.hpp"
+#include "flexspace/control/safety.hpp"
 #include "flexspace/control/trajectory.hpp"
 
 namespace flexspace {
@@ -45,7 +49,14 @@ struct ControllerConfig {
   HybridConfig hybrid;
   ObserverLqrConfig observer_lqr;  //!< structure == kObserverLqr only
   StartBlendConfig start_blend;    //!< applied by step() (the sampled-data entry) only
+  SafetyConfig safety;             //!< what step() checks around every structure's law (safety.hpp)
 };
+
+//! Empty, or the first field of `config` that a Controller for `n_modes` modal coordinates
+//! refuses, named with its value: every field of every structure in use (sizes, ranges, schedule
+//! axes strictly increasing, gains finite, the period, the observer gain, the safety bounds).
+//! The constructor, Controller::create and the file reader all apply it. Never throws.
+std::string validation_error(const ControllerConfig& config, int n_modes);
 
 //! Internal states of the controller: the RBF weights and the command generator.
 struct ControllerState {
@@ -58,6 +69,10 @@ struct ControllerState {
   Vector3 rate_prev = Vector3::Zero(), acc_prev = Vector3::Zero(), tau_prev = Vector3::Zero();
   Vector3 blend_e0 = Vector3::Zero(), blend_ed0 = Vector3::Zero();
   long samples = 0;
+  // The safety layer's: the first sample's time (the start blend's and t_settle's origin), the
+  // time the next sample is due, and the monitor's latched verdict (kOk, kTrackingLost, kDiverged).
+  double t_first = 0.0, t_next = 0.0;
+  Status monitor = Status::kOk;
 };
 
 //! Everything a run records about one evaluation.
@@ -70,14 +85,27 @@ struct ControllerOutput {
   Vector3 f_hat = Vector3::Zero();  //!< RBF output, or the observer's d_hat [rad/s^2] (zero when off)
   Vector3 F = Vector3::Zero();      //!< virtual control force (zero when hybrid is off)
   double weight_norm = 0.0;         //!< |W|_F
+  Vector3 tau_demand = Vector3::Zero();  //!< [N m] step(): the law's torque before the clip to safety.torque_limit
+  int clipped = 0;                       //!< step(): bit i set when axis i was clipped this sample
 };
 
 class Controller {
+  struct Prevalidated {};
+
  public:
-  //! Throws std::invalid_argument naming the bad field (gains, sizes, RBF, K_F shape, ...).
-  //! The RBF config is validated only when use_rbf, a, b and K_F only when hybrid.enabled.
+  //! Throws std::invalid_argument with validation_error(config, n_modes) when that is not empty.
   //! `n_modes` is the number of modal coordinates in the measured q (must equal the nominal's).
+  //! (Without exceptions it prints the message and aborts: such builds use create().)
   Controller(const ControllerConfig& config, int n_modes);
+
+  //! The error-code constructor: builds into `out` and returns kOk, or leaves `out` empty, writes
+  //! the refusal into message[0..capacity) (NUL-terminated, truncated) and returns kBadConfig.
+  //! Never throws, in builds with or without exceptions (allocation failure still terminates).
+  static Status create(const ControllerConfig& config, int n_modes, std::optional<Controller>& out, char* message,
+                       std::size_t capacity) noexcept;
+
+  //! For create() only (the tag cannot be named outside the class): no validation.
+  Controller(Prevalidated, const ControllerConfig& config, int n_modes);
 
   int n_modes() const noexcept { return n_modes_; }
   int n_dof() const noexcept { return kNumRigid + n_modes_; }
@@ -97,16 +125,22 @@ class Controller {
                   const Vector3& qdd_rigid_estimate, const ControllerState& s,
                   ControllerOutput& out, ControllerState& ds) noexcept;
 
-  //! Flight-software entry. Structure kObserverLqr: the law of observer_lqr.hpp, dt must equal
-  //! observer_lqr.period (else kBadPeriod). Structure kPaper: evaluate with the internal state,
-  //! then advance that state by dt:
+  //! Flight-software entry: the safety layer of safety.hpp around the structure's law.
+  //!   refused before the law (zero torque, state unchanged): kBadSize, kNonFiniteInput (q, q',
+  //!     t, dt), kBadPeriod (dt <= 0, or not observer_lqr.period for that structure), kBadTime
+  //!     (t off the sample grid t0 + sum of dt by more than safety.time_tolerance dt, or going
+  //!     backwards), kImplausibleMeasurement (outside the safety bounds);
+  //!   failed in the law (zero torque, state unchanged): kNonFiniteState;
+  //!   after the law: out.tau clipped to +-safety.torque_limit (out.tau_demand, out.clipped say by
+  //!     how much); kDiverged / kTrackingLost from the monitor with the step done (latched).
+  //! Structure kObserverLqr: the law of observer_lqr.hpp (the observer is told the clipped
+  //! torque). Structure kPaper: evaluate with the internal state, then advance that state by dt:
   //!   W    += dt W'                         (explicit Euler, W' from this evaluation; with the
   //!                                          projection bound W is then clamped to the ball)
   //!   e_h' += dt e_h'';  e_h += dt e_h'     (semi-implicit Euler: e_h uses the updated e_h')
   //! The returned out.tau is the torque for the interval [t, t + dt) (held by the caller).
-  //! With start_blend.time > 0 the reference is th_d + blend(t), the blend of the error measured
-  //! at the first step() after reset(). Returns the status; on failure the internal state is
-  //! unchanged and out.tau is zero.
+  //! With start_blend.time > 0 the reference is th_d + blend(t - t0), the blend of the error
+  //! measured at the first step() after reset(), t0 that step's time.
   Status step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
               const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
 
@@ -116,7 +150,8 @@ class Controller {
   const ObserverLqrGain& observer_lqr_gain() const noexcept { return K_obs_; }  //!< last used
 
   //! The internal state as a flat vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev,
-  //! tau_prev, blend_e0, blend_ed0, samples) and back: for linearizing the sampled closed loop from Python.
+  //! tau_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor) and back: for linearizing the
+  //! sampled closed loop from Python.
   int packed_state_size() const noexcept;
   void pack_state(double* out) const noexcept;
   void unpack_state(const double* in) noexcept;
@@ -130,6 +165,19 @@ class Controller {
   void reset() noexcept { state_ = initial_state(); }
 
  private:
+  // The safety layer (safety.hpp), shared by every step overload and structure: screen_sample
+  // before the law, finish_sample after it (clip unless the law did, time grid, monitor).
+  Status screen_sample(double t, double dt, const Vector3& angle, const Vector3& rate, const ConstVectorRef& eta,
+                       const ConstVectorRef& eta_rate) const noexcept;
+  Status finish_sample(double t, double dt, bool first, ControllerOutput& out) noexcept;
+  // out.tau_demand = out.tau, out.tau clipped to the limits, out.clipped set. A law that keeps
+  // the torque it commanded calls it before committing its state, so it keeps the clipped one.
+  void limit_torque(ControllerOutput& out) noexcept;
+  // The start blend's clock: time since the first sample (0 at it).
+  static double blend_clock(double t, const ControllerState& s) noexcept { return s.samples > 0 ? t - s.t_first : 0.0; }
+  Status step_paper(double t, const ConstVectorRef& q, const ConstVectorRef& qd, const Vector3& qdd_rigid_estimate,
+                    double dt, ControllerOutput& out) noexcept;
+
   Status step_observer_lqr(double t, const ConstVectorRef& q, const ConstVectorRef& qd, double dt,
                            ControllerOutput& out) noexcept;
   // sample += the start blend's offset at t when the blend is active (a step() has captured the
@@ -170,6 +218,7 @@ class Controller {
   Eigen::Vector2d generator_Bd_[kNumRigid];
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
+  bool torque_limited_ = false;  //!< this step's law already called limit_torque
 };
 
 }  // namespace flexspace

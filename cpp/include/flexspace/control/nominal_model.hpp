@@ -4,6 +4,8 @@
 // a different parameter set (e.g. an unmodelled payload) models real parametric uncertainty.
 #pragma once
 
+#include <string>
+
 #include "flexspace/dynamics/dynamics.hpp"
 
 namespace flexspace {
@@ -13,6 +15,10 @@ struct NominalModelConfig {
   double mass_scale = 0.9;  //!< s in D0 = s D_req
   double bias_scale = 0.9;  //!< s in C0 = s C_req
 };
+
+//! Empty, or the first problem of `config` named by field (the constructor's check, without
+//! throwing): invalid params, non-positive or non-finite scales.
+std::string validation_error(const NominalModelConfig& config);
 
 class NominalModel {
  public:

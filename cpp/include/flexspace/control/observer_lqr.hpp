@@ -25,6 +25,10 @@ enum class ControlStructure : int {
   kObserverLqr = 1,  //!< disturbance observer + discrete integral LQR at a fixed period
 };
 
+//! [s] The control periods a configuration may state (a sampled-data design below 1 us or above
+//! 10 s is a unit error, not a design).
+inline constexpr double kMinControlPeriod = 1e-6, kMaxControlPeriod = 10.0;
+
 inline constexpr int kMaxObserverLqrState = 2 * kMaxDof + kNumRigid;  // (xi, e, eta, e', eta')
 using ObserverLqrGain =
     Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxObserverLqrState>;

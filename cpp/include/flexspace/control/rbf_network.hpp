@@ -2,6 +2,7 @@
 // (paper Eq. 13-16, 25; docs/controllers.md).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "flexspace/types.hpp"
@@ -53,6 +54,8 @@ class RbfNetwork {
   //! Throws std::invalid_argument naming the bad field. `n_modes` fixes the feature length.
   //! P must be symmetric (to 1e-8 relative) and positive definite.
   RbfNetwork(const RbfConfig& config, int n_modes);
+  //! Empty, or the constructor's refusal of (config, n_modes) as a message, without throwing.
+  static std::string validation_error(const RbfConfig& config, int n_modes);
 
   int n_nodes() const noexcept { return n_nodes_; }
   int n_inputs() const noexcept { return static_cast<int>(input_indices_.size()); }
@@ -79,6 +82,7 @@ class RbfNetwork {
   WeightBound bound() const noexcept { return bound_; }
 
  private:
+  std::string build(const RbfConfig& config, int n_modes);  // the constructor, refusals returned
   int n_nodes_ = 0, n_features_ = 0;
   std::vector<int> input_indices_;
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRbfFeatures, 1> offset_, inv_scale_;

@@ -2,6 +2,7 @@
 // one class, a kind tag, evaluation is a switch; tables are stored at construction).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "flexspace/types.hpp"
@@ -37,6 +38,11 @@ struct TableSpec {
   std::vector<double> time;  //!< [s] strictly increasing, at least 2 knots
   std::vector<Vector3> position, velocity, acceleration;
 };
+
+//! Empty, or what the matching factory below refuses (without throwing).
+std::string validation_error(const SinusoidSpec& spec);
+std::string validation_error(const QuinticSpec& spec);
+std::string validation_error(const TableSpec& spec);
 
 enum class TrajectoryKind : int { kSinusoid = 0, kConstant = 1, kQuintic = 2, kTable = 3 };
 const char* to_string(TrajectoryKind kind) noexcept;

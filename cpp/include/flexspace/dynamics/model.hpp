@@ -6,6 +6,8 @@
 // number of Data workspaces and threads.
 #pragma once
 
+#include <string>
+
 #include "flexspace/dynamics/params.hpp"
 
 namespace flexspace {
@@ -20,6 +22,11 @@ class Model {
  public:
   //! Throws std::invalid_argument naming the field when `params` is invalid.
   explicit Model(const PlantParams& params);
+
+  //! Empty, or why the parameters passed validation_error() but give no usable model (a
+  //! numerically singular beam Gram). Only a build without exceptions can hold such a model (the
+  //! constructor throws otherwise); it must not be used.
+  const std::string& construction_error() const noexcept { return construction_error_; }
 
   const PlantParams& params() const noexcept { return params_; }
   int n_modes() const noexcept { return params_.n_modes; }
@@ -76,7 +83,9 @@ class Model {
 
  private:
   const DynamicsKernels* kernels_ = nullptr;
+  void refuse_construction(const std::string& why);
   PlantParams params_;
+  std::string construction_error_;
   double total_mass_ = 0.0;
   ModalVector wavenumbers_;
   ModalMatrix stiffness_, damping_, shape_gram_;
