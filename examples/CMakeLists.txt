@@ -13,8 +13,30 @@ endif()
 if(FLEXSPACE_BUILD_TESTS)
   # A short paced run of the shipped flight configuration, as a smoke test (CI also runs the
   # whole 8 s trajectory unpaced and checks the late tracking error: see .ci/run).
+  # It ends before the late window, so the control is not verified: status unverified, not ok.
   add_test(NAME example.flight_loop
     COMMAND flight_loop --duration 0.3 --config ${CMAKE_CURRENT_SOURCE_DIR}/flight_n2.cfg)
   set_tests_properties(example.flight_loop PROPERTIES LABELS example TIMEOUT 30
-    PASS_REGULAR_EXPRESSION "flight_loop: status=ok")
+    PASS_REGULAR_EXPRESSION "flight_loop: status=unverified: the run ends at 0.3 s")
+  # Statuses with the Python meaning: the default 2 s and a one-step run verify nothing; limits
+  # are checked (the paper's hybrid + RBF file at 1 kHz commands 1.7e3 N m within 2 s); absurd
+  # durations are refused.
+  add_test(NAME example.flight_loop_default_duration_unverified
+    COMMAND flight_loop --no-sleep --config ${CMAKE_CURRENT_SOURCE_DIR}/flight_n2.cfg)
+  add_test(NAME example.flight_loop_hybrid_not_ok
+    COMMAND flight_loop --no-sleep --config ${CMAKE_CURRENT_SOURCE_DIR}/hybrid_rbf_n2.cfg)
+  set_tests_properties(example.flight_loop_hybrid_not_ok PROPERTIES LABELS example TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "flight_loop: status=torque_absurd")
+  add_test(NAME example.flight_loop_one_step_unverified
+    COMMAND flight_loop --no-sleep --duration 0.001 --config ${CMAKE_CURRENT_SOURCE_DIR}/flight_n2.cfg)
+  set_tests_properties(example.flight_loop_default_duration_unverified example.flight_loop_one_step_unverified
+    PROPERTIES LABELS example TIMEOUT 60 PASS_REGULAR_EXPRESSION "flight_loop: status=unverified")
+  add_test(NAME example.flight_loop_torque_limit
+    COMMAND flight_loop --no-sleep --duration 8 --max-torque 5 --config ${CMAKE_CURRENT_SOURCE_DIR}/flight_n2.cfg)
+  set_tests_properties(example.flight_loop_torque_limit PROPERTIES LABELS example TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "flight_loop: status=torque_absurd: peak")
+  add_test(NAME example.flight_loop_absurd_duration
+    COMMAND flight_loop --no-sleep --duration 1e300 --config ${CMAKE_CURRENT_SOURCE_DIR}/flight_n2.cfg)
+  set_tests_properties(example.flight_loop_absurd_duration PROPERTIES LABELS example TIMEOUT 30
+    PASS_REGULAR_EXPRESSION "steps: more than")
 endif()

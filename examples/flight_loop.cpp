@@ -9,12 +9,20 @@
 // A cycle whose work ends after its deadline is a deadline miss. The loop does not try to
 // catch up lost time with bursts: after a miss the next deadline is the first one still ahead.
 // At the end one line summarises steps, misses, the worst cycle time and the tracking error,
-// with late_max_abs_error_rad = max over joints of |e| for t >= --late-from (4 s); the status is
-// tracking_lost (exit 1) when that exceeds --max-late-error (1e-3 rad): a test of the control,
-// not of the timing.
+// with late_max_abs_error_rad = max over joints of |e| for t >= --late-from (4 s). The status
+// means what the Python run statuses mean (nothing verified is not ok):
+//   ok                 the run reached its duration, a late window existed and its error is
+//                      within --max-late-error, and no torque or deflection limit was passed (exit 0);
+//   torque_absurd / deflection_absurd / tracking_lost / the controller's or plant's status
+//                      a failure (exit 1);
+//   unverified: ...    the run ended before the late window (too short, or a single step): the
+//                      control was not verified (exit 3). A paced timing run says so.
 //
 //   flight_loop [--duration S] [--rate HZ] [--config FILE] [--substeps N] [--cpu N] [--no-sleep]
-//               [--late-from S] [--max-late-error RAD]
+//               [--late-from S] [--max-late-error RAD] [--max-torque NM] [--max-tip-deflection M]
+//
+// The rate defaults to the file's own control period (observer_lqr.period); another --rate is
+// refused for that structure.
 //
 // Without --config the controller is computed torque on the paper's nominal model; pass a file
 // written by flexspace.flight_config.write_controller_config (or save_controller_config), e.g.
@@ -24,16 +32,18 @@
 #include <time.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <exception>
+#include <optional>
 #include <string>
 
 #include "flexspace/control/config_io.hpp"
 #include "flexspace/control/controller.hpp"
+#include "flexspace/dynamics/mode_shapes.hpp"
 #include "flexspace/sim/plant.hpp"
 
 namespace {
@@ -44,7 +54,10 @@ struct Options {
   double duration = 2.0;  //!< [s]
   double late_from = 4.0;  //!< [s] start of the late window
   double max_late_error = 1e-3;  //!< [rad]
+  double max_torque = 1e3;       //!< [N m] torque_absurd above (Python's [status] torque)
+  double max_tip_deflection = 0.5;  //!< [m] deflection_absurd above (Python's [status] tip_deflection)
   double rate = 1000.0;   //!< [Hz]
+  bool rate_given = false;
   std::string config;     //!< controller configuration file; empty = computed torque defaults
   int substeps = 1;       //!< plant integration steps per control period
   int cpu = -1;           //!< pin to this CPU (sched_setaffinity); -1 = no pinning
@@ -62,7 +75,10 @@ void usage(const char* argv0) {
       "  --cpu N        pin the process to CPU N\n"
       "  --no-sleep     do not pace the loop (as fast as possible)\n"
       "  --late-from S  start of the late window of late_max_abs_error_rad (default 4)\n"
-      "  --max-late-error RAD  status tracking_lost (exit 1) above this late error (default 1e-3)\n",
+      "  --max-late-error RAD  status tracking_lost (exit 1) above this late error (default 1e-3)\n"
+      "  --max-torque NM       status torque_absurd (exit 1) above this |tau| (default 1e3)\n"
+      "  --max-tip-deflection M  status deflection_absurd (exit 1) above this |u(l2)| (default 0.5)\n"
+      "exit 0 ok, 1 failure, 2 usage or configuration error, 3 unverified (no late window reached)\n",
       argv0);
 }
 
@@ -86,20 +102,33 @@ bool parse(int argc, char** argv, Options& o) {
       }
       return x;
     };
+    const auto count = [&](const char* name, double lo, double hi) {
+      const double x = number(name);
+      if (!(x >= lo && x <= hi) || x != std::floor(x)) {
+        std::fprintf(stderr, "%s: %g is not an integer in %g..%g\n", name, x, lo, hi);
+        std::exit(2);
+      }
+      return static_cast<int>(x);
+    };
     if (a == "--duration") {
       o.duration = number("--duration");
     } else if (a == "--rate") {
       o.rate = number("--rate");
+      o.rate_given = true;
     } else if (a == "--config") {
       o.config = value("--config");
     } else if (a == "--substeps") {
-      o.substeps = static_cast<int>(number("--substeps"));
+      o.substeps = count("--substeps", 1, 1e6);
     } else if (a == "--cpu") {
-      o.cpu = static_cast<int>(number("--cpu"));
+      o.cpu = count("--cpu", 0, CPU_SETSIZE - 1);
     } else if (a == "--late-from") {
       o.late_from = number("--late-from");
     } else if (a == "--max-late-error") {
       o.max_late_error = number("--max-late-error");
+    } else if (a == "--max-torque") {
+      o.max_torque = number("--max-torque");
+    } else if (a == "--max-tip-deflection") {
+      o.max_tip_deflection = number("--max-tip-deflection");
     } else if (a == "--no-sleep") {
       o.sleep = false;
     } else if (a == "--help" || a == "-h") {
@@ -111,8 +140,9 @@ bool parse(int argc, char** argv, Options& o) {
       return false;
     }
   }
-  if (!(o.duration > 0.0) || !(o.rate > 0.0) || o.rate > 1e6 || o.substeps < 1) {
-    std::fprintf(stderr, "need --duration > 0, 0 < --rate <= 1e6, --substeps >= 1\n");
+  if (!(o.duration > 0.0) || !(o.rate > 0.0) || o.rate > 1e6 || o.substeps < 1 || !(o.max_late_error > 0.0) ||
+      !(o.max_torque > 0.0) || !(o.max_tip_deflection > 0.0)) {
+    std::fprintf(stderr, "need --duration > 0, 0 < --rate <= 1e6, --substeps >= 1 and positive limits\n");
     return false;
   }
   return true;
@@ -148,20 +178,44 @@ int main(int argc, char** argv) {
     }
   }
 
-  // --- initialisation (may allocate and throw) ---------------------------------------------
+  // --- initialisation (may allocate; the controller's entry points return errors, never throw)
   ControllerConfig config;
-  try {
-    if (!opt.config.empty()) config = load_controller_config(opt.config);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s\n", e.what());
+  char message[1024];
+  if (!opt.config.empty() && read_controller_config(opt.config, config, message, sizeof message) != Status::kOk) {
+    std::fprintf(stderr, "%s\n", message);
+    return 2;
+  }
+  if (config.structure == ControlStructure::kObserverLqr) {  // a fixed-period design: its period
+    const double file_rate = 1.0 / config.observer_lqr.period;
+    if (opt.rate_given && std::abs(opt.rate - file_rate) > 1e-9 * file_rate) {
+      std::fprintf(stderr, "--rate %g: the configuration was designed for %g Hz (observer_lqr.period = %g s)\n",
+                   opt.rate, file_rate, config.observer_lqr.period);
+      return 2;
+    }
+    opt.rate = file_rate;
+  }
+  // A loop of more than 1e9 steps (11 days at 1 kHz) is a typing error, not a run.
+  constexpr double kMaxSteps = 1e9;
+  if (!(opt.duration * opt.rate <= kMaxSteps)) {
+    std::fprintf(stderr, "--duration %g at %g Hz is %.3g steps: more than %g\n", opt.duration, opt.rate,
+                 opt.duration * opt.rate, kMaxSteps);
     return 2;
   }
   const int n = config.nominal.params.n_modes;
   PlantParams plant_params = PlantParams::paper();  // the "true" plant: the paper's arm
   plant_params.n_modes = n;
   Plant plant(plant_params);  // the simulated plant (the environment): model, workspaces, state
-  Controller controller(config, n);
+  std::optional<Controller> made;
+  if (Controller::create(config, n, made, message, sizeof message) != Status::kOk) {
+    std::fprintf(stderr, "%s\n", message);
+    return 2;
+  }
+  Controller& controller = *made;
   controller.reset();
+  std::array<double, kMaxModes> tip_shape{};  // phi_i(l2): u(l2) = sum phi_i(l2) eta_i
+  for (int i = 0; i < n; ++i) {
+    tip_shape[static_cast<std::size_t>(i)] = shape_function(plant_params.shapes, i + 1, plant_params.l2, plant_params.l2);
+  }
 
   const int nd = plant.n_dof();
   VectorX q0 = VectorX::Zero(nd);
@@ -180,7 +234,7 @@ int main(int argc, char** argv) {
   std::int64_t max_step_ns = 0, total_step_ns = 0, max_late_ns = 0;
   Status status = Status::kOk;
   const char* failed_in = "";
-  double max_abs_e = 0.0, late_max_abs_e = 0.0;
+  double max_abs_e = 0.0, late_max_abs_e = 0.0, peak_torque = 0.0, peak_tip = 0.0;
   bool late_window = false;
 
   // --- the loop (no allocation, no exception) ----------------------------------------------
@@ -211,6 +265,10 @@ int main(int argc, char** argv) {
       failed_in = "plant";
       break;
     }
+    peak_torque = std::max(peak_torque, out.tau.cwiseAbs().maxCoeff());
+    double tip = 0.0;
+    for (int i = 0; i < n; ++i) tip += tip_shape[static_cast<std::size_t>(i)] * plant.q()(kNumRigid + i);
+    peak_tip = std::max(peak_tip, std::abs(tip));
     max_abs_e = std::max(max_abs_e, out.e.cwiseAbs().maxCoeff());
     if (t >= opt.late_from) {
       late_window = true;
@@ -240,18 +298,40 @@ int main(int argc, char** argv) {
   TrajectorySample desired;
   config.trajectory.evaluate(k * period, desired);
   const Vector3 e_final = plant.q().head<3>() - desired.position;
-  // The control status: ok only when the numerics held AND the late error is within the target.
-  const bool lost = status == Status::kOk && late_window && !(late_max_abs_e <= opt.max_late_error);
-  const char* control = status != Status::kOk ? to_string(status) : lost ? "tracking_lost" : "ok";
+  // The control status, with the Python statuses' meaning: ok only when the numerics held, no
+  // limit was passed AND a late window was reached with its error within the target.
+  char control[160];
+  int exit_code = 1;
+  if (status != Status::kOk) {
+    std::snprintf(control, sizeof control, "%s", status == Status::kTrackingLost ? "tracking_lost (controller monitor)"
+                                                                                  : to_string(status));
+  } else if (peak_torque > opt.max_torque) {
+    std::snprintf(control, sizeof control, "torque_absurd: peak |tau| = %.4g N m > %g N m", peak_torque,
+                  opt.max_torque);
+  } else if (peak_tip > opt.max_tip_deflection) {
+    std::snprintf(control, sizeof control, "deflection_absurd: peak tip deflection = %.4g m > %g m", peak_tip,
+                  opt.max_tip_deflection);
+  } else if (!late_window) {
+    std::snprintf(control, sizeof control,
+                  "unverified: the run ends at %.4g s (%lld step%s), before the late window at %g s", k * period, k,
+                  k == 1 ? "" : "s", opt.late_from);
+    exit_code = 3;
+  } else if (!(late_max_abs_e <= opt.max_late_error)) {
+    std::snprintf(control, sizeof control, "tracking_lost");
+  } else {
+    std::snprintf(control, sizeof control, "ok");
+    exit_code = 0;
+  }
   char late[64];
   if (late_window) std::snprintf(late, sizeof late, "%.3e", late_max_abs_e);
   else std::snprintf(late, sizeof late, "nan");
   std::printf(
       "flight_loop: status=%s%s%s steps=%lld rate_hz=%g wall_s=%.3f misses=%lld max_late_us=%.1f "
       "max_step_us=%.2f mean_step_us=%.2f final_tracking_error_rad=(%.3e,%.3e,%.3e) max_abs_error_rad=%.3e "
-      "late_max_abs_error_rad=%s late_from_s=%g max_late_error_rad=%g controller=\"%s\"\n",
+      "late_max_abs_error_rad=%s late_from_s=%g max_late_error_rad=%g peak_torque_nm=%.4g "
+      "peak_tip_deflection_m=%.4g controller=\"%s\"\n",
       control, *failed_in ? " in " : "", failed_in, k, opt.rate, wall, misses, 1e-3 * max_late_ns,
       1e-3 * max_step_ns, k > 0 ? 1e-3 * total_step_ns / k : 0.0, e_final(0), e_final(1), e_final(2), max_abs_e,
-      late, opt.late_from, opt.max_late_error, summarize_controller_config(config).c_str());
-  return status == Status::kOk && !lost ? 0 : 1;
+      late, opt.late_from, opt.max_late_error, peak_torque, peak_tip, summarize_controller_config(config).c_str());
+  return exit_code;
 }

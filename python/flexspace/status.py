@@ -51,6 +51,8 @@ def control_status(numerics_status: str, metrics: Mapping[str, Any], limits: Con
         text = numerics_status.strip()
         if text.startswith("interrupted"):
             return "interrupted"
+        if text.startswith("tracking lost"):  # the C++ controller's own monitor (kTrackingLost)
+            return f"tracking_lost: {text}"
         kind = "non_finite" if ("finite" in text or "nan" in text.lower()) else "diverged"
         return f"{kind}: {text}"
     torque = _max(metrics.get("peak_torque"))

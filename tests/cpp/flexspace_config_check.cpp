@@ -1,5 +1,6 @@
 // flexspace_config_check FILE: loads a controller configuration file (the C++ reader a flight
-// build uses), builds the Controller, evaluates it once at the paper's initial state and prints
+// build uses), builds the Controller, steps it once at the paper's initial state at the file's
+// own control period (observer_lqr.period; 1 ms for the paper's structure) and prints
 //   ok <summary> tau0=(...)
 // Exit status 0 when the file loads, 1 with the reader's message on stderr otherwise.
 // flexspace_config_check FILE OUT also writes the loaded configuration to OUT with the C++
@@ -23,8 +24,9 @@ int main(int argc, char** argv) {
     VectorX q = VectorX::Zero(kNumRigid + n), qd = VectorX::Zero(kNumRigid + n);
     q.head<3>() << 0.1, 1.5, -0.5;
     ControllerOutput out;
-    const Status s = controller.step(0.0, q, qd, Vector3::Zero(), 1e-3, out);
-    if (s != Status::kOk) {
+    const double period = cfg.structure == ControlStructure::kObserverLqr ? cfg.observer_lqr.period : 1e-3;
+    const Status s = controller.step(0.0, q, qd, Vector3::Zero(), period, out);
+    if (s != Status::kOk && !is_monitor_status(s)) {
       std::fprintf(stderr, "%s: controller step failed: %s\n", argv[1], to_string(s));
       return 1;
     }

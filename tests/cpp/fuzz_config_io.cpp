@@ -5,17 +5,23 @@
 // Seeds: files written by the C++ writer for every controller kind, every trajectory kind and
 // n_modes 1..6 (plus any FILE given). Each iteration mutates a seed's content (byte flips,
 // deletions, insertions of awkward tokens and bytes, line duplication / removal / swaps,
-// numbers replaced by extreme ones, truncation) and, most of the time, reseals it with a valid
-// end marker so that the mutation reaches the parser behind the checksum. Properties checked:
+// numbers replaced by extreme ones, truncation) or, half of the time, its structure (parsed into
+// keys and value lists: a key dropped, a value list cut short, lengthened, reversed, sorted
+// backwards, negated or filled with extreme numbers, values moved between keys, words switched,
+// known keys added with awkward values), and most of the time reseals it with a valid end
+// marker so that the mutation reaches the parser behind the checksum. Properties checked:
 //   - the reader returns or throws std::invalid_argument, nothing else (no crash, no other
 //     exception: the sanitizers report memory errors and undefined behaviour);
+//   - the error-code reader (read_controller_config_text) agrees with the throwing one: the same
+//     files accepted, the same message for the others;
 //   - a file the reader accepts builds a Controller whose first step at the trajectory's t = 0
-//     state returns kOk with a finite torque ("a file that loads runs").
+//     state returns kOk (or a monitor verdict) with a finite torque ("a file that loads runs").
 // Exit status 0 when every iteration held, 1 otherwise (with the offending input in
 // fuzz_config_io_failure.cfg).
 //
 // Built with -DFLEXSPACE_LIBFUZZER and clang -fsanitize=fuzzer,address,undefined, the same
 // file is a libFuzzer target (LLVMFuzzerTestOneInput); the plain driver below needs no clang.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -39,14 +45,26 @@ std::string g_failure;
 
 //! Runs one input through the reader; false when a property is violated.
 bool check_one(const std::string& text, bool* accepted = nullptr) {
-  fs::ControllerConfig c;
+  fs::ControllerConfig c, by_code;
   if (accepted) *accepted = false;
+  char message[2048];
+  const fs::Status code = fs::read_controller_config_text(text, "fuzz.cfg", by_code, message, sizeof message);
   try {
     c = fs::parse_controller_config_text(text, "fuzz.cfg");
-  } catch (const std::invalid_argument&) {
-    return true;  // refused with the reader's error: fine
+  } catch (const std::invalid_argument& e) {
+    // Refused with the reader's error: fine, if the error-code reader says the same.
+    const std::string thrown = std::string(e.what()).substr(0, sizeof message - 1);
+    if (code != fs::Status::kBadConfig || thrown != message) {
+      g_failure = "the error-code reader disagrees: '" + thrown + "' thrown, '" + message + "' returned";
+      return false;
+    }
+    return true;
   } catch (const std::exception& e) {
     g_failure = std::string("unexpected exception type: ") + e.what();
+    return false;
+  }
+  if (code != fs::Status::kOk) {
+    g_failure = std::string("the error-code reader refuses a file the throwing one accepts: ") + message;
     return false;
   }
   try {
@@ -60,7 +78,7 @@ bool check_one(const std::string& text, bool* accepted = nullptr) {
     fs::ControllerOutput out;
     const double period = c.structure == fs::ControlStructure::kObserverLqr ? c.observer_lqr.period : 1e-3;
     const fs::Status s = controller.step(0.0, q, qd, d.acceleration, period, out);
-    if (s != fs::Status::kOk || !out.tau.allFinite()) {
+    if ((s != fs::Status::kOk && !fs::is_monitor_status(s)) || !out.tau.allFinite()) {
       g_failure = std::string("accepted file does not run: ") + fs::to_string(s);
       return false;
     }
@@ -193,6 +211,115 @@ class Mutator {
     return s;
   }
 
+ public:
+  //! Structure-aware: the content (no end marker) as entries `key = v1 v2 ...`, mutated as
+  //! entries, written back one entry per line.
+  std::string mutate_structure(const std::string& content) {
+    std::vector<std::pair<std::string, std::vector<std::string>>> entries;
+    std::istringstream is(content);
+    std::string line, pending;
+    while (std::getline(is, line)) {
+      const std::size_t hash = line.find('#');
+      if (hash != std::string::npos) line.erase(hash);
+      pending += line;
+      if (!pending.empty() && pending.back() == '\\') {  // continued on the next line
+        pending.back() = ' ';
+        continue;
+      }
+      const std::size_t eq = pending.find('=');
+      if (eq != std::string::npos) {
+        std::string key = pending.substr(0, eq);
+        key.erase(key.find_last_not_of(" \t") + 1);
+        key.erase(0, key.find_first_not_of(" \t"));
+        std::istringstream vs(pending.substr(eq + 1));
+        std::vector<std::string> values;
+        for (std::string v; vs >> v;) values.push_back(v);
+        entries.emplace_back(key, values);
+      }
+      pending.clear();
+    }
+    if (entries.size() < 2) return content;
+    static const char* const extremes[] = {"1e300", "-1e300", "1e-300", "0", "-0", "nan", "inf", "-1", "+-1",
+                                           "1e12", "-1e12", "2300", "0.5", "100", "-100", "1e-7"};
+    static const char* const words[] = {"paper", "observer_lqr", "true", "false", "commanded", "nominal_now",
+                                        "projection", "sigma", "none", "table", "quintic", "constant", "sinusoid"};
+    static const char* const extra_keys[] = {
+        "observer_lqr.schedule_theta1", "observer_lqr.schedule_theta2", "hybrid.schedule_theta1",
+        "hybrid.schedule_theta2", "safety.torque_limit", "safety.angle_bound", "safety.rate_bound",
+        "safety.modal_bound", "safety.tracking_error", "safety.t_settle", "safety.time_tolerance",
+        "safety.diverged_torque", "observer_lqr.period", "observer_lqr.observer_gain", "start_blend", "use_rbf",
+        "structure", "rbf.initial_weights", "trajectory.time"};
+    const int rounds = 1 + static_cast<int>(below(3));
+    for (int r = 0; r < rounds; ++r) {
+      auto& [key, values] = entries[1 + below(entries.size() - 1)];  // never the format line
+      switch (below(10)) {
+        case 0:  // drop the key
+          entries.erase(std::find_if(entries.begin(), entries.end(), [&](const auto& e) { return &e.first == &key; }));
+          break;
+        case 1:  // cut the value list short: anywhere, or to an exact fraction (one node of a schedule)
+          if (chance(0.5) && values.size() > 1) {
+            std::vector<std::size_t> divisors;
+            for (std::size_t d = 2; d <= values.size(); ++d)
+              if (values.size() % d == 0) divisors.push_back(d);
+            values.resize(values.size() / divisors[below(divisors.size())]);
+          } else {
+            values.resize(below(values.size() + 1));
+          }
+          break;
+        case 2:  // lengthen it
+          if (!values.empty()) {
+            for (std::size_t k = 0, m = 1 + below(2 * values.size()); k < m; ++k) values.push_back(values[below(values.size())]);
+          }
+          break;
+        case 3:  // reverse (a decreasing axis), or repeat one value (a duplicated knot)
+          if (chance(0.5)) {
+            std::reverse(values.begin(), values.end());
+          } else if (values.size() > 1) {
+            values[1] = values[0];
+          }
+          break;
+        case 4:  // negate every number (a negated gain)
+          for (std::string& v : values) v = v.empty() ? v : v[0] == '-' ? v.substr(1) : "-" + v;
+          break;
+        case 5:  // one value extreme
+          if (!values.empty()) values[below(values.size())] = extremes[below(sizeof extremes / sizeof *extremes)];
+          break;
+        case 6: {  // the values of another key
+          const auto& other = entries[1 + below(entries.size() - 1)];
+          values = other.second;
+          break;
+        }
+        case 7:  // another word
+          values = {words[below(sizeof words / sizeof *words)]};
+          break;
+        case 8: {  // a known key added (or replaced) with a plausible-looking or awkward value
+          const std::string k = extra_keys[below(sizeof extra_keys / sizeof *extra_keys)];
+          std::vector<std::string> v;
+          for (std::size_t i = 0, m = below(8); i < m; ++i) {
+            v.push_back(chance(0.5) ? std::to_string(static_cast<double>(below(2000)) / 100.0 - 5.0)
+                                    : extremes[below(sizeof extremes / sizeof *extremes)]);
+          }
+          entries.erase(std::remove_if(entries.begin(), entries.end(), [&](const auto& e) { return e.first == k; }),
+                        entries.end());
+          entries.emplace_back(k, v);
+          break;
+        }
+        default:  // move the entry elsewhere (order must not matter)
+          std::swap(entries[1 + below(entries.size() - 1)], entries[1 + below(entries.size() - 1)]);
+          break;
+      }
+      if (entries.size() < 2) break;
+    }
+    std::string out;
+    for (const auto& [key, values] : entries) {
+      out += key + " =";
+      for (const std::string& v : values) out += " " + v;
+      out += "\n";
+    }
+    return out;
+  }
+
+ private:
   std::mt19937_64 rng_;
 };
 
@@ -241,8 +368,13 @@ int main(int argc, char** argv) {
   long iterations = 0, accepted = 0;
   while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds) {
     const std::string& base = corpus[static_cast<std::size_t>(iterations) % corpus.size()];
-    std::string text = m.mutate(m.chance(0.9) ? without_end(base) : base);
-    if (m.chance(0.85)) text = reseal(text);
+    std::string text;
+    if (m.chance(0.5)) {  // structure-aware: always resealed, so the semantic checks are what is tested
+      text = reseal(m.mutate_structure(without_end(base)));
+    } else {
+      text = m.mutate(m.chance(0.9) ? without_end(base) : base);
+      if (m.chance(0.85)) text = reseal(text);
+    }
     ++iterations;
     bool ok = false;
     if (!check_one(text, &ok)) {

@@ -295,3 +295,24 @@ def test_cpp_loads_a_python_gain_schedule_and_computes_the_same_torque(tmp_path)
     result = _check(path)
     assert result.returncode == 0, result.stderr
     np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
+
+
+@needs_tool
+def test_cpp_check_steps_at_the_files_own_period(tmp_path):
+    # A valid design of another period than 1 ms: the check tool steps it at its period.
+    from flexspace.flight_config import write_controller_config
+
+    cfg = _core.load_controller_config(str(ROOT / "examples" / "flight_n2.cfg"))
+    n = cfg.nominal.params.n_modes
+    o = cfg.observer_lqr
+    o.period = 0.002
+    K = np.zeros((3, 2 * n + 9))
+    for i in range(3):
+        K[i, i], K[i, 3 + i], K[i, 6 + n + i] = 200.0, 100.0, 20.0  # xi, e, e': a slow stable rigid loop
+    o.set_gain(K)
+    cfg.observer_lqr = o
+    path = write_controller_config(cfg, tmp_path / "period_2ms.cfg")
+    result = _check(path)
+    assert result.returncode == 0, result.stderr
+    assert "period=0.002" in result.stdout
+    assert np.all(np.isfinite(_parse_tau(result.stdout)))

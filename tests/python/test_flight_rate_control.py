@@ -296,3 +296,12 @@ def test_run_warns_when_the_sampled_check_reaches_1(tmp_path, capsys):
     captured = capsys.readouterr()
     assert code == 3 and "tracking_lost" in captured.out
     assert "predicted to lose the trajectory" in captured.err
+
+
+def test_the_cpp_monitor_verdict_keeps_its_meaning():
+    from flexspace.status import ControlLimits, control_status
+
+    # The C++ step's kTrackingLost (a file with a [safety] monitor) is tracking_lost, not diverged.
+    status = control_status("tracking lost (error above the configured limit after settling)", {}, ControlLimits())
+    assert status.startswith("tracking_lost: ")
+    assert control_status("diverged (a configured limit was exceeded)", {}, ControlLimits()).startswith("diverged: ")
