@@ -295,6 +295,41 @@ TEST_P(ClosedLoopAllocations, ObserverLqrFlightStepAllocatesNothing) {
   EXPECT_EQ(allocations, 0);
 }
 
+TEST_P(ClosedLoopAllocations, SafetyLayerAllocatesNothing) {
+  // Every check of the safety layer active: plausibility bounds, a torque limit that clips, the
+  // monitor (a tracking limit it reports as lost after 0.1 s, latched), the time grid.
+  const int n = GetParam();
+  fs::ControllerConfig cfg = fs::testing::observer_lqr_config(n);
+  cfg.safety.angle_bound = fs::Vector3::Constant(10.0);
+  cfg.safety.rate_bound = fs::Vector3::Constant(100.0);
+  cfg.safety.modal_bound = 1.0;
+  cfg.safety.modal_rate_bound = 10.0;
+  cfg.safety.torque_limit = fs::Vector3::Constant(1.0);
+  cfg.safety.tracking_error = 1e-6;
+  cfg.safety.t_settle = 0.1;
+  fs::Controller controller(cfg, n);
+  fs::VectorX q = fs::testing::initial_q(n), qd = fs::VectorX::Zero(fs::kNumRigid + n);
+  fs::ControllerOutput out;
+  int clipped = 0, lost = 0, other = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps; ++k) {
+      const double t = 1e-3 * k;
+      q(1) = 1.5 + 0.1 * std::sin(t);
+      const fs::Status st = controller.step(t, q, qd, fs::Vector3::Zero(), 1e-3, out);
+      clipped += out.clipped != 0;
+      lost += st == fs::Status::kTrackingLost;
+      other += st != fs::Status::kOk && st != fs::Status::kTrackingLost;
+    }
+    EXPECT_EQ(scope.total(), 0);
+  }
+  EXPECT_GT(clipped, 0);
+  EXPECT_GE(lost, kSteps - 101);  // from t = t_settle on (k = 100, give or take the rounding of 1e-3 k)
+  EXPECT_LE(lost, kSteps - 100);
+  EXPECT_EQ(other, 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, ClosedLoopAllocations, ::testing::Range(1, fs::kMaxModes + 1),
                          [](const auto& info) { return "n" + std::to_string(info.param); });
 #endif
