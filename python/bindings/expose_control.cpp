@@ -474,6 +474,30 @@ void expose_control(py::module_& m) {
           py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
           "K_F per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
 
+  // The safety layer of Controller.step (safety.hpp); inf = no bound.
+  auto safety = py::class_<SafetyConfig>(m, "SafetyConfig",
+                                         "What Controller.step checks around every structure's law: sample time, "
+                                         "plausibility bounds, torque clip, tracking monitor (inf = no bound).");
+  safety.def(py::init<>(), "No bounds; time tolerance 0.25 periods.")
+      .def_readwrite("time_tolerance", &SafetyConfig::time_tolerance, "[periods] in (0, 0.5]")
+      .def_readwrite("modal_bound", &SafetyConfig::modal_bound, "[m] |eta_j| above: implausible measurement")
+      .def_readwrite("modal_rate_bound", &SafetyConfig::modal_rate_bound, "[m/s] |eta_j'| above: implausible")
+      .def_readwrite("tracking_error", &SafetyConfig::tracking_error, "[rad] tracking lost above, after t_settle")
+      .def_readwrite("t_settle", &SafetyConfig::t_settle, "[s] from the first sample")
+      .def_readwrite("diverged_error", &SafetyConfig::diverged_error, "[rad] diverged above (any time)")
+      .def_readwrite("diverged_torque", &SafetyConfig::diverged_torque, "[N m] diverged when the demand exceeds it");
+  const std::pair<const char*, Vector3 SafetyConfig::*> safety_vectors[] = {
+      {"angle_bound", &SafetyConfig::angle_bound},
+      {"rate_bound", &SafetyConfig::rate_bound},
+      {"torque_limit", &SafetyConfig::torque_limit}};
+  for (const auto& [name, field] : safety_vectors) {
+    const std::string what = std::string("SafetyConfig.") + name;
+    safety.def_property(
+        name, [field = field](const SafetyConfig& g) { return Eigen::Vector3d(g.*field); },
+        [field = field, what](SafetyConfig& g, const Array& v) { g.*field = vec3(v, what.c_str()); },
+        "(3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])");
+  }
+
   py::class_<ObserverLqrConfig>(m, "ObserverLqrConfig",
                                 "Sampled-data flight structure: disturbance observer + discrete integral LQR at a "
                                 "fixed period (see observer_lqr.hpp).")
@@ -543,7 +567,8 @@ void expose_control(py::module_& m) {
       .def_property(
           "start_blend_time", [](const ControllerConfig& c) { return c.start_blend.time; },
           [](ControllerConfig& c, double v) { c.start_blend.time = v; },
-          "[s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only");
+          "[s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only")
+      .def_readwrite("safety", &ControllerConfig::safety, "SafetyConfig: what step() checks around the law");
 
   // ---- controller
   py::class_<ControllerHandle>(m, "Controller", "The control law on measured (q, q'); holds W, e_h, e_h'.")
@@ -627,7 +652,7 @@ void expose_control(py::module_& m) {
             h.ctl.unpack_state(x.data());
           },
           "Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, "
-          "blend_e0, blend_ed0, samples): for linearizing the sampled closed loop.")
+          "blend_e0, blend_ed0, samples, t_first, t_next, monitor): for linearizing the sampled closed loop.")
       .def_property(
           "weights", [](const ControllerHandle& h) { return RowMatrix(h.ctl.state().W); },
           [](ControllerHandle& h, const Array& W) {

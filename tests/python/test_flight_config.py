@@ -316,3 +316,20 @@ def test_cpp_check_steps_at_the_files_own_period(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "period=0.002" in result.stdout
     assert np.all(np.isfinite(_parse_tau(result.stdout)))
+
+
+def test_the_safety_layer_is_set_from_python_and_checked_by_the_step():
+    cfg = _core.load_controller_config(str(ROOT / "examples" / "flight_n2.cfg"))
+    n = cfg.nominal.params.n_modes
+    safety = cfg.safety
+    assert np.all(np.isinf(safety.torque_limit))  # a file without [safety]: no bounds
+    safety.torque_limit = [2.0, 1.5, 1.0]
+    cfg.safety = safety
+    controller = _core.Controller(cfg, n)
+    q = np.zeros(3 + n)
+    q[:3] = (0.1, 1.5, -0.5)
+    tau = np.asarray(controller.step(0.0, q, np.zeros(3 + n), np.zeros(3), 1e-3))
+    assert np.all(np.abs(tau) <= [2.0, 1.5, 1.0])
+    assert np.any(np.abs(tau) == [2.0, 1.5, 1.0])  # the start's demand is clipped
+    with pytest.raises(RuntimeError, match="sample grid"):  # the same time again: not the next sample
+        controller.step(0.0, q, np.zeros(3 + n), np.zeros(3), 1e-3)
