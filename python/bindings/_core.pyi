@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'NominalModelConfig', 'ObserverLqrConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
+__all__: list[str] = ['ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'NominalModelConfig', 'ObserverLqrConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SafetyConfig', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
 class ShapeFamily:
     """
     Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).
@@ -174,10 +174,10 @@ class PlantCore:
         """
         ValueError naming the field when params is invalid.
         """
-    def _rollout(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], steps: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4') -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], int, str]:
+    def _rollout(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], steps: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4', rho_inf: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], int, str]:
         """
         (q (N+1, n_dof), qd (N+1, n_dof), steps_completed, status) of `steps` steps of dt [s] from (q0, qd0);
-        tau (3,) held or (steps, 3) per step [N m]. Use flexspace.Plant.rollout.
+        tau (3,) held or (steps, 3) per step [N m]; rho_inf for generalized_alpha. Use flexspace.Plant.rollout.
         """
     def angular_momentum(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
         """
@@ -211,6 +211,11 @@ class PlantCore:
         q'' (n_dof,) [rad/s^2, m/s^2] from D q'' + h = [tau; 0].
         q: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,); tau: (3,) [N m].
         """
+    def inverse_dynamics(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qdd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Generalized force D(q) q'' + h(q, q'), (n_dof,) [N m, N], without forming D: [tau; 0] when
+        qdd is the free motion under tau. q, qd, qdd: (n_dof,).
+        """
     def kinetic_energy(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
         """
         Kinetic energy T [J] (exact, base translation eliminated). q, qd: (n_dof,).
@@ -234,11 +239,12 @@ class PlantCore:
         (D_req (3, 3) [kg m^2], C_req (3,) [N m]) with D_req th'' + C_req = tau exactly
         (the flexible rows eliminated). q, qd: (n_dof,).
         """
-    def step(self, q: typing.Any, qd: typing.Any, tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4') -> None:
+    def step(self, q: typing.Any, qd: typing.Any, tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4', rho_inf: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
         """
         Advance q, qd ((n_dof,) float64 arrays, modified in place) by dt [s] with tau (3,) [N m] held;
-        integrator 'rk4' or 'semi_implicit_euler'. RuntimeError with the status when the state would become
-        non-finite (q, qd unchanged).
+        integrator 'rk4', 'semi_implicit_euler' or 'generalized_alpha' (rho_inf: its spectral radius at
+        infinite frequency in [0, 1], 1 = no numerical dissipation). RuntimeError with the status when the
+        state would become non-finite or the implicit iteration does not converge (q, qd unchanged).
         """
     @property
     def damping(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
@@ -589,6 +595,94 @@ class HybridConfig:
         """
         [rad] gain-schedule axis of th2 (empty: none)
         """
+class SafetyConfig:
+    """
+    What Controller.step checks around every structure's law: sample time, plausibility bounds, torque clip, tracking monitor (inf = no bound).
+    """
+    def __init__(self) -> None:
+        """
+        No bounds; time tolerance 0.25 periods.
+        """
+    @property
+    def angle_bound(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @angle_bound.setter
+    def angle_bound(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def diverged_error(self) -> float:
+        """
+        [rad] diverged above (any time)
+        """
+    @diverged_error.setter
+    def diverged_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def diverged_torque(self) -> float:
+        """
+        [N m] diverged when the demand exceeds it
+        """
+    @diverged_torque.setter
+    def diverged_torque(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def modal_bound(self) -> float:
+        """
+        [m] |eta_j| above: implausible measurement
+        """
+    @modal_bound.setter
+    def modal_bound(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def modal_rate_bound(self) -> float:
+        """
+        [m/s] |eta_j'| above: implausible
+        """
+    @modal_rate_bound.setter
+    def modal_rate_bound(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rate_bound(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @rate_bound.setter
+    def rate_bound(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def t_settle(self) -> float:
+        """
+        [s] from the first sample
+        """
+    @t_settle.setter
+    def t_settle(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def time_tolerance(self) -> float:
+        """
+        [periods] in (0, 0.5]
+        """
+    @time_tolerance.setter
+    def time_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @torque_limit.setter
+    def torque_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def tracking_error(self) -> float:
+        """
+        [rad] tracking lost above, after t_settle
+        """
+    @tracking_error.setter
+    def tracking_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class ObserverLqrConfig:
     """
     Sampled-data flight structure: disturbance observer + discrete integral LQR at a fixed period (see observer_lqr.hpp).
@@ -701,6 +795,14 @@ class ControllerConfig:
     def rbf(self, arg0: RbfConfig) -> None:
         ...
     @property
+    def safety(self) -> SafetyConfig:
+        """
+        SafetyConfig: what step() checks around the law
+        """
+    @safety.setter
+    def safety(self, arg0: SafetyConfig) -> None:
+        ...
+    @property
     def start_blend_time(self) -> float:
         """
         [s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only
@@ -785,7 +887,7 @@ class Controller:
     @property
     def packed_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples): for linearizing the sampled closed loop.
+        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor): for linearizing the sampled closed loop.
         """
     @packed_state.setter
     def packed_state(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
@@ -846,7 +948,7 @@ class SimulationConfig:
     @property
     def integrator(self) -> str:
         """
-        'rk4' or 'semi_implicit_euler'
+        'rk4', 'semi_implicit_euler' or 'generalized_alpha'
         """
     @integrator.setter
     def integrator(self, arg1: str) -> None:
@@ -948,6 +1050,14 @@ class SimulationConfig:
     def record_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def rho_inf(self) -> float:
+        """
+        generalized_alpha: spectral radius at infinite frequency in [0, 1] (1: no dissipation)
+        """
+    @rho_inf.setter
+    def rho_inf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def torque_saturation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
         [N m] per-axis limit (inf = none).
@@ -973,7 +1083,7 @@ class ClosedLoop:
         """
     def run(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict:
         """
-        Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop. On failure the rows up to it are kept.
+        Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.
         """
     def step(self) -> None:
         """
