@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ActuatorConfig', 'ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'MAX_STRAIN_GAUGES', 'Measurement', 'NominalModelConfig', 'ObserverLqrConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SensorConfig', 'Sensors', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
+__all__: list[str] = ['ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'NominalModelConfig', 'ObserverLqrConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SafetyConfig', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
 class ShapeFamily:
     """
     Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).
@@ -103,14 +103,6 @@ class PlantParamsCpp:
     def damping_ratio(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(6)"]) -> None:
         ...
     @property
-    def gear_ratio(self) -> typing.Annotated[list[float], "FixedSize(2)"]:
-        """
-        [-] (2,) gear ratios of joints 1 and 2 (rotor rate / joint rate)
-        """
-    @gear_ratio.setter
-    def gear_ratio(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> None:
-        ...
-    @property
     def l0(self) -> float:
         """
         [m] base centroid to joint 1
@@ -167,36 +159,12 @@ class PlantParamsCpp:
     def rho(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def rotor_inertia(self) -> typing.Annotated[list[float], "FixedSize(2)"]:
-        """
-        [kg m^2] (2,) motor rotor inertia of joints 1 and 2 (0 = none)
-        """
-    @rotor_inertia.setter
-    def rotor_inertia(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> None:
-        ...
-    @property
     def shapes(self) -> ShapeFamily:
         """
         ShapeFamily of the assumed modes
         """
     @shapes.setter
     def shapes(self, arg0: ShapeFamily) -> None:
-        ...
-    @property
-    def tip_inertia(self) -> float:
-        """
-        [kg m^2] payload inertia turning with the tip's tangent
-        """
-    @tip_inertia.setter
-    def tip_inertia(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def tip_mass(self) -> float:
-        """
-        [kg] payload point mass at the flexible link's tip
-        """
-    @tip_mass.setter
-    def tip_mass(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class PlantCore:
     """
@@ -627,6 +595,94 @@ class HybridConfig:
         """
         [rad] gain-schedule axis of th2 (empty: none)
         """
+class SafetyConfig:
+    """
+    What Controller.step checks around every structure's law: sample time, plausibility bounds, torque clip, tracking monitor (inf = no bound).
+    """
+    def __init__(self) -> None:
+        """
+        No bounds; time tolerance 0.25 periods.
+        """
+    @property
+    def angle_bound(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @angle_bound.setter
+    def angle_bound(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def diverged_error(self) -> float:
+        """
+        [rad] diverged above (any time)
+        """
+    @diverged_error.setter
+    def diverged_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def diverged_torque(self) -> float:
+        """
+        [N m] diverged when the demand exceeds it
+        """
+    @diverged_torque.setter
+    def diverged_torque(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def modal_bound(self) -> float:
+        """
+        [m] |eta_j| above: implausible measurement
+        """
+    @modal_bound.setter
+    def modal_bound(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def modal_rate_bound(self) -> float:
+        """
+        [m/s] |eta_j'| above: implausible
+        """
+    @modal_rate_bound.setter
+    def modal_rate_bound(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rate_bound(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @rate_bound.setter
+    def rate_bound(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def t_settle(self) -> float:
+        """
+        [s] from the first sample
+        """
+    @t_settle.setter
+    def t_settle(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def time_tolerance(self) -> float:
+        """
+        [periods] in (0, 0.5]
+        """
+    @time_tolerance.setter
+    def time_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @torque_limit.setter
+    def torque_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def tracking_error(self) -> float:
+        """
+        [rad] tracking lost above, after t_settle
+        """
+    @tracking_error.setter
+    def tracking_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class ObserverLqrConfig:
     """
     Sampled-data flight structure: disturbance observer + discrete integral LQR at a fixed period (see observer_lqr.hpp).
@@ -739,6 +795,14 @@ class ControllerConfig:
     def rbf(self, arg0: RbfConfig) -> None:
         ...
     @property
+    def safety(self) -> SafetyConfig:
+        """
+        SafetyConfig: what step() checks around the law
+        """
+    @safety.setter
+    def safety(self, arg0: SafetyConfig) -> None:
+        ...
+    @property
     def start_blend_time(self) -> float:
         """
         [s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only
@@ -794,10 +858,6 @@ class Controller:
         """
         As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.
         """
-    def step_measurement(self, measurement: ..., dt: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        The flight entry on sensor outputs: q = (angle, eta), q' = (rate, eta') with the first n_modes entries of the measurement's modal oracle, zeros without it; th'' for the RBF by the backward difference of the measured rates. Returns tau.
-        """
     @property
     def eh(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
@@ -827,7 +887,7 @@ class Controller:
     @property
     def packed_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples): for linearizing the sampled closed loop.
+        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor): for linearizing the sampled closed loop.
         """
     @packed_state.setter
     def packed_state(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
@@ -845,210 +905,6 @@ class Controller:
     @weights.setter
     def weights(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
-class Measurement:
-    """
-    What a flight controller is given at one sample (measurement.hpp).
-    """
-    has_tip_acceleration: bool
-    def __init__(self) -> None:
-        ...
-    @property
-    def angle(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [rad] th0, th1, th2
-        """
-    @angle.setter
-    def angle(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def curvature(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-        """
-        (gauges,) [1/m] u'' at the strain gauges
-        """
-    @curvature.setter
-    def curvature(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def eta(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-        """
-        [m] the modal oracle (empty: none)
-        """
-    @eta.setter
-    def eta(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def eta_rate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-        """
-        [m/s] the modal oracle's rates (empty: none)
-        """
-    @eta_rate.setter
-    def eta_rate(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def rate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [rad/s]
-        """
-    @rate.setter
-    def rate(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def t(self) -> float:
-        """
-        [s] sample instant
-        """
-    @t.setter
-    def t(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def tip_acceleration(self) -> float:
-        """
-        [m/s^2] along n(phi2)
-        """
-    @tip_acceleration.setter
-    def tip_acceleration(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-class SensorConfig:
-    """
-    The sensor model of the sampled closed loop (sensors.hpp).
-    """
-    tip_accelerometer: bool
-    def __init__(self) -> None:
-        """
-        Ideal sensors: the plant's state as it is, with the modal oracle.
-        """
-    def ideal(self) -> bool:
-        """
-        True when the controller gets the plant state as it is
-        """
-    @property
-    def angle_noise_std(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [rad]
-        """
-    @angle_noise_std.setter
-    def angle_noise_std(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def encoder_quantum(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [rad] encoder resolution per axis (0 = none)
-        """
-    @encoder_quantum.setter
-    def encoder_quantum(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def modal_oracle(self) -> bool:
-        """
-        hand the plant's eta, eta' over (idealised)
-        """
-    @modal_oracle.setter
-    def modal_oracle(self, arg0: bool) -> None:
-        ...
-    @property
-    def rate_noise_std(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [rad/s] gyro noise
-        """
-    @rate_noise_std.setter
-    def rate_noise_std(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def rate_source(self) -> str:
-        """
-        'gyro' (true rate + noise) or 'encoder_difference' (backward difference of the quantised angles)
-        """
-    @rate_source.setter
-    def rate_source(self, arg1: str) -> None:
-        ...
-    @property
-    def seed(self) -> int:
-        """
-        seed of the sensor noise
-        """
-    @seed.setter
-    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def strain_gauges(self) -> list[float]:
-        """
-        [m from joint 2] gauge stations
-        """
-    @strain_gauges.setter
-    def strain_gauges(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
-        ...
-    @property
-    def strain_noise_std(self) -> float:
-        """
-        [1/m]
-        """
-    @strain_noise_std.setter
-    def strain_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def tip_acceleration_noise_std(self) -> float:
-        """
-        [m/s^2]
-        """
-    @tip_acceleration_noise_std.setter
-    def tip_acceleration_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-class Sensors:
-    """
-    The sensor model on its own, for tests and studies (sensors.hpp).
-    """
-    def __init__(self, plant_params: PlantParamsCpp, config: SensorConfig, period: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        """
-        ValueError naming the field when the config is invalid.
-        """
-    def reset(self) -> None:
-        """
-        Back to the seed, no previous sample.
-        """
-    def sample(self, t: typing.SupportsFloat | typing.SupportsIndex, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qdd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> Measurement:
-        """
-        One sample of the plant state: a Measurement.
-        """
-class ActuatorConfig:
-    """
-    The joint drives of the sampled closed loop (closed_loop.hpp).
-    """
-    def __init__(self) -> None:
-        """
-        Pass-through: no limit, no lag, no delay.
-        """
-    @property
-    def bandwidth(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [rad/s] first-order lag (inf = none)
-        """
-    @bandwidth.setter
-    def bandwidth(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def delay(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [s] from the sample to the torque acting, a multiple of dt
-        """
-    @delay.setter
-    def delay(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [N m] (inf = none)
-        """
-    @torque_limit.setter
-    def torque_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
-    @property
-    def torque_rate_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        """
-        (3,) [N m/s] (inf = none)
-        """
-    @torque_rate_limit.setter
-    def torque_rate_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
-        ...
 class SimulationConfig:
     """
     Closed-loop run settings (see closed_loop.hpp).
@@ -1064,14 +920,6 @@ class SimulationConfig:
         """
     @acceleration_source.setter
     def acceleration_source(self, arg1: str) -> None:
-        ...
-    @property
-    def actuators(self) -> ActuatorConfig:
-        """
-        ActuatorConfig (sampled mode)
-        """
-    @actuators.setter
-    def actuators(self, arg0: ActuatorConfig) -> None:
         ...
     @property
     def control_period(self) -> float:
@@ -1210,14 +1058,6 @@ class SimulationConfig:
     def rho_inf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def sensors(self) -> SensorConfig:
-        """
-        SensorConfig (sampled mode)
-        """
-    @sensors.setter
-    def sensors(self, arg0: SensorConfig) -> None:
-        ...
-    @property
     def torque_saturation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
         [N m] per-axis limit (inf = none).
@@ -1250,24 +1090,9 @@ class ClosedLoop:
         One plant step of dt; RuntimeError with the status text on failure.
         """
     @property
-    def measurement(self) -> Measurement:
-        """
-        the last Measurement the controller was given (sampled mode)
-        """
-    @property
-    def model_modes(self) -> int:
-        """
-        modal coordinates of the controller's model
-        """
-    @property
     def n_dof(self) -> int:
         """
         3 + n
-        """
-    @property
-    def plant_modes(self) -> int:
-        """
-        modal coordinates of the plant
         """
     @property
     def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -1278,11 +1103,6 @@ class ClosedLoop:
     def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
         (n_dof,) current q'
-        """
-    @property
-    def saturated_steps(self) -> int:
-        """
-        plant steps with a limit active
         """
     @property
     def status(self) -> str:
@@ -1348,6 +1168,5 @@ def validation_error(arg0: PlantParamsCpp) -> str:
     validation_error(params) -> str: empty if the PlantParamsCpp is valid, else a message naming the field.
     """
 MAX_MODES: int = 6
-MAX_STRAIN_GAUGES: int = 8
 eigen_source: str = 'system /usr/include/eigen3'
 eigen_version: str = '3.4.0'

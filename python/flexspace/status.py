@@ -94,6 +94,8 @@ def _status(numerics_status: str, metrics: Mapping[str, Any], limits: ControlLim
         text = numerics_status.strip()
         if text.startswith("interrupted"):
             return "interrupted"
+        if text.startswith("tracking lost"):  # the C++ controller's own monitor (kTrackingLost)
+            return f"tracking_lost: {text}"
         kind = "non_finite" if ("finite" in text or "nan" in text.lower()) else "diverged"
         return f"{kind}: {text}"
     drive = np.asarray(limits.actuator_torque_limit, dtype=float)

@@ -295,3 +295,41 @@ def test_cpp_loads_a_python_gain_schedule_and_computes_the_same_torque(tmp_path)
     result = _check(path)
     assert result.returncode == 0, result.stderr
     np.testing.assert_allclose(_parse_tau(result.stdout), _tau_at_initial_state(cfg), rtol=1e-12, atol=1e-14)
+
+
+@needs_tool
+def test_cpp_check_steps_at_the_files_own_period(tmp_path):
+    # A valid design of another period than 1 ms: the check tool steps it at its period.
+    from flexspace.flight_config import write_controller_config
+
+    cfg = _core.load_controller_config(str(ROOT / "examples" / "flight_n2.cfg"))
+    n = cfg.nominal.params.n_modes
+    o = cfg.observer_lqr
+    o.period = 0.002
+    K = np.zeros((3, 2 * n + 9))
+    for i in range(3):
+        K[i, i], K[i, 3 + i], K[i, 6 + n + i] = 200.0, 100.0, 20.0  # xi, e, e': a slow stable rigid loop
+    o.set_gain(K)
+    cfg.observer_lqr = o
+    path = write_controller_config(cfg, tmp_path / "period_2ms.cfg")
+    result = _check(path)
+    assert result.returncode == 0, result.stderr
+    assert "period=0.002" in result.stdout
+    assert np.all(np.isfinite(_parse_tau(result.stdout)))
+
+
+def test_the_safety_layer_is_set_from_python_and_checked_by_the_step():
+    cfg = _core.load_controller_config(str(ROOT / "examples" / "flight_n2.cfg"))
+    n = cfg.nominal.params.n_modes
+    safety = cfg.safety
+    assert np.all(np.isinf(safety.torque_limit))  # a file without [safety]: no bounds
+    safety.torque_limit = [2.0, 1.5, 1.0]
+    cfg.safety = safety
+    controller = _core.Controller(cfg, n)
+    q = np.zeros(3 + n)
+    q[:3] = (0.1, 1.5, -0.5)
+    tau = np.asarray(controller.step(0.0, q, np.zeros(3 + n), np.zeros(3), 1e-3))
+    assert np.all(np.abs(tau) <= [2.0, 1.5, 1.0])
+    assert np.any(np.abs(tau) == [2.0, 1.5, 1.0])  # the start's demand is clipped
+    with pytest.raises(RuntimeError, match="sample grid"):  # the same time again: not the next sample
+        controller.step(0.0, q, np.zeros(3 + n), np.zeros(3), 1e-3)
