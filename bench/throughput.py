@@ -6,7 +6,7 @@
    simulation.run (from Result.wall_time_s where the tree records it, else the C++ part measured
    around ClosedLoop.run from Python), median of --repeat runs.
 2. Monte-Carlo throughput per thread: the first --runs plants of
-   scenarios/monte_carlo_payload_stiffness.toml (hybrid + RBF), run by the C++ batch runner on
+   scenarios/monte_carlo_link_mass_stiffness.toml (hybrid + RBF), run by the C++ batch runner on
    one thread; runs per second, median of --repeat batches. The Python-side design (Lyapunov,
    LQR) is made once, outside the timing.
 Works on older trees too (it uses only what they already had), for before/after comparisons.
@@ -46,7 +46,7 @@ def paper_time(repeat: int, integrator: str) -> float:
 
 
 def mc_throughput(runs: int, repeat: int) -> float:
-    s = sw.load_sweep(ROOT / "scenarios" / "monte_carlo_payload_stiffness.toml")
+    s = sw.load_sweep(ROOT / "scenarios" / "monte_carlo_link_mass_stiffness.toml")
     s = dataclasses.replace(s, schemes=("hybrid",))
     _, values = sw.draw(s)
     items, _ = sw._items(s, values, range(runs))

@@ -12,6 +12,7 @@ Data::Data(const Model& model) : n_dof(model.n_dof()) {
   reduced_bias = VectorX::Zero(kNumRigid);
   flexible_solve = RigidToModal::Zero(n, kNumRigid);
   flexible_rhs = ModalVector::Zero(n);
+  flexible_factor_inverse = ModalMatrix::Identity(n, n);
 }
 
 }  // namespace flexspace

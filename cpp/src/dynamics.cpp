@@ -73,6 +73,19 @@ inline RigidBlock with_rotors(const Model& model, RigidBlock b) noexcept {
   return b;
 }
 
+// The payload's rotary inertia, T = 1/2 J_t psi'^2 with psi = phi2 + atan(s), s = u'(l2) = p . eta:
+// psi' = g . q' with g = (1, 1, 1, p / (1 + s^2)), so Lagrange's equations give J_t psi'' g, i.e.
+// D += J_t g g^T and h += J_t (g' . q') g with g' . q' = -2 s (p . eta')^2 / (1 + s^2)^2
+// (docs/model.md). `slope_rate` = p . eta'.
+struct TipRotation {
+  double weight;  //!< 1 / (1 + s^2): g's modal part is weight * p
+  double bias;    //!< g' . q'
+};
+inline TipRotation tip_rotation(double slope, double slope_rate) noexcept {
+  const double weight = 1.0 / (1.0 + slope * slope);
+  return {weight, -2.0 * slope * slope_rate * slope_rate * weight * weight};
+}
+
 // The mass matrix and the bias forces in closed form (docs/model.md, "closed-form assembly").
 //
 // In absolute-rate coordinates psi' = (w0, w1, w2, eta') with w0 = th0', w1 = th0' + th1',
@@ -143,6 +156,20 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
     D(1, 1) = r.d11;
     D(2, 1) = D(1, 2) = r.d12;
     D(2, 2) = r.d22;
+    if (model.has_tip_inertia()) {
+      const double Jt = p.tip_inertia;
+      const Eigen::Map<const Eigen::Matrix<double, N, 1>> slope(model.tip_slope().data());
+      const double wgt = tip_rotation(slope.dot(eta), 0.0).weight;
+      D.template topLeftCorner<kNumRigid, kNumRigid>().array() += Jt;
+      for (int i = 0; i < N; ++i) {
+        const double gi = Jt * wgt * slope(i);
+        for (int k = 0; k < kNumRigid; ++k) {
+          D(k, 3 + i) += gi;
+          D(3 + i, k) += gi;
+        }
+        for (int j = 0; j < N; ++j) D(3 + i, 3 + j) += gi * wgt * slope(j);
+      }
+    }
   }
 
   if (with_bias) {
@@ -173,6 +200,13 @@ inline void assemble(const Model& model, Data& d, const double* q_data, const do
     for (int j = 0; j < N; ++j) hf(j) = n2.dot(B[2 + j]);
     add_elastic_forces<N>(model, eta.data(), etad.data(), hf.data());
     h.template tail<N>() = hf;
+    if (model.has_tip_inertia()) {
+      const Eigen::Map<const Eigen::Matrix<double, N, 1>> slope(model.tip_slope().data());
+      const TipRotation t = tip_rotation(slope.dot(eta), slope.dot(etad));
+      const double f = p.tip_inertia * t.bias;
+      for (int k = 0; k < kNumRigid; ++k) h(k) += f;
+      h.template tail<N>() += (f * t.weight) * slope;
+    }
   }
 }
 
@@ -260,6 +294,13 @@ inline void inverse_dynamics_with_trig(const Model& model, const BaseFrameTrig& 
     const Matrix3& R = model.rotor_block();
     for (int i = 0; i < kNumRigid; ++i) out(i) += R(i, 0) * qdd_data[0] + R(i, 1) * qdd_data[1] + R(i, 2) * qdd_data[2];
   }
+  if (model.has_tip_inertia()) {  // J_t psi'' g, psi'' = g . q'' + g' . q'
+    const Eigen::Map<const VN> slope(model.tip_slope().data());
+    const TipRotation tr = tip_rotation(slope.dot(eta), slope.dot(etad));
+    const double f = p.tip_inertia * (x2 + tr.weight * slope.dot(xf) + tr.bias);
+    for (int i = 0; i < kNumRigid; ++i) out(i) += f;
+    for (int m = 0; m < N; ++m) out(kNumRigid + m) += f * tr.weight * slope(m);
+  }
 }
 
 template <int N>
@@ -301,13 +342,34 @@ Status torque_response_kernel(const Model& model, const double* q, const double*
   Matrix3 Dreq;
   Dreq << r.d00, r.d01, r.d02, r.d01, r.d11, r.d12, r.d02, r.d12, r.d22;
   Dreq.noalias() -= C.transpose() * Q * C;
-  if (!detail::positive_definite3(Dreq)) return Status::kSingularMassMatrix;
+  Eigen::Map<Eigen::Matrix<double, kNumRigid + N, 1>> a(acc);
   Vector3 ar;
+  if (!model.has_tip_inertia()) {
+    if (!detail::positive_definite3(Dreq)) return Status::kSingularMassMatrix;
+    detail::solve_symmetric3(Dreq, tau[0], tau[1], tau[2], ar.data());
+    const Vector3 car = C * ar;
+    a.template head<kNumRigid>() = ar;
+    a.template tail<N>().noalias() = -(P * car);
+    return a.allFinite() ? Status::kOk : Status::kNonFiniteState;
+  }
+  // The payload's rotary inertia adds J_t g g^T: D_rr += J_t 1 1^T, D_fr += c1 p 1^T and
+  // D_ff = G_ff + c2 p p^T (c1 = J_t wt, c2 = J_t wt^2, wt = 1 / (1 + s^2)). With X = G_ff^-1 D_fr =
+  // P C + c1 (G_ff^-1 p) 1^T and rt = X^T p, Sherman-Morrison gives D_fr^T D_ff^-1 D_fr =
+  // D_fr^T X - k rt rt^T and D_ff^-1 D_fr = X - k (G_ff^-1 p) rt^T, k = c2 / (1 + c2 p^T G_ff^-1 p).
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> slope(model.tip_slope().data());
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> slope_solve(model.tip_slope_full_solve().data());
+  const double Jt = p.tip_inertia, wt = tip_rotation(slope.dot(eta), 0.0).weight;
+  const double c1 = Jt * wt, c2 = Jt * wt * wt, zz = model.tip_slope_gram(), k = c2 / (1.0 + c2 * zz);
+  const Vector3 ones = Vector3::Ones(), uc = C.transpose() * model.tip_coupling();  // D_fr^T-free parts
+  const Vector3 rt = uc + (c1 * zz) * ones;
+  Dreq.array() += Jt;
+  Dreq.noalias() -= c1 * (uc * ones.transpose() + ones * uc.transpose()) + (c1 * c1 * zz) * ones * ones.transpose();
+  Dreq.noalias() += k * rt * rt.transpose();
+  if (!detail::positive_definite3(Dreq)) return Status::kSingularMassMatrix;
   detail::solve_symmetric3(Dreq, tau[0], tau[1], tau[2], ar.data());
   const Vector3 car = C * ar;
-  Eigen::Map<Eigen::Matrix<double, kNumRigid + N, 1>> a(acc);
   a.template head<kNumRigid>() = ar;
-  a.template tail<N>().noalias() = -(P * car);
+  a.template tail<N>().noalias() = -(P * car + (c1 * ar.sum() - k * rt.dot(ar)) * slope_solve);
   return a.allFinite() ? Status::kOk : Status::kNonFiniteState;
 }
 
@@ -348,13 +410,28 @@ namespace {
 // positive definite); the acceleration solves with D_req by cofactors. Also y = L_f^-1 h_f and
 // C_req = h_r - Y^T y. Fills data.flexible_solve (Y), data.reduced_mass (D_req),
 // data.flexible_rhs (y) and data.reduced_bias (C_req).
+template <int N, typename Block>
+inline bool flexible_factor_of(const Block& Dff, Data& data) noexcept {
+  Eigen::Matrix<double, N, N> L = Dff;
+  if (!detail::cholesky_in_place(L, N)) return false;
+  Eigen::Map<Eigen::Matrix<double, N, N>> Linv(data.flexible_factor_inverse.data());
+  Linv.setIdentity();
+  for (int j = 0; j < N; ++j) detail::forward_substitute(L, N, Linv.col(j));
+  Linv.template triangularView<Eigen::StrictlyUpper>().setZero();
+  return true;
+}
+
 template <int N>
 inline bool reduce(const Model& model, Data& data) noexcept {
   constexpr int ND = kNumRigid + N;
   // Products with the constant L_f^-1 rather than substitutions: a substitution stores each entry
   // and reads it back for the next, which stalls on the reload; the products stay in registers.
-  const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(model.flexible_mass_factor_inverse().data());
   const Eigen::Map<const Eigen::Matrix<double, ND, ND>> D(data.mass_matrix.data());
+  // A payload with rotary inertia makes D_ff depend on q: then its factor is formed here (fixed
+  // size, in place) and kept in data for accelerate.
+  if (model.has_tip_inertia() && !flexible_factor_of<N>(D.template bottomRightCorner<N, N>(), data)) return false;
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(
+      model.has_tip_inertia() ? data.flexible_factor_inverse.data() : model.flexible_mass_factor_inverse().data());
   const Eigen::Matrix<double, N, kNumRigid> Y = Linv * D.template bottomLeftCorner<N, kNumRigid>();
   Matrix3 Dreq = D.template topLeftCorner<kNumRigid, kNumRigid>();
   Dreq.noalias() -= Y.transpose() * Y;
@@ -381,7 +458,8 @@ bool assemble_and_reduce(const Model& model, Data& data, const double* q, const 
 template <int N>
 Status accelerate(const Model& model, const Data& reduced, const double* tau_data, double* acc_data) noexcept {
   constexpr int ND = kNumRigid + N;
-  const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(model.flexible_mass_factor_inverse().data());
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> Linv(
+      model.has_tip_inertia() ? reduced.flexible_factor_inverse.data() : model.flexible_mass_factor_inverse().data());
   const Eigen::Map<const Eigen::Matrix<double, N, kNumRigid>> Y(reduced.flexible_solve.data());
   const Eigen::Map<const Eigen::Matrix<double, N, 1>> y(reduced.flexible_rhs.data());
   const Eigen::Map<const Vector3> tau(tau_data), Creq(reduced.reduced_bias.data());
@@ -519,7 +597,12 @@ double angular_momentum(const Model& model, const ConstVectorRef& q, const Const
   // Each rotor adds J_rotor (r . q') about its own axis (its mass is part of the body carrying it).
   const double rotors = p.rotor_inertia[0] * (w0 + p.gear_ratio[0] * qd(1)) +
                         p.rotor_inertia[1] * (w1 + p.gear_ratio[1] * qd(2));
-  return L + p.J0 * w0 + p.J1 * w1 + rotors;
+  L += p.J0 * w0 + p.J1 * w1 + rotors;
+  if (!model.has_tip_inertia()) return L;
+  // The payload turns at psi' = w2 + s' / (1 + s^2), s = u'(l2).
+  const int n = model.n_modes();
+  const double s = q.tail(n).dot(model.tip_slope()), s_rate = qd.tail(n).dot(model.tip_slope());
+  return L + p.tip_inertia * (w1 + qd(2) + s_rate / (1.0 + s * s));
 }
 
 Vector2 center_of_mass_offset(const Model& model, const ConstVectorRef& q) noexcept {

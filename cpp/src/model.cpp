@@ -48,7 +48,7 @@ Model::Model(const PlantParams& params) : params_(params) {
   }
   const int n = params.n_modes;
   const double l2 = params.l2, rho = params.rho;
-  total_mass_ = params.m0 + params.m1 + rho * l2;
+  total_mass_ = params.m0 + params.m1 + rho * l2 + params.tip_mass;
 
   wavenumbers_ = ModalVector::Constant(n, std::numeric_limits<double>::quiet_NaN());
   ModalVector roots = ModalVector::Zero(n);  // b_i l2, solved once for the whole quadrature
@@ -140,7 +140,20 @@ Model::Model(const PlantParams& params) : params_(params) {
   }
   beam_gram_.bottomRightCorner(n, n) = shape_gram_;
   beam_gram_ *= rho;
-  beam_moment_ = beam_gram_.col(0);  // rho * int beta_k * 1 dx
+  // The payload is a point of the beam's basis, beta(l2) = (1, l2, phi_i(l2)): a Dirac density at
+  // the tip, exact in the kinetic energy like the beam itself (its share of the momentum too).
+  tip_shape_ = ModalVector::Zero(n);
+  tip_slope_ = ModalVector::Zero(n);
+  for (int i = 0; i < n; ++i) {
+    tip_shape_(i) = shape_function(params.shapes, i + 1, l2, l2, 0);
+    tip_slope_(i) = shape_function(params.shapes, i + 1, l2, l2, 1);
+  }
+  if (params.tip_mass != 0.0) {
+    BasisVector tip(nb);
+    tip << 1.0, l2, tip_shape_;
+    beam_gram_.noalias() += params.tip_mass * tip * tip.transpose();
+  }
+  beam_moment_ = beam_gram_.col(0);  // rho * int beta_k * 1 dx (+ the payload's m_tip beta_k(l2))
 
   Eigen::LLT<BasisMatrix> llt(beam_gram_);
   if (llt.info() != Eigen::Success) {
@@ -191,6 +204,14 @@ Model::Model(const PlantParams& params) : params_(params) {
   const RigidToModal Y = flexible_mass_factor_inverse_ * coupling_basis_;  // L_f^-1 U
   coupling_gram_ = Y.transpose() * Y;                                     // U^T D_ff^-1 U
   coupling_solve_ = flexible_mass_factor_inverse_.transpose() * Y;        // D_ff^-1 U
+
+  // The payload's rotary inertia turns with psi = phi2 + atan(p . eta), p = phi'(l2): its share of
+  // D_ff is a rank-one term along p (docs/model.md), handled with these constants of G_ff = L L^T.
+  has_tip_inertia_ = params.tip_inertia != 0.0;
+  tip_slope_solve_ = flexible_mass_factor_inverse_ * tip_slope_;                       // z = L^-1 p
+  tip_slope_gram_ = tip_slope_solve_.squaredNorm();                                    // p^T G_ff^-1 p
+  tip_coupling_ = Y.transpose() * tip_slope_solve_;                                    // U^T G_ff^-1 p
+  tip_slope_full_solve_ = flexible_mass_factor_inverse_.transpose() * tip_slope_solve_;  // G_ff^-1 p
 }
 
 }  // namespace flexspace

@@ -310,7 +310,7 @@ class PlantCore:
     @property
     def total_mass(self) -> float:
         """
-        [kg] m0 + m1 + rho l2
+        [kg] m0 + m1 + rho l2 + tip_mass
         """
     @property
     def wavenumbers(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:

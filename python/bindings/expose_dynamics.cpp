@@ -117,7 +117,7 @@ void expose_dynamics(py::module_& m) {
       .def(py::init<const PlantParams&>(), py::arg("params"), "ValueError naming the field when params is invalid.")
       .def_property_readonly("n_modes", [](const PlantHandle& p) { return p.model.n_modes(); }, "assumed modes n")
       .def_property_readonly("n_dof", [](const PlantHandle& p) { return p.model.n_dof(); }, "3 + n")
-      .def_property_readonly("total_mass", [](const PlantHandle& p) { return p.model.total_mass(); }, "[kg] m0 + m1 + rho l2")
+      .def_property_readonly("total_mass", [](const PlantHandle& p) { return p.model.total_mass(); }, "[kg] m0 + m1 + rho l2 + tip_mass")
       .def_property_readonly("stiffness", [](const PlantHandle& p) { return Eigen::MatrixXd(p.model.stiffness()); }, "(n, n) [N m] K_ij = EI int phi_i'' phi_j'' dx")
       .def_property_readonly("damping", [](const PlantHandle& p) { return Eigen::MatrixXd(p.model.damping()); }, "(n, n) [N m s] modal damping matrix")
       .def_property_readonly("wavenumbers", [](const PlantHandle& p) { return Eigen::VectorXd(p.model.wavenumbers()); }, "(n,) [rad/m] cantilever wavenumbers b_i (NaN for other families)")

@@ -17,8 +17,9 @@ So, with R_b = J_b - J_c and a_b = (d/dt J_b) q' the velocity-product accelerati
     h = sum_b m_b R_b^T (a_b - a_c) + [0; K eta + C_d eta'],   a_c = (1/M) sum_b m_b a_b.
 
 The mass points are the base centroid (m0, J_b = 0: positions are relative to it), the
-centroid of link 1 (m1) and the flexible link sampled at composite Gauss-Legendre nodes
-(weight rho w_g). The quadrature here (12 panels x 24 points, NumPy's ``leggauss``) is a
+centroid of link 1 (m1), the flexible link sampled at composite Gauss-Legendre nodes
+(weight rho w_g) and its tip (the payload's mass, tip_mass). The joint rotors and the payload's
+rotary inertia are rotational terms like J0 and J1. The quadrature here (12 panels x 24 points, NumPy's ``leggauss``) is a
 different rule from the C++ core's (16 panels x 20 points); both are exact to rounding for
 these integrands, which is part of what the comparison checks.
 
@@ -111,7 +112,8 @@ def shape_functions(params: PlantParams, x: np.ndarray, derivative: int = 0) -> 
 
 @dataclass(frozen=True)
 class BeamSamples:
-    """Quadrature of the flexible link: nodes x (G,), mass weights rho*w (G,), phi (n, G)."""
+    """Quadrature of the flexible link: nodes x (G,), mass weights rho*w (G,), phi (n, G); the last
+    node is the tip x = l2 carrying the payload's mass (weight tip_mass, possibly 0)."""
 
     x: np.ndarray
     mass: np.ndarray
@@ -120,6 +122,7 @@ class BeamSamples:
     stiffness: np.ndarray  # K (n, n)
     damping: np.ndarray  # C_d (n, n)
     total_mass: float
+    tip_slope: np.ndarray  # phi_i'(l2), (n,)
 
 
 @functools.lru_cache(maxsize=32)
@@ -138,8 +141,13 @@ def beam_samples(params: PlantParams) -> BeamSamples:
     zeta[: len(params.damping_ratio)] = params.damping_ratio
     damping = np.diag(2.0 * zeta * np.sqrt(np.diag(stiffness) * modal_mass))
     mass = params.rho * wx
+    # The payload is one more mass point of the link, at its tip x = l2.
+    x = np.append(x, params.l2)
+    mass = np.append(mass, params.tip_mass)
+    phi = np.hstack([phi, shape_functions(params, np.array([params.l2]))])
+    tip_slope = shape_functions(params, np.array([params.l2]), derivative=1)[:, 0]
     point_mass = np.concatenate(([params.m0, params.m1], mass))
-    for a in (x, mass, phi, point_mass, stiffness, damping):
+    for a in (x, mass, phi, point_mass, stiffness, damping, tip_slope):
         a.setflags(write=False)
     return BeamSamples(
         x=x,
@@ -148,7 +156,8 @@ def beam_samples(params: PlantParams) -> BeamSamples:
         point_mass=point_mass,
         stiffness=stiffness,
         damping=damping,
-        total_mass=params.m0 + params.m1 + params.rho * params.l2,
+        total_mass=params.m0 + params.m1 + params.rho * params.l2 + params.tip_mass,
+        tip_slope=tip_slope,
     )
 
 
@@ -240,11 +249,20 @@ def _mass_and_bias(params: PlantParams, q: np.ndarray, qd: np.ndarray | None):
     Rm = R * m2[:, None]
     D = Rm.T @ R
     _add_rotational_inertia(params, D)
+    beam = beam_samples(params)
+    # The payload's rotary inertia turns with the tip tangent psi = phi2 + atan(s), s = p . eta:
+    # T = 1/2 J_t (g . q')^2 with g = d psi / dq, so D += J_t g g^T and h += J_t (q'^T H q') g, H the
+    # Hessian of psi (only its modal block, -2 s / (1 + s^2)^2 p p^T, is nonzero).
+    slope = float(beam.tip_slope @ q[3:])
+    g = np.concatenate([np.ones(3), beam.tip_slope / (1.0 + slope**2)])
+    D += params.tip_inertia * np.outer(g, g)
     if qd is None:
         return D, None
-    beam = beam_samples(params)
+    qd = np.asarray(qd, dtype=float)
     h = Rm.T @ ar
-    h[3:] += beam.stiffness @ q[3:] + beam.damping @ np.asarray(qd, dtype=float)[3:]
+    h[3:] += beam.stiffness @ q[3:] + beam.damping @ qd[3:]
+    curvature = -2.0 * slope / (1.0 + slope**2) ** 2 * float(beam.tip_slope @ qd[3:]) ** 2
+    h += params.tip_inertia * curvature * g
     return D, h
 
 

@@ -163,7 +163,7 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
 
     params_t = data.get("parameters", {})
     if not isinstance(params_t, Mapping) or not params_t:
-        raise _err("[parameters] must hold at least one table, e.g. [parameters.payload]")
+        raise _err("[parameters] must hold at least one table, e.g. [parameters.link1_mass]")
     parameters = tuple(_parse_parameter(k, v) for k, v in params_t.items())
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:

@@ -95,6 +95,6 @@ def test_paper_progress_without_a_terminal_is_one_line_per_run(tmp_path):
 
 def test_bundled_names_are_scenarios_only():
     names = bundled_names()
-    assert "monte_carlo_payload_stiffness" not in names  # a sweep file, not a scenario
+    assert "monte_carlo_link_mass_stiffness" not in names  # a sweep file, not a scenario
     for name in names:
         load_scenario(name)

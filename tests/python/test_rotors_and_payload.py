@@ -295,3 +295,164 @@ def test_plant_table_and_controller_file_carry_the_new_fields(tmp_path) -> None:
     for q in (back, again):
         assert list(q.rotor_inertia) == [1e-5, 2e-6] and list(q.gear_ratio) == [100.0, 100.0]
         assert (q.tip_mass, q.tip_inertia) == (0.5, 1e-3)
+
+
+# --------------------------------------------------------------------------------------------
+# The payload at the tip: a point mass at O2 + l2 e2 + u(l2) n2, a rotary inertia turning with
+# psi = phi2 + atan(u'(l2)).
+
+PAYLOAD_CASES = [
+    {"tip_mass": 0.7},
+    {"tip_inertia": 2e-2},
+    {"tip_mass": 0.5, "tip_inertia": 1e-2, **ROTORS},
+]
+
+
+@pytest.mark.parametrize("n", [1, 2, 4])
+@pytest.mark.parametrize("extra", PAYLOAD_CASES)
+def test_mass_matrix_and_bias_with_a_payload_match_the_lagrangian(n: int, extra: dict) -> None:
+    """Large deflections (eta ~ 0.2: tip slopes of order 1) so that atan(u'(l2)) is far from linear."""
+    params = PlantParams.paper(n_modes=n, **extra)
+    plant = flexspace.Plant(params)
+    rng = np.random.default_rng(1800 + n)
+    for eta_scale in (0.02, 0.2):
+        q, qd = random_state(rng, n, eta_scale)
+        D_ref = lagrangian_mass_matrix(params, q)
+        np.testing.assert_allclose(plant.mass_matrix(q), D_ref, rtol=0, atol=1e-10 * np.abs(D_ref).max())
+        h_ref = lagrangian_bias(params, q, qd, plant.stiffness)
+        h = plant.bias_forces(q, qd)
+        assert np.linalg.norm(h - h_ref) <= 1e-7 * np.linalg.norm(h_ref)
+        # The velocity-product part alone (the stiffness term cannot hide an error in it).
+        c_ref = h_ref - np.concatenate([np.zeros(3), plant.stiffness @ q[3:]])
+        c = h - plant.bias_forces(q, np.zeros_like(qd))
+        assert np.linalg.norm(c - c_ref) <= 1e-7 * np.linalg.norm(c_ref)
+
+
+@pytest.mark.parametrize("extra", PAYLOAD_CASES)
+def test_payload_dynamics_agree_with_the_reference_and_between_the_core_paths(extra: dict) -> None:
+    """NumPy reference; forward dynamics solves D q'' + h = [tau; 0] (the block elimination with a
+    q-dependent D_ff); inverse dynamics gives [tau; 0] back; the torque response is D^-1 [tau; 0]."""
+    n = 3
+    params = PlantParams.paper(n_modes=n, **extra)
+    plant = flexspace.Plant(params)
+    rng = np.random.default_rng(1850)
+    for eta_scale in (0.02, 0.2):
+        q, qd = random_state(rng, n, eta_scale)
+        tau = 3 * rng.standard_normal(3)
+        D, h = plant.mass_matrix(q), plant.bias_forces(q, qd)
+        Dr, hr = ref.mass_matrix_and_bias(params, q, qd)
+        np.testing.assert_allclose(Dr, D, rtol=0, atol=1e-10 * np.abs(D).max())
+        np.testing.assert_allclose(hr, h, rtol=0, atol=1e-10 * np.abs(h).max())
+        a = plant.forward_dynamics(q, qd, tau)
+        np.testing.assert_allclose(a, np.linalg.solve(D, np.concatenate([tau, np.zeros(n)]) - h), rtol=1e-9, atol=1e-9)
+        rhs = np.concatenate([tau, np.zeros(n)])
+        np.testing.assert_allclose(plant.inverse_dynamics(q, qd, a), rhs, rtol=0, atol=1e-9 * np.abs(D @ a).max())
+        D_req, C_req = plant.reduced_dynamics(q, qd)
+        Drr, Drf, Dff = D[:3, :3], D[:3, 3:], D[3:, 3:]
+        np.testing.assert_allclose(D_req, Drr - Drf @ np.linalg.solve(Dff, Drf.T), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(C_req, h[:3] - Drf @ np.linalg.solve(Dff, h[3:]), rtol=1e-9, atol=1e-10)
+
+
+def test_generalized_alpha_with_a_payload_follows_rk4() -> None:
+    """The implicit step (inverse dynamics in Newton, the torque response when the torque changes)
+    with the payload's q-dependent D_ff: a 0.5 s run at 1e-4 s agrees with RK4 at 1e-5 s."""
+    params = PlantParams.paper(n_modes=3, tip_mass=0.5, tip_inertia=1e-2, **ROTORS)
+    plant = flexspace.Plant(params)
+    q0 = np.array([0.1, 1.5, -0.5, 5e-3, -1e-4, 0.0])
+    qd0 = np.array([0.0, 1.0, -1.0, 0.0, 0.0, 0.0])
+    t = 1e-4 * np.arange(5000)
+    tau = np.column_stack([np.zeros_like(t), 2.0 * np.sin(1.3 * t), 0.3 - 0.5 * np.cos(2.1 * t)])
+    ga = plant.rollout(q0, qd0, tau, 5000, 1e-4, integrator="generalized_alpha")
+    rk = plant.rollout(q0, qd0, np.repeat(tau, 10, axis=0), 50000, 1e-5)
+    assert ga.ok and rk.ok
+    assert np.abs(ga.q[-1, :3] - rk.q[-1, :3]).max() < 1e-5
+
+
+def test_angular_momentum_and_energy_with_a_payload() -> None:
+    """tau0 = 0: L (payload mass and rotary inertia included) is conserved and equals (D q')_0;
+    with tau0 too, E - E0 is the work of the torques."""
+    params = PlantParams.paper(tip_mass=0.5, tip_inertia=1e-2, **ROTORS)
+    plant = flexspace.Plant(params)
+    q0 = np.array([0.1, 1.5, -0.5, 2e-2, -1e-3])
+    qd0 = np.array([0.2, 1.0, -1.0, 0.5, 0.0])
+    steps, dt = 8000, 1e-4
+    t = dt * np.arange(steps)
+    joint = np.column_stack([2.0 * np.sin(1.3 * t), 0.3 - 0.5 * np.cos(2.1 * t)])
+    run = plant.rollout(q0, qd0, np.column_stack([np.zeros(steps), joint]), steps, dt)
+    assert run.ok, run.status
+    sample = list(zip(run.q[::400], run.qd[::400]))
+    L = np.array([plant.angular_momentum(q, qd) for q, qd in sample])
+    np.testing.assert_allclose(L, [(plant.mass_matrix(q) @ qd)[0] for q, qd in sample], rtol=1e-12, atol=1e-13)
+    assert np.abs(L - L[0]).max() <= 1e-9 * np.abs(L).max()
+    tau = np.column_stack([0.4 * np.cos(0.7 * t), joint])
+    run = plant.rollout(q0, qd0, tau, steps, dt)
+    work = np.concatenate([[0.0], np.cumsum(np.sum(tau * np.diff(run.q[:, :3], axis=0), axis=1))])
+    E = np.array([plant.energy(q, qd) for q, qd in zip(run.q, run.qd)])
+    assert np.abs(E - E[0] - work).max() <= 1e-7 * max(np.abs(E).max(), np.abs(work).max())
+
+
+def test_payload_moves_the_centre_of_mass_and_adds_to_the_total_mass() -> None:
+    params = PlantParams.paper(tip_mass=0.8)
+    plant, bare = flexspace.Plant(params), flexspace.Plant(PlantParams.paper())
+    q = np.array([0.1, 1.5, -0.5, 2e-2, -1e-3])
+    assert plant.total_mass == pytest.approx(bare.total_mass + 0.8, rel=1e-15)
+    tip = bare.body_positions(q)["tip"] + bare.center_of_mass_offset(q)  # relative to O0
+    expected = (bare.total_mass * bare.center_of_mass_offset(q) + 0.8 * tip) / plant.total_mass
+    np.testing.assert_allclose(plant.center_of_mass_offset(q), expected, rtol=1e-13)
+
+
+def tip_mass_beam_roots(mass_ratio: float, inertia_ratio: float, count: int) -> np.ndarray:
+    """lambda = b l2 of a clamped beam carrying a tip mass (mass_ratio = m_t / (rho l2)) and rotary
+    inertia (inertia_ratio = J_t / (rho l2^3)), from its boundary conditions directly:
+    W = A (cosh - cos) + B (sinh - sin) (clamped root), and at the tip
+    EI W'' = J_t w^2 W' and EI W''' = -m_t w^2 W (the variation of the Lagrangian's tip terms);
+    with w^2 = lambda^4 EI / (rho l2^4) the 2x2 determinant in (A, B) vanishes."""
+
+    def det(lam):
+        mu, j = mass_ratio, inertia_ratio
+        ch, sh, c, s = mpmath.cosh(lam), mpmath.sinh(lam), mpmath.cos(lam), mpmath.sin(lam)
+        W = (ch - c, sh - s)  # W(l2) per (A, B), in units of the shape
+        W1 = (lam * (sh + s), lam * (ch - c))  # l2 W'
+        W2 = (lam**2 * (ch + c), lam**2 * (sh + s))  # l2^2 W''
+        W3 = (lam**3 * (sh - s), lam**3 * (ch + c))  # l2^3 W'''
+        row1 = [W2[k] - j * lam**4 * W1[k] for k in (0, 1)]
+        row2 = [W3[k] + mu * lam**4 * W[k] for k in (0, 1)]
+        return (row1[0] * row2[1] - row1[1] * row2[0]) / mpmath.cosh(lam) ** 2
+
+    roots = []
+    grid = np.linspace(0.05, 3.2 * count + 2, 4000)
+    with mpmath.workdps(30):
+        values = [det(mpmath.mpf(z)) for z in grid]
+        for a, b, fa, fb in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+            if fa * fb < 0 and len(roots) < count:
+                roots.append(float(mpmath.findroot(det, (a, b), solver="anderson")))
+    return np.array(roots)
+
+
+def test_tip_mass_frequency_equation_in_its_textbook_form() -> None:
+    """A check of the test's own root finder: with J_t = 0 its roots solve the classical
+    1 + cos l cosh l + mu l (cos l sinh l - sin l cosh l) = 0, and with mu = 0 too they are the
+    cantilever's."""
+    np.testing.assert_allclose(tip_mass_beam_roots(0.0, 0.0, 3), [float(cantilever_root_mp(i)) for i in (1, 2, 3)])
+    mu = 0.8
+    for lam in tip_mass_beam_roots(mu, 0.0, 3):
+        value = 1 + np.cos(lam) * np.cosh(lam) + mu * lam * (np.cos(lam) * np.sinh(lam) - np.sin(lam) * np.cosh(lam))
+        assert abs(value) <= 1e-9 * np.cosh(lam) * lam
+
+
+@pytest.mark.parametrize(("tip_mass", "tip_inertia"), [(0.8, 0.0), (0.3, 0.02), (2.0, 0.0)])
+def test_payload_frequencies_converge_to_the_clamped_mass_beam(tip_mass: float, tip_inertia: float) -> None:
+    """Base made immovable (m0 = J0 = 1e9) and everything locked: the assumed-modes frequencies
+    fall towards the exact ones from above as n grows (Rayleigh-Ritz) and the first is within
+    1e-3 at the largest n."""
+    l2, rho, EI = 1.0, 1.0, 40.0
+    exact = tip_mass_beam_roots(tip_mass / (rho * l2), tip_inertia / (rho * l2**3), 2) ** 2 * np.sqrt(EI / rho) / l2**2
+    largest = flexspace.MAX_MODES
+    errors = []
+    for n in range(2, largest + 1):
+        params = PlantParams.paper(n_modes=n, m0=1e9, J0=1e9, tip_mass=tip_mass, tip_inertia=tip_inertia)
+        w = flexspace.Plant(params).natural_frequencies(np.zeros(3 + n), joints="clamped")[:2]
+        assert np.all(w >= exact * (1 - 1e-7)), (n, w, exact)
+        errors.append(w[0] / exact[0] - 1)
+    assert all(b <= a * (1 + 1e-9) for a, b in zip(errors[:-1], errors[1:])), errors
+    assert errors[-1] < 1e-3, errors

@@ -26,7 +26,7 @@ inputs = ["theta", "theta_rate", "eta", "eta_rate"]
 scale = {{ eta = 0.03, eta_rate = 3.0 }}
 width = 4.0
 gamma = 300.0
-[parameters.payload]
+[parameters.link1_mass]
 target = "plant.m1"
 distribution = "uniform"
 low = 0.9
@@ -61,7 +61,7 @@ def _same(a, b):
 def test_draws_are_seeded_and_independent_of_chunking(tmp_path):
     a = sw.draw(_sweep(tmp_path, chunk=2))
     b = sw.draw(_sweep(tmp_path, chunk=5))
-    assert a[0] == ["payload", "stiffness"]
+    assert a[0] == ["link1_mass", "stiffness"]
     np.testing.assert_array_equal(a[1], b[1])
     assert np.all((a[1][:, 0] >= 1.8) & (a[1][:, 0] <= 2.2))  # relative to m1 = 2
     assert np.all((a[1][:, 1] >= 36.0) & (a[1][:, 1] <= 44.0))
@@ -114,7 +114,7 @@ def test_killed_cli_sweep_resumes_to_the_same_table(tmp_path):
 def test_failed_and_invalid_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     path = tmp_path / "f.toml"
     path.write_text(
-        SWEEP.format(runs=1, chunk=4, duration=0.3).split("[parameters.payload]")[0]
+        SWEEP.format(runs=1, chunk=4, duration=0.3).split("[parameters.link1_mass]")[0]
         + """
 [parameters.torque_limit]
 target = "simulation.max_abs_torque"
@@ -241,8 +241,8 @@ def test_results_csv_is_written_from_whole_chunks_only(tmp_path):
 @pytest.mark.parametrize(
     ("old", "new", "needle"),
     [
-        ("[parameters.payload]", '[parameters."pay,load"]', r"parameter name 'pay,load' is invalid"),
-        ("[parameters.payload]", '[parameters."pay\\nload"]', r"parameter name .* is invalid"),
+        ("[parameters.link1_mass]", '[parameters."pay,load"]', r"parameter name 'pay,load' is invalid"),
+        ("[parameters.link1_mass]", '[parameters."pay\\nload"]', r"parameter name .* is invalid"),
         ("relative = true", 'relative = "false"', r"relative = 'false' must be true or false"),
         ("t_settle = 0.2", 't_settle = "abc"', r"t_settle = 'abc' must be a finite number"),
         ("t_settle = 0.2", "t_settle = nan", r"t_settle = nan must be a finite number"),
@@ -288,7 +288,7 @@ def test_figures_show_runs_that_did_not_complete_and_share_bins(tmp_path, monkey
     # The scatter marks the run that did not complete.
     assert any(kw.get("label", "").startswith("did not complete (1)") for _, kw in lines)
     assert "log10 tracking_error_after0 [rad]" in labels and "log10 peak_torque0 [N m]" in labels
-    assert "payload (plant.m1) [kg]" in labels
+    assert "link1_mass (plant.m1) [kg]" in labels
 
 
 def test_ctrl_c_during_a_sweep_writes_no_partial_chunk(tmp_path):
@@ -344,7 +344,7 @@ def test_auto_step_is_chosen_per_plant_and_timings_are_written(tmp_path):
     path.write_text(
         SWEEP.format(runs=1, chunk=4, duration=0.4)
         .replace("duration = 0.4", 'duration = 0.4\ndt = "auto"')
-        .split("[parameters.payload]")[0]
+        .split("[parameters.link1_mass]")[0]
         + '[parameters.stiffness]\ntarget = "plant.EI"\ndistribution = "grid"\nvalues = [40.0, 400.0]\n'
     )
     table = sw.execute(sw.load_sweep(path), tmp_path / "out", threads=1)

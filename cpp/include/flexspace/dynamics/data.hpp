@@ -21,8 +21,11 @@ struct Data {
   VectorX reduced_bias;     //!< C_req (first 3 entries)
 
   // Scratch.
-  RigidToModal flexible_solve;  //!< Y = L_f^-1 D_fr (L_f: Model::flexible_mass_factor)
+  RigidToModal flexible_solve;  //!< Y = L_f^-1 D_fr (L_f: Model::flexible_mass_factor, or the one below)
   ModalVector flexible_rhs;     //!< L_f^-1 h_f
+  //! L_f^-1 of this evaluation's D_ff when that depends on q (a payload with rotary inertia);
+  //! otherwise unused (the Model's constant factor serves).
+  ModalMatrix flexible_factor_inverse;
 };
 
 }  // namespace flexspace

@@ -25,7 +25,7 @@ class Model {
   int n_modes() const noexcept { return params_.n_modes; }
   int n_dof() const noexcept { return kNumRigid + params_.n_modes; }
   int n_basis() const noexcept { return params_.n_modes + 2; }
-  double total_mass() const noexcept { return total_mass_; }  //!< [kg] m0 + m1 + rho l2
+  double total_mass() const noexcept { return total_mass_; }  //!< [kg] m0 + m1 + rho l2 + tip_mass
 
   //! [rad/m] cantilever wavenumbers b_i (b_i l2 solves 1 + cos cosh = 0); NaN for other families.
   const ModalVector& wavenumbers() const noexcept { return wavenumbers_; }
@@ -48,7 +48,8 @@ class Model {
   const ModalVector& shape_integral() const noexcept { return shape_integral_; }
   const ModalVector& shape_first_moment() const noexcept { return shape_first_moment_; }
 
-  //! rho * int beta_k beta_l dx for the basis beta = (1, x, phi_1..phi_n): the beam's mass Gram.
+  //! rho * int beta_k beta_l dx + tip_mass beta_k(l2) beta_l(l2) for the basis beta = (1, x, phi_1..phi_n):
+  //! the mass Gram of the beam with its payload.
   const BasisMatrix& beam_gram() const noexcept { return beam_gram_; }
   //! The mass Gram of every moving point relative to the system's centre of mass: the beam basis
   //! (1, x, phi_1..phi_n) extended by the link-1 centroid (index n_basis()), minus g g^T / M with
@@ -67,7 +68,7 @@ class Model {
   const RigidToModal& coupling_basis() const noexcept { return coupling_basis_; }
   const Matrix3& coupling_gram() const noexcept { return coupling_gram_; }        //!< U^T D_ff^-1 U
   const RigidToModal& coupling_solve() const noexcept { return coupling_solve_; }  //!< D_ff^-1 U
-  //! rho * int beta_k dx.
+  //! rho * int beta_k dx + tip_mass beta_k(l2).
   const BasisVector& beam_moment() const noexcept { return beam_moment_; }
 
   //! The joint rotors' constant share of the rigid block D_rr (relative angles):
@@ -75,6 +76,19 @@ class Model {
   const Matrix3& rotor_block() const noexcept { return rotor_block_; }
   //! Some rotor inertia is nonzero (without rotors the dynamics skip rotor_block()).
   bool has_rotors() const noexcept { return has_rotors_; }
+
+  //! phi_i(l2) and phi_i'(l2): the tip's deflection and slope per unit eta_i.
+  const ModalVector& tip_shape() const noexcept { return tip_shape_; }
+  const ModalVector& tip_slope() const noexcept { return tip_slope_; }
+  //! The payload has rotary inertia: D_ff then depends on eta through a rank-one term
+  //! c(s) p p^T (p = tip_slope(), s = p . eta), which the dynamics add to the constant factor above
+  //! with the constants below (Sherman-Morrison): z = L_f^-1 p, z . z, U^T D0_ff^-1 p, D0_ff^-1 p,
+  //! where D0_ff is the constant part (flexible_mass_factor()'s matrix).
+  bool has_tip_inertia() const noexcept { return has_tip_inertia_; }
+  const ModalVector& tip_slope_solve() const noexcept { return tip_slope_solve_; }
+  double tip_slope_gram() const noexcept { return tip_slope_gram_; }
+  const Vector3& tip_coupling() const noexcept { return tip_coupling_; }
+  const ModalVector& tip_slope_full_solve() const noexcept { return tip_slope_full_solve_; }
 
   //! The fixed-size instantiation of the dynamics for n_modes(), chosen once at construction so
   //! that no call dispatches on n (internal).
@@ -92,6 +106,10 @@ class Model {
   Matrix3 coupling_gram_ = Matrix3::Zero();
   Matrix3 rotor_block_ = Matrix3::Zero();
   bool has_rotors_ = false;
+  ModalVector tip_shape_, tip_slope_, tip_slope_solve_, tip_slope_full_solve_;
+  Vector3 tip_coupling_ = Vector3::Zero();
+  double tip_slope_gram_ = 0.0;
+  bool has_tip_inertia_ = false;
   ModalVector flexible_gram_diagonal_, flexible_gram_moment_;
   ModalVector shape_integral_, shape_first_moment_;
   BasisMatrix beam_gram_;
