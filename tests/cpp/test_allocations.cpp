@@ -198,6 +198,45 @@ TEST_P(PlantAllocations, GeneralizedAlphaStepsAllocateNothing) {
   EXPECT_TRUE(q.allFinite());
 }
 
+TEST_P(PlantAllocations, ArmAsBuiltStepsAllocateNothing) {
+  // Joint rotors and a payload with rotary inertia: the rotor block, the eta-dependent D_ff (its
+  // factor formed per evaluation) and the rank-one torque response are on the hot path too.
+  fs::PlantParams params = fs::PlantParams::paper();
+  params.n_modes = GetParam();
+  params.rotor_inertia = {1e-5, 2e-6};
+  params.gear_ratio = {100.0, 100.0};
+  params.tip_mass = 0.5;
+  params.tip_inertia = 1e-2;
+  const fs::Model model(params);
+  fs::Data data(model);
+  fs::IntegratorWorkspace rk4(model), ga(model);
+  const int nd = model.n_dof();
+  fs::VectorX q = fs::VectorX::Zero(nd), qd = fs::VectorX::Zero(nd);
+  q.head<3>() << 0.1, 1.5, -0.5;
+  fs::VectorX q2 = q, qd2 = qd;
+  fs::Vector3 tau;
+  fs::Status status = fs::Status::kOk;
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      const double t = 1e-4 * k;
+      tau << 0.0, 0.1 * std::sin(t), -0.001 * std::cos(t);
+      status = fs::integrator_step(model, data, rk4, fs::Integrator::kRK4, q, qd, tau, 1e-5);
+      if (status == fs::Status::kOk) {
+        status = fs::integrator_step(model, data, ga, fs::Integrator::kGeneralizedAlpha, q2, qd2, tau, 1e-4);
+      }
+      fs::reduced_dynamics(model, data, q, qd);
+      g_sink = g_sink + fs::angular_momentum(model, q, qd) + fs::inverse_dynamics(model, data, q, qd, qd)(0);
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0) << "heap allocations with rotors and payload, n_modes = " << GetParam();
+  EXPECT_TRUE(q.allFinite() && q2.allFinite());
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, PlantAllocations, ::testing::Range(1, fs::kMaxModes + 1),
                          [](const auto& info) { return "n" + std::to_string(info.param); });
 
