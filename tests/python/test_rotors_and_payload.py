@@ -25,7 +25,7 @@ import flexspace
 import mpmath
 import numpy as np
 import pytest
-from flexspace import PlantParams
+from flexspace import PlantParams, _core
 from flexspace import reference_dynamics as ref
 
 PANELS, POINTS = 8, 24  # Gauss-Legendre, exact to rounding for these entire integrands
@@ -42,17 +42,15 @@ def cantilever_root_mp(i: int) -> mpmath.mpf:
 
 @functools.cache
 def shape_mp(i: int, l2: float, x: float, derivative: int) -> float:
-    """phi_i^(derivative)(x) in 50 digits from cosh bx - cos bx - s (sinh bx - sin bx)."""
+    """phi_i^(d)(x), d = 0, 1, 2, in 50 digits from cosh bx - cos bx - s (sinh bx - sin bx)."""
     with mpmath.workdps(50):
         bl = cantilever_root_mp(i)
         b = bl / mpmath.mpf(l2)
         s = (mpmath.cosh(bl) + mpmath.cos(bl)) / (mpmath.sinh(bl) + mpmath.sin(bl))
         bx = b * mpmath.mpf(x)
-        if derivative == 0:
-            v = mpmath.cosh(bx) - mpmath.cos(bx) - s * (mpmath.sinh(bx) - mpmath.sin(bx))
-        else:
-            v = b * (mpmath.sinh(bx) + mpmath.sin(bx) - s * (mpmath.cosh(bx) - mpmath.cos(bx)))
-        return float(v)
+        ch, sh, c, sn = mpmath.cosh(bx), mpmath.sinh(bx), mpmath.cos(bx), mpmath.sin(bx)
+        forms = {0: ch - c - s * (sh - sn), 1: b * (sh + sn - s * (ch - c)), 2: b**2 * (ch + c - s * (sh + sn))}
+        return float(forms[derivative])
 
 
 def beam_nodes(l2: float) -> tuple[np.ndarray, np.ndarray]:
@@ -272,7 +270,7 @@ BUILT_ARM = {"rotor_inertia": [1e-5, 2e-6], "gear_ratio": [100.0, 100.0], "tip_m
 def test_plant_table_and_controller_file_carry_the_new_fields(tmp_path) -> None:
     """[plant] reads the new keys (pairs as 2-lists); the controller file writes them (only when
     set) and both readers, Python's writer -> C++ parser and C++ writer -> C++ parser, give them back."""
-    from flexspace import _core, config, specs
+    from flexspace import config, specs
     from flexspace.flight_config import controller_config_text
 
     scenario = config.scenario_from_mapping({"plant": dict(BUILT_ARM)})
@@ -456,3 +454,24 @@ def test_payload_frequencies_converge_to_the_clamped_mass_beam(tip_mass: float, 
         errors.append(w[0] / exact[0] - 1)
     assert all(b <= a * (1 + 1e-9) for a, b in zip(errors[:-1], errors[1:])), errors
     assert errors[-1] < 1e-3, errors
+
+
+# --------------------------------------------------------------------------------------------
+# Mode shapes at high wavenumber: the core's exponential form against 50-digit arithmetic.
+
+
+def test_cantilever_roots_and_shapes_are_accurate_to_mode_twelve() -> None:
+    """For i <= 12 (b_12 l2 = 36.1, cosh ~ 2e15: the textbook form loses every digit in double),
+    the roots agree with 50-digit ones to 2 ulp and phi, phi', phi'' with the 50-digit textbook
+    formula to 1e-12 of their scale b^d max|phi| (max|phi| = 2, at the tip)."""
+    l2 = 1.3
+    x = np.linspace(0.0, l2, 53)
+    fam = _core.ShapeFamily.cantilever
+    for i in range(1, 13):
+        root = float(cantilever_root_mp(i))
+        assert abs(_core.cantilever_root(i) - root) <= 2 * np.spacing(root)
+        for d in (0, 1, 2):
+            exact = np.array([shape_mp(i, l2, float(xk), d) for xk in x])
+            core = _core.shape_function(fam, i, l2, x, d)
+            scale = 2.0 * (root / l2) ** d
+            assert np.abs(core - exact).max() <= 1e-12 * scale, (i, d)
