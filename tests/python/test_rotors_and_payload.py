@@ -20,6 +20,7 @@ hide in the reference.
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import flexspace
 import mpmath
@@ -475,3 +476,20 @@ def test_cantilever_roots_and_shapes_are_accurate_to_mode_twelve() -> None:
             core = _core.shape_function(fam, i, l2, x, d)
             scale = 2.0 * (root / l2) ** d
             assert np.abs(core - exact).max() <= 1e-12 * scale, (i, d)
+
+
+def test_bundled_payload_sweep_varies_the_tip_mass() -> None:
+    """scenarios/payload_flight.toml studies the payload, i.e. plant.tip_mass (not m1)."""
+    from importlib import resources
+
+    from flexspace import sweep as sw
+
+    path = resources.files("flexspace") / "scenarios" / "payload_flight.toml"
+    s = sw.load_sweep(Path(str(path)))
+    names, values = sw.draw(s)
+    assert names == ["payload"]
+    np.testing.assert_array_equal(values[:, 0], [0.0, 0.1, 0.25, 0.5, 1.0])
+    runs = [sw.apply_parameters(s.scenario, {"plant.tip_mass": v}) for v in values[:, 0]]
+    assert [r.plant.tip_mass for r in runs] == [0.0, 0.1, 0.25, 0.5, 1.0]
+    assert {r.plant.m1 for r in runs} == {s.scenario.plant.m1}
+    assert {r.nominal_params.tip_mass for r in runs} == {0.0}  # the controller expects none
