@@ -12,7 +12,7 @@
 # Sets Eigen3::Eigen, FLEXSPACE_EIGEN_FROM_PYPI (ON for the fallback) and FLEXSPACE_EIGEN_SOURCE
 # (what the extension module reports: "system <include dir>" or "PyPI cmeel-eigen").
 
-find_package(Eigen3 3.3 CONFIG QUIET)
+find_package(Eigen3 3.4 CONFIG QUIET)
 set(FLEXSPACE_EIGEN_FROM_PYPI OFF)
 
 if(NOT TARGET Eigen3::Eigen AND FLEXSPACE_BUILD_PYTHON)
@@ -25,7 +25,7 @@ if(NOT TARGET Eigen3::Eigen AND FLEXSPACE_BUILD_PYTHON)
       OUTPUT_VARIABLE _flexspace_cmeel_prefix
       OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
     if(_flexspace_cmeel_rc EQUAL 0 AND IS_DIRECTORY "${_flexspace_cmeel_prefix}")
-      find_package(Eigen3 3.3 CONFIG QUIET PATHS "${_flexspace_cmeel_prefix}" NO_DEFAULT_PATH)
+      find_package(Eigen3 3.4 CONFIG QUIET PATHS "${_flexspace_cmeel_prefix}" NO_DEFAULT_PATH)
       if(TARGET Eigen3::Eigen)
         set(FLEXSPACE_EIGEN_FROM_PYPI ON)
       endif()
@@ -48,6 +48,23 @@ endif()
 
 get_target_property(_flexspace_eigen_include Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 if(FLEXSPACE_EIGEN_FROM_PYPI)
+  # pip's build isolation installs cmeel-eigen into a new temporary environment for every build:
+  # compiled against that path, a second `pip install .` would see new headers and rebuild every
+  # object. The headers are copied into the build folder instead (as pybind11's are, see
+  # python/bindings/CMakeLists.txt); configure_file rewrites a file only when its content changes,
+  # so the same Eigen keeps its timestamps and the objects stay up to date.
+  set(_flexspace_eigen_copy ${CMAKE_BINARY_DIR}/eigen-include)
+  foreach(_dir IN LISTS _flexspace_eigen_include)
+    if(EXISTS "${_dir}/Eigen/Core")
+      file(GLOB_RECURSE _flexspace_eigen_headers RELATIVE ${_dir} ${_dir}/Eigen/*)
+      foreach(_header IN LISTS _flexspace_eigen_headers)
+        configure_file(${_dir}/${_header} ${_flexspace_eigen_copy}/${_header} COPYONLY)
+      endforeach()
+      set_target_properties(Eigen3::Eigen PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${_flexspace_eigen_copy})
+      set(_flexspace_eigen_include ${_flexspace_eigen_copy})
+      break()
+    endif()
+  endforeach()
   set(FLEXSPACE_EIGEN_SOURCE "PyPI cmeel-eigen")
   message(STATUS "flexspace: Eigen ${Eigen3_VERSION}, PyPI cmeel-eigen (no system Eigen found): ${_flexspace_eigen_include}")
 else()

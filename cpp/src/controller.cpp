@@ -275,7 +275,15 @@ Status Controller::evaluate_fixed(double t, const ConstVectorRef& q_in, const Co
 
 Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
                         const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept {
-  if (config_.structure == ControlStructure::kObserverLqr) return step_observer_lqr(t, q, qd, dt, out);
+  if (config_.structure == ControlStructure::kObserverLqr) {
+    // The observer-LQR law does not read the estimate, but a non-finite one is refused as by the
+    // paper's structure: a caller's broken acceleration signal must not pass unnoticed.
+    if (!qdd_rigid_estimate.allFinite()) {
+      out.tau.setZero();
+      return Status::kNonFiniteInput;
+    }
+    return step_observer_lqr(t, q, qd, dt, out);
+  }
   const bool capture = state_.samples == 0 && config_.start_blend.time > 0.0;
   if (capture && q.size() == n_dof() && qd.size() == n_dof()) {
     out.desired = desired_at(t);

@@ -142,7 +142,7 @@ def _run_into(scenario: Scenario, scheme: str, out: Path) -> int:
     sections = [
         ("", f"# flexspace run: {scenario.name} ({scheme})\n\n{scenario.description}"),
         ("Result", report.scheme_table({scheme: m}, {scheme: result.status})),
-        ("Choices", report.choices_table(result.scenario)),
+        ("Choices", report.choices_table(result.scenario, scheme, result.design)),
         ("Figures", "\n".join(f"![{p.stem}]({p.name})" for p in figures)),
     ]
     report.write_report(out / "report.md", sections)
@@ -161,10 +161,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def _paper_into(args: argparse.Namespace, out: Path) -> int:
     from . import paper as job
-    from .step_choice import resolve_step
 
-    # A step of "auto" is fixed here once, so that the step-size check can halve it.
-    paper = resolve_step(load_with_overrides(args.scenario, args.set)[0])[0]
+    paper, _ = load_with_overrides(args.scenario, args.set)
     printed, _ = load_with_overrides(args.as_printed, args.set)
     progress = Progress(job.QUICK_RUNS if args.quick else job.full_runs(), "flexspace paper", args.quiet)
     try:
@@ -208,6 +206,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     spec = sw.load_sweep(args.sweep)
     out = Path(args.out)
+    log.info("%s: schemes %s", Path(args.sweep).name, sw.schemes_text(spec))
     bar: Progress | None = None
 
     def progress(done: int, total: int) -> None:
@@ -236,7 +235,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     summary = sw.summarize(table, spec)
     text = (
         f"# Sweep: {Path(args.sweep).name}\n\n{len(table['run'])} closed-loop runs "
-        f"({len(table['run']) // len(spec.schemes)} drawn points x {len(spec.schemes)} schemes), seed {spec.seed}, "
+        f"({len(table['run']) // len(spec.schemes)} drawn points x {len(spec.schemes)} schemes: "
+        f"{sw.schemes_text(spec)}), seed {spec.seed}, "
         f"executor {args.executor}, {elapsed:.1f} s this invocation.\n\n{summary}\n\n"
         + "\n".join(f"![{p.stem}]({p.name})" for p in plots)
         + "\n"

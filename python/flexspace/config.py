@@ -41,6 +41,9 @@ SENSOR_FIELDS = (
 )
 
 
+SECTIONS = ("plant", "nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation", "flight", "status")
+
+
 class ConfigError(ValueError):
     """A scenario file or mapping is invalid; the message names the key and the value."""
 
@@ -204,7 +207,9 @@ class LqrSettings:
 @dataclasses.dataclass(frozen=True)
 class SimulationSettings:
     duration: float = 8.0
-    dt: float | str = 1e-3  # [s] or "auto": chosen by step_choice.choose_step (docs/model.md, section 9)
+    # [s] or "auto" (the default): chosen for the plant by step_choice.choose_step (docs/model.md,
+    # section 9), so that it follows the number of modes and the stiffness
+    dt: float | str = "auto"
     integrator: str = "rk4"
     rho_inf: float = 1.0  # generalized_alpha only: spectral radius at infinite frequency, in [0, 1]
     mode: str = "continuous"
@@ -275,8 +280,9 @@ class Scenario:
         added ones), [plant].damping_ratio (likewise), an explicit [lqr].design_point (eta part
         kept or zero-padded) and [nominal.params].n_modes. Refused with a ``ConfigError`` saying
         what to set when a choice cannot be resized without guessing: a per-entry [lqr].q list
-        and explicit RBF centres that include modal inputs. dt is not changed: stiffer modes may
-        need a smaller one (``specs.stable_step``).
+        and explicit RBF centres that include modal inputs. A step of ``dt = "auto"`` (the
+        default) is chosen again for the new modes when the scenario runs; an explicit dt is kept,
+        and ``run`` warns (``StepBoundWarning``) when it breaks the integrator's accuracy bound.
         """
         try:
             self.plant.replace(n_modes=n, damping_ratio=())
@@ -311,14 +317,24 @@ class Scenario:
         return dataclasses.replace(self, controller=dataclasses.replace(self.controller, scheme=scheme))
 
     def replace(self, section: str | None = None, **changes: Any) -> Scenario:
-        """Copy with top-level fields, or fields of one section, replaced (validated again)."""
+        """Copy with top-level fields, or fields of one section, replaced and validated again as a
+        scenario file's would be (``ConfigError`` naming the field and the value; an unknown section
+        or field lists the valid names)."""
         if section is None:
-            return dataclasses.replace(self, **changes)
+            _check_keys(changes, {f.name for f in dataclasses.fields(Scenario)}, "Scenario.replace")
+            return _check_scenario(dataclasses.replace(self, **changes))
+        if section not in SECTIONS:
+            raise ConfigError(f"no section {section!r} in a scenario (sections: {', '.join(SECTIONS)})")
         current = getattr(self, section)
-        updated = (
-            current.replace(**changes) if isinstance(current, PlantParams) else dataclasses.replace(current, **changes)
-        )
-        return dataclasses.replace(self, **{section: updated})
+        _check_keys(changes, {f.name for f in dataclasses.fields(current)}, section)
+        if isinstance(current, PlantParams):
+            try:
+                updated = current.replace(**changes)
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"[plant]: {exc}") from None
+        else:
+            updated = _reparse(self, section, dataclasses.replace(current, **changes), set(changes))
+        return _check_scenario(dataclasses.replace(self, **{section: updated}))
 
     @property
     def nominal_params(self) -> PlantParams:
@@ -555,7 +571,7 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     _check_keys(t, {f.name for f in dataclasses.fields(SimulationSettings)}, "simulation")
     w = "simulation"
     d = SimulationSettings()
-    raw_dt = t.get("dt", d.dt)
+    raw_dt = t.get("dt", d.dt)  # not given: "auto", the step follows the plant
     if raw_dt == "auto":  # the step is chosen per plant at run time as control_period / k
         dt: float | str = "auto"
         period = _number(w, "control_period", t.get("control_period", 1e-3), positive=True)
@@ -615,19 +631,7 @@ def _seed(where: str, value: Any) -> int:
 
 def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     """Validate a parsed TOML document (or any mapping of the same shape)."""
-    sections = {
-        "plant",
-        "nominal",
-        "trajectory",
-        "initial",
-        "controller",
-        "rbf",
-        "lqr",
-        "simulation",
-        "flight",
-        "status",
-    }
-    _check_keys(data, sections | {"name", "description"}, "top level")
+    _check_keys(data, set(SECTIONS) | {"name", "description"}, "top level")
     try:
         plant = PlantParams.from_mapping(_table("plant", data.get("plant", {})))
     except ValueError as exc:
@@ -649,12 +653,88 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         flight=_parse_flight(data.get("flight", {})),
         status=_parse_status(data.get("status", {})),
     )
+    return _check_scenario(scenario)
+
+
+def _check_scenario(scenario: Scenario) -> Scenario:
+    """What no single section can check."""
     if scenario.controller.scheme in FLIGHT_SCHEMES and scenario.simulation.mode != "sampled":
         raise ConfigError(
             f"[controller].scheme = {scenario.controller.scheme!r} is a sampled-data design: "
             f'it needs [simulation].mode = "sampled" (got {scenario.simulation.mode!r})'
         )
     return scenario
+
+
+def _plain(value: Any) -> Any:
+    """A section's value as a TOML reader gives it (lists, not tuples; dicts, not mappings)."""
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+_TRAJECTORY_KEYS = {
+    "paper": (),
+    "sinusoid": ("offset", "amplitude", "angular_frequency", "phase"),
+    "constant": ("position",),
+    "quintic": ("start", "goal", "t_start", "duration"),
+}
+
+
+def _section_mapping(section: str, value: Any, changed: set[str]) -> dict[str, Any]:
+    """The TOML table that parses back to the section ``value`` (the inverse of its parser)."""
+    table = {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if section == "rbf":
+        centres = table.pop("explicit_centres")
+        if value.centres == "explicit":
+            table["centre_values"] = centres
+        elif "explicit_centres" in changed:
+            raise ConfigError("[rbf].explicit_centres is only used with centres = 'explicit'")
+    elif section == "trajectory":
+        if value.kind == "table":
+            table = {
+                "kind": "table",
+                "time": table["time"],
+                "position": table["table_position"],
+                "velocity": table["table_velocity"],
+                "acceleration": table["table_acceleration"],
+            }
+        else:
+            table = {"kind": value.kind, **{k: table[k] for k in _TRAJECTORY_KEYS[value.kind]}}
+        used = set(table) | (
+            {"table_position", "table_velocity", "table_acceleration"} if value.kind == "table" else set()
+        )
+        unused = sorted(changed - used)
+        if unused:
+            raise ConfigError(
+                f"[trajectory].{unused[0]} is not used by kind = {value.kind!r} (its keys: {', '.join(sorted(used))})"
+            )
+    elif section == "initial":
+        table = {k: v for k, v in table.items() if v != []}  # () = zeros
+    elif section == "lqr":
+        table = {k: v for k, v in table.items() if not (k.startswith("schedule_") and v == [])}
+    elif section == "simulation" and "dt" in changed and "control_period" not in changed and value.mode == "continuous":
+        del table["control_period"]  # as in a file: continuous mode's period follows dt
+    return table
+
+
+def _reparse(scenario: Scenario, section: str, value: Any, changed: set[str]) -> Any:
+    table = _section_mapping(section, value, changed)
+    n = scenario.plant.n_modes
+    parsers = {
+        "nominal": lambda t: _parse_nominal(t, scenario.plant),
+        "trajectory": _parse_trajectory,
+        "initial": lambda t: _parse_initial(t, n),
+        "controller": _parse_controller,
+        "rbf": _parse_rbf,
+        "lqr": lambda t: _parse_lqr(t, n),
+        "simulation": _parse_simulation,
+        "flight": _parse_flight,
+        "status": _parse_status,
+    }
+    return parsers[section](table)
 
 
 def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:

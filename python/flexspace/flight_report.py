@@ -20,6 +20,7 @@ import numpy as np
 from .config import FLIGHT_SCHEMES, PAPER_SCHEMES
 from .flight import FlightDesignError
 from .overrides import load_with_overrides
+from .report import cell
 from .simulation import Result, run
 
 PERIODS = (None, 1e-3, 2e-3, 4e-3, 10e-3)  # None: continuous (the paper's own setting)
@@ -73,11 +74,11 @@ def flight_table(rows: list[dict[str, Any]]) -> str:
         period = "continuous" if r["period"] is None else f"{r['period'] * 1e3:g} ms"
         m = r["metrics"]
         if m is None:
-            lines.append(f"| {r['n']} | {r['scheme']} | {period} | - | - | - | - | - | {r['status']} |")
+            lines.append(f"| {r['n']} | {r['scheme']} | {period} | - | - | - | - | - | {cell(r['status'])} |")
             continue
         lines.append(
             f"| {r['n']} | {r['scheme']} | {period} | {r['dt']:.3g} | {_fmt(m['tracking_error_after'])} | "
-            f"{_fmt(m['vibration_late'])} | {_fmt(m['peak_torque'])} | {m['tip_deflection_max']:.2g} | {r['status']} |"
+            f"{_fmt(m['vibration_late'])} | {_fmt(m['peak_torque'])} | {m['tip_deflection_max']:.2g} | {cell(r['status'])} |"
         )
     return "\n".join(lines)
 

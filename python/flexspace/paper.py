@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -25,7 +26,7 @@ import numpy as np
 from . import plotting, report
 from .config import Scenario, load_scenario
 from .simulation import Result, run
-from .specs import with_modes_and_step
+from .step_choice import resolve_step
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 SAMPLED_RATES = (10000.0, 1000.0, 100.0)  # Hz
@@ -56,8 +57,14 @@ class Reproduction:
 
 
 def run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
-    """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early."""
-    result = run(scenario, scheme)
+    """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early. The run's
+    warnings (a step that breaks the accuracy bound, ...) go to the log, where the command-line
+    tool's messages go."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run(scenario, scheme)
+    for w in caught:
+        log.warning("%s: %s", scheme, w.message)
     result.save(out / f"{scheme}.npz")
     if not result.completed:
         log.warning("%s stopped at t = %.4g s: %s", scheme, result.t_stop, result.status)
@@ -83,7 +90,8 @@ def reproduce(
     (:data:`QUICK_RUNS` or :func:`full_runs` calls). ``flight``: the (paper, flight) scenario
     references of the flight table (full runs only), or None to leave it out."""
     out = Path(out)
-    paper = scenario or load_scenario("bundled:paper")
+    # A step of "auto" is fixed once here, so that the step-size check can halve it.
+    paper = resolve_step(scenario or load_scenario("bundled:paper"))[0]
     printed = as_printed or load_scenario("bundled:paper_as_printed")
 
     def schemes(sc: Scenario, where: Path) -> dict[str, Result]:
@@ -201,14 +209,13 @@ def modes_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) 
     ]
     for n in MODE_COUNTS:
         if n == paper.plant.n_modes:
-            sc, res = paper, base_run
-        else:
-            sc = with_modes_and_step(paper, n)
-            res = run(sc, "hybrid")
+            res = base_run
+        else:  # the step re-chosen for the stiffer modes by the rule of dt = "auto"
+            res = run(paper.with_modes(n).replace("simulation", dt="auto"), "hybrid")
             step(f"n = {n} modes")
         m = res.metrics()
         rows.append(
-            f"| {n} | {sc.simulation.dt:g} | {report._vec(m['tracking_error_after'])} | "
+            f"| {n} | {res.scenario.simulation.dt:.4g} | {report._vec(m['tracking_error_after'])} | "
             f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {report.cell(res.status or 'ok')} |"
         )
     return "\n".join(rows)

@@ -34,41 +34,109 @@ def _vec(v) -> str:
     return ", ".join(_fmt(float(x)) for x in v)
 
 
-def choices_table(s: Scenario) -> str:
+# What each scheme's law reads of the scenario (docs/controllers.md, docs/flight.md): a report lists
+# only the choices its scheme uses.
+_USES = {
+    "computed_torque": {"pd"},
+    "rbf": {"pd", "rbf"},
+    "hybrid": {"pd", "rbf", "lqr"},
+    "hybrid_without_rbf": {"pd", "lqr"},
+    "rbf_normalized": {"pd_from_rate", "rbf"},
+    "observer_lqr": {"flight"},
+    "hybrid_observer_lqr": {"flight", "lqr"},
+}
+_PAPER_USES = {"pd", "rbf", "lqr"}  # the four schemes of the paper together
+
+
+def choices_table(s: Scenario, scheme: str | None = None, design: Mapping[str, Any] | None = None) -> str:
+    """The choices a run of ``scheme`` used (every paper scheme's when None). ``design``: the run's
+    Result.design, for what the flight design chose (bandwidth, observer gain, spectral radii)."""
+    from .step_choice import bound_report, resolve_step
+
+    uses = _PAPER_USES if scheme is None else _USES.get(scheme, _PAPER_USES)
+    s, dt_rule = resolve_step(s)
     r, lq, sim = s.rbf, s.lqr, s.simulation
-    rows = [
+    step = f"{sim.integrator}, dt = {sim.dt:g} s, {sim.mode} mode" + (
+        f", control period {sim.control_period:g} s" if sim.mode == "sampled" else ""
+    )
+    rows: list[tuple[str, str, str]] = [
+        ("", "integrator, step", step + ("" if dt_rule == "fixed" else f" ({dt_rule})")),
+        ("", "step accuracy bound", bound_report(s)),
         (
-            "integrator, step",
-            f"{sim.integrator}, dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g')} s, {sim.mode} mode",
-        ),
-        (
+            "rbf",
             "RBF input th''",
             "plant's rigid acceleration at the first stage of the previous step"
             if sim.acceleration_source == "previous"
             else "finite difference of measured th' over the control period",
         ),
-        ("RBF inputs", ", ".join(r.inputs)),
-        ("RBF input scaling", ", ".join(f"{g}/{r.scale.get(g, 1.0):g}" for g in r.inputs)),
-        ("RBF nodes, centres, width", f"{r.nodes}, {r.centres} over {list(r.centre_range)}, sigma = {r.width:g}"),
-        ("adaptation gain gamma, Q", f"{r.gamma:g}, {r.Q}"),
-        ("weight bound", r.bound),
-        ("command generator a, b", f"{list(lq.a)}, {list(lq.b)}"),
-        ("LQR weights q, r", f"{lq.q}, {lq.r}"),
+        ("rbf", "RBF inputs", ", ".join(r.inputs)),
+        ("rbf", "RBF input scaling", ", ".join(f"{g}/{r.scale.get(g, 1.0):g}" for g in r.inputs)),
         (
+            "rbf",
+            "RBF nodes, centres, width",
+            f"{r.nodes}, {r.centres} over {list(r.centre_range)}, sigma = {r.width:g}",
+        ),
+        ("rbf", "adaptation gain gamma, Q", f"{r.gamma:g}, {r.Q}"),
+        ("rbf", "weight bound", r.bound),
+        ("lqr", "command generator a, b", f"{list(lq.a)}, {list(lq.b)}"),
+        ("lqr", "LQR weights q, r", f"{lq.q}, {lq.r}"),
+        (
+            "lqr",
             "LQR design point",
             f"{lq.design_point} (at rest, C_ff = 0), flexible blocks from the {lq.flexible_blocks} parameters",
         ),
-        ("modes, shapes", f"n = {s.plant.n_modes}, {s.plant.shapes} (unnormalised, int phi^2 = l2)"),
-        ("gains kp, kv", f"{list(s.controller.kp)}, {list(s.controller.kv)}"),
+        ("", "modes, shapes", f"n = {s.plant.n_modes}, {s.plant.shapes} (unnormalised, int phi^2 = l2)"),
+        ("pd", "gains kp, kv", f"{list(s.controller.kp)}, {list(s.controller.kv)}"),
+        ("pd_from_rate", "gains kp, kv", "from the rate: wn = 2 pi / (10 T), kp = wn^2, kv = 2 wn (critically damped)"),
         (
+            "",
             "nominal model",
             f"D0 = {s.nominal.mass_scale:g} D_req, C0 = {s.nominal.bias_scale:g} C_req"
             + (f", parameters {dict(s.nominal.params)}" if s.nominal.params else ""),
         ),
     ]
+    if "flight" in uses:
+        rows += [("flight", a, b) for a, b in _flight_choices(s, (design or {}).get("flight"))]
     out = ["| choice | value |", "|---|---|"]
-    out += [f"| {a} | {b} |" for a, b in rows]
+    out += [f"| {cell(a)} | {cell(b)} |" for tag, a, b in rows if not tag or tag in uses]
     return "\n".join(out)
+
+
+def _flight_choices(s: Scenario, chosen: Mapping[str, Any] | None) -> list[tuple[str, str]]:
+    """The flight structure's choices: as configured, and what the design picked when known."""
+    f = s.flight
+    c = chosen or {}
+
+    def picked(key: str, configured: Any, fmt: str = ".4g") -> str:
+        return f"{c[key]:{fmt}}" + (" (auto)" if configured == "auto" else "") if key in c else str(configured)
+
+    rows = [
+        ("control period T", f"{s.simulation.control_period:g} s"),
+        ("bandwidth [rad/s]", picked("bandwidth_rad_s", f.bandwidth)),
+        ("observer gain L", picked("observer_gain", f.observer_gain, "g")),
+        (
+            "LQR weights (error, rate, modal, modal rate)",
+            f"{f.error_factor:g}, {f.rate_factor:g}, {picked('modal_weight', f.modal, 'g')}, {f.modal_rate:g}",
+        ),
+        ("observer prediction, design model", f"{f.prediction}, {f.design_model}"),
+    ]
+    if "schedule_theta1" in c:
+        rows.append(("gain schedule", f"{len(c['schedule_theta1'])} x {len(c['schedule_theta2'])} nodes"))
+    if "design_radius_max" in c:
+        rows.append(
+            (
+                "spectral radius of the design model's A - B K (max over the schedule nodes)",
+                f"{c['design_radius_max']:.6g}",
+            )
+        )
+    if "check_max_radius" in c:
+        rows.append(
+            (
+                "spectral radius of the sampled closed loop (stability check along the run, nominal plant)",
+                f"{c['check_max_radius']:.6g}",
+            )
+        )
+    return rows
 
 
 def scheme_table(metrics: Mapping[str, Mapping[str, Any]], statuses: Mapping[str, str]) -> str:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from .config import Scenario
 from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import OK, ControlLimits, control_status
-from .step_choice import resolve_step
+from .step_choice import StepBoundWarning, bound_report, resolve_step, step_bounds, step_warning
 
 SIGNALS = ("t", "q", "qd", "tau", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 
@@ -35,6 +36,7 @@ class Result:
     numerics_status: str = ""  # the closed loop's own: "" when it reached its duration
     wall_time_s: float = float("nan")  # [s] the C++ stepping loop, measured in C++
     dt_rule: str = "fixed"  # how the plant step was set ("fixed" or the "auto" rule applied)
+    step_bound: str = ""  # the integrator's accuracy bound and its value for this plant and step
 
     @property
     def ok(self) -> bool:
@@ -78,6 +80,7 @@ class Result:
             "t_stop": self.t_stop,
             "n_modes": self.n_modes,
             **run_metadata(self.scenario, self.wall_time_s, self.dt_rule),
+            "step_bound": self.step_bound,
             "design": self.design,
             "plant": self.scenario.plant.to_dict(),
         }
@@ -228,6 +231,9 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
     scenario, dt_rule = resolve_step(scenario)
+    bounds = step_bounds(scenario)
+    if dt_rule == "fixed" and (message := step_warning(scenario, bounds)):
+        warnings.warn(message, StepBoundWarning, stacklevel=2)
     check_recording_size(scenario)
     if spec is None:
         spec = controller_spec(scenario)
@@ -260,6 +266,7 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         numerics_status=numerics,
         wall_time_s=float(out["wall_time_s"]),
         dt_rule=dt_rule,
+        step_bound=bound_report(scenario, bounds),
     )
 
 

@@ -324,20 +324,10 @@ __all__ = [
 ]
 
 
-def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
-    """The scenario's dt, halved until omega_max dt <= courant for the stiffest free flexible
-    mode at the initial configuration: RK4 needs that for accuracy long before its stability
-    limit (omega dt < 2.8)."""
-    omega = float(np.max(Plant(scenario.plant).natural_frequencies(initial_state(scenario)[0], "free")))
-    dt = scenario.simulation.dt
-    while omega * dt > courant:
-        dt /= 2
-    return dt
-
-
 def with_modes_and_step(scenario: Scenario, n: int) -> Scenario:
-    """``scenario.with_modes(n)`` with dt (and the control period, continuous mode) fitted to the
-    stiffer modes by :func:`stable_step`; the LQR is redesigned for the larger z by the run."""
-    sc = scenario.with_modes(n)
-    dt = stable_step(sc)
-    return sc.replace("simulation", dt=dt, control_period=dt)
+    """``scenario.with_modes(n)`` with the plant step (and, in continuous mode, the control period)
+    chosen for the new modes by the rule of ``dt = "auto"`` (flexspace.step_choice); the LQR is
+    redesigned for the larger z by the run."""
+    from .step_choice import resolve_step
+
+    return resolve_step(scenario.with_modes(n).replace("simulation", dt="auto"))[0]

@@ -61,6 +61,7 @@ class Sweep:
     t_late: float = 7.0
     success_error: float = 0.05  # [rad] a run "succeeds" if it completes and every late |e| is below
     text: str = ""  # the sweep file as given, stored with the results
+    schemes_given: bool = True  # False: the file has no `schemes`, the scenario's own scheme runs
 
 
 def _err(msg: str) -> ConfigError:
@@ -131,7 +132,8 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
         scenario = scenario_from_mapping(ref)
     else:
         raise _err(f"scenario = {ref!r} must be a path, 'bundled:NAME' or an inline table")
-    schemes = data.get("schemes", ["hybrid"])
+    schemes_given = "schemes" in data
+    schemes = data.get("schemes", [scenario.controller.scheme])  # none given: the scenario's own
     if not isinstance(schemes, list) or not schemes or any(s not in SCHEMES for s in schemes):
         raise _err(f"schemes = {schemes!r} must be a non-empty list of {', '.join(SCHEMES)}")
 
@@ -179,6 +181,7 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
         t_late=time_in_run("t_late", 7.0),
         success_error=float(success_error),
         text=text,
+        schemes_given=schemes_given,
     )
     for p in parameters:  # fail early on a target the scenario does not have
         apply_parameters(scenario, {p.target: _base_value(scenario, p.target)})
@@ -189,6 +192,12 @@ def sweep_from_mapping(data: Mapping[str, Any], base_dir: Path | None = None, te
             f"{sweep.runs * grid * len(sweep.schemes)} runs is more than {MAX_RUNS}"
         )
     return sweep
+
+
+def schemes_text(sweep: Sweep) -> str:
+    """Which schemes a sweep runs, and where that came from, in words."""
+    where = "the sweep file's schemes" if sweep.schemes_given else "the scenario's [controller].scheme"
+    return f"{', '.join(sweep.schemes)} ({where})"
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -722,12 +731,18 @@ def summarize(table: Mapping[str, np.ndarray], sweep: Sweep) -> str:
                 kind = str(c).split(":", 1)[0]
                 kinds[kind] = kinds.get(kind, 0) + 1
         failures = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "-"
-        med = [np.nanmedian(table[f"tracking_error_after{i}"][m]) if n else math.nan for i in range(3)]
+        med = [_median_of_numbers(table[f"tracking_error_after{i}"][m]) for i in range(3)]
         lines.append(
             f"| {scheme} | {n} | {ok} | {succ} ({100.0 * succ / max(n, 1):.1f} %) | {failures} | "
             f"{', '.join(f'{x:.3g}' for x in med)} |"
         )
     return "\n".join(lines)
+
+
+def _median_of_numbers(values: np.ndarray) -> float:
+    """Median of the entries that are not NaN; NaN when there is none (no all-NaN warning)."""
+    values = values[~np.isnan(values)]
+    return float(np.median(values)) if values.size else math.nan
 
 
 UNITS = {
@@ -774,7 +789,8 @@ def summary_plots(table: Mapping[str, np.ndarray], sweep: Sweep, out: Path) -> l
     paths.append(out / "histograms.png")
     fig.savefig(paths[-1], dpi=80)
     plt.close(fig)
-    late = np.nanmax(np.column_stack([table[f"tracking_error_after{i}"] for i in range(3)]), axis=1)
+    # fmax skips NaN (a run that stopped before t_settle) without nanmax's all-NaN warning
+    late = np.fmax.reduce(np.column_stack([table[f"tracking_error_after{i}"] for i in range(3)]), axis=1)
     finite = late[np.isfinite(late) & (late > 0)]
     top = float(finite.max()) * 3.0 if finite.size else 1.0
     for p in sweep.parameters:

@@ -300,3 +300,58 @@ INSTANTIATE_TEST_SUITE_P(Modes, ClosedLoopAllocations, ::testing::Range(1, fs::k
 #endif
 
 }  // namespace
+
+#ifdef FLEXSPACE_HAVE_CONTROLLER
+// Which argument types the controller's and the dynamics' Eigen::Ref<const VectorXd> parameters
+// take without a copy (docs/flight.md, "Embedding the controller"): stored vectors and contiguous
+// views bind directly; an expression is evaluated into a heap temporary by Eigen::Ref.
+TEST(ArgumentTypes, StoredVectorsAndContiguousViewsBindWithoutAllocation) {
+  const int n = 2, dof = fs::kNumRigid + n;
+  fs::Controller controller(fs::testing::hybrid_rbf_config(n), n);
+  fs::ControllerOutput out;
+  const fs::VectorX q_fixed = fs::testing::initial_q(n), qd_fixed = fs::VectorX::Zero(dof);
+  const Eigen::VectorXd q_dynamic = q_fixed, qd_dynamic = qd_fixed;  // allocated here, outside the count
+  double q_array[fs::kMaxDof] = {}, qd_array[fs::kMaxDof] = {};
+  for (int i = 0; i < dof; ++i) q_array[i] = q_fixed(i);
+  Eigen::Matrix<double, fs::kMaxDof + 2, 1> packed = Eigen::Matrix<double, fs::kMaxDof + 2, 1>::Zero();
+  packed.head(dof) = q_fixed;  // q stored at the front of a larger telemetry vector
+  fs::Plant plant(fs::testing::plant_params(n));
+  plant.set_state(q_fixed, qd_fixed);
+  std::int64_t allocations = 0;
+  fs::Status status = fs::Status::kOk;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    auto step = [&](const auto& q, const auto& qd) {
+      const fs::Status st = controller.step(0.0, q, qd, fs::Vector3::Zero(), 1e-3, out);
+      if (st != fs::Status::kOk) status = st;
+      controller.reset();
+    };
+    step(q_fixed, qd_fixed);                                                  // fs::VectorX (fixed maximum size)
+    step(q_dynamic, qd_dynamic);                                              // Eigen::VectorXd
+    step(Eigen::Map<const Eigen::VectorXd>(q_array, dof), Eigen::Map<const Eigen::VectorXd>(qd_array, dof));
+    step(packed.head(dof), qd_fixed.head(dof));                               // contiguous blocks
+    plant.step(fs::Vector3(0.0, 0.1, 0.0), 1e-4);                             // the Plant's own state
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0);
+}
+
+TEST(ArgumentTypes, AnExpressionArgumentAllocatesATemporary) {
+  // What the documentation warns about: `q * 1.0` is not a stored vector, Eigen::Ref evaluates it
+  // into a heap temporary (twice per call here, q and qd).
+  if (!fs::testing::malloc_counted()) GTEST_SKIP() << "Eigen's malloc is not counted on this platform";
+  const int n = 2;
+  fs::Controller controller(fs::testing::hybrid_rbf_config(n), n);
+  fs::ControllerOutput out;
+  const Eigen::VectorXd q = fs::testing::initial_q(n), qd = Eigen::VectorXd::Zero(fs::kNumRigid + n);
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    EXPECT_EQ(controller.step(0.0, q * 1.0, qd * 1.0, fs::Vector3::Zero(), 1e-3, out), fs::Status::kOk);
+    allocations = scope.mallocs();
+  }
+  EXPECT_GE(allocations, 2);
+}
+#endif

@@ -84,6 +84,8 @@ TEST(ObserverLqr, RefusesAnotherPeriodAndKeepsItsStateOnFailure) {
   fs::VectorX bad = q;
   bad(1) = std::nan("");
   EXPECT_EQ(c.step(1e-3, bad, qd, fs::Vector3::Zero(), 1e-3, out), fs::Status::kNonFiniteInput);
+  // the law does not read the acceleration estimate, but a NaN there is refused, not ignored
+  EXPECT_EQ(c.step(1e-3, q, qd, fs::Vector3(0.0, std::nan(""), 0.0), 1e-3, out), fs::Status::kNonFiniteInput);
   c.pack_state(after.data());
   EXPECT_EQ(before, after);
   EXPECT_EQ(out.tau, fs::Vector3::Zero());

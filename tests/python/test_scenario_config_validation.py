@@ -74,3 +74,55 @@ def test_file_errors_name_the_file(tmp_path):
 def test_nominal_parameter_overrides_model_a_payload():
     s = scenario_from_mapping({"nominal": {"params": {"m1": 3.0}, "mass_scale": 1.0, "bias_scale": 1.0}})
     assert s.plant.m1 == 2.0 and s.nominal_params.m1 == 3.0
+
+
+@pytest.mark.parametrize(
+    ("section", "changes", "needle"),
+    [
+        ("simulation", {"dt": "fast"}, "[simulation].dt = 'fast'"),
+        ("simulation", {"integrator": "rk5"}, "[simulation].integrator = 'rk5'"),
+        ("simulation", {"dt": -1e-3}, "[simulation].dt = -0.001"),
+        ("simulation", {"dt": 1e-3, "control_period": 1.5e-3}, "[simulation].control_period"),
+        ("simulation", {"dtt": 1e-3}, "unknown key(s) in [simulation]: dtt (allowed: "),
+        ("plant", {"EI": -1.0}, "EI"),
+        ("plant", {"E_I": 1.0}, "unknown key(s) in [plant]: E_I"),
+        ("nominal", {"mass_scale": 0.0}, "[nominal].mass_scale = 0.0"),
+        ("trajectory", {"kind": "spline"}, "[trajectory].kind = 'spline'"),
+        ("trajectory", {"amplitude": (1.0, 1.0, 1.0)}, "[trajectory].amplitude is not used by kind = 'paper'"),
+        ("initial", {"theta": (1.0, 2.0)}, "[initial].theta"),
+        ("controller", {"scheme": "pid"}, "[controller].scheme = 'pid'"),
+        ("controller", {"kp": (1.0, -1.0, 1.0)}, "[controller].kp[1] = -1.0"),
+        ("rbf", {"nodes": 0}, "[rbf].nodes = 0"),
+        ("rbf", {"inputs": ("theta", "omega")}, "[rbf].inputs = 'omega'"),
+        ("lqr", {"a": (1.0, -1.0, 1.0)}, "[lqr].a[1] = -1.0"),
+        ("flight", {"observer_gain": 2.0}, "[flight].observer_gain = 2.0"),
+        ("status", {"torque": -1.0}, "[status].torque = -1.0"),
+    ],
+)
+def test_replace_validates_every_section_naming_the_field_and_value(section, changes, needle):
+    with pytest.raises(ConfigError) as err:
+        load_scenario("bundled:paper").replace(section, **changes)
+    assert needle in str(err.value)
+
+
+def test_replace_with_an_unknown_section_lists_the_sections():
+    with pytest.raises(ConfigError, match=r"no section 'simulaton' .*simulation"):
+        load_scenario("bundled:paper").replace("simulaton", dt=1e-3)
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) in \[Scenario.replace\]: nme"):
+        load_scenario("bundled:paper").replace(nme="x")
+
+
+def test_replace_refuses_a_flight_scheme_in_continuous_mode():
+    with pytest.raises(ConfigError, match="sampled-data design"):
+        load_scenario("bundled:flight").replace("simulation", mode="continuous")
+
+
+@pytest.mark.parametrize("name", ["paper", "paper_as_printed", "flight"])
+def test_replace_of_a_section_with_its_own_values_changes_nothing(name):
+    # Each section goes back through the file parser: the round trip must give the same section.
+    scenario = load_scenario(f"bundled:{name}")
+    for section in ("nominal", "trajectory", "initial", "controller", "rbf", "lqr", "simulation", "flight", "status"):
+        assert scenario.replace(section) == scenario, section
+    sinusoid = scenario.replace("trajectory", kind="sinusoid", amplitude=(0.1, 0.2, 0.3), angular_frequency=(1, 2, 3))
+    assert sinusoid.trajectory.amplitude == (0.1, 0.2, 0.3) and sinusoid.trajectory.angular_frequency == (1.0, 2.0, 3.0)
+    assert scenario.replace("simulation", dt=5e-4).simulation.dt == 5e-4

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 
 import flexspace
 import numpy as np
@@ -17,7 +18,7 @@ import pytest
 from flexspace import simulation
 from flexspace.config import ConfigError, scenario_from_mapping
 from flexspace.specs import core_simulation_config, initial_state
-from flexspace.step_choice import choose_step, resolve_step
+from flexspace.step_choice import StepBoundWarning, choose_step, resolve_step
 
 
 def scenario(n: int, integrator: str, **sim):
@@ -85,6 +86,67 @@ def test_result_metadata_records_integrator_step_and_loop_time(tmp_path):
     assert meta["dt_rule"].startswith("auto: omega_1 dt <= 0.11")
     assert 0.0 < meta["wall_time_s"] < 60.0
     json.dumps(meta)
-    fixed = simulation.run(scenario_from_mapping({"simulation": {"duration": 0.2}}), "computed_torque")
+    fixed = simulation.run(scenario_from_mapping({"simulation": {"duration": 0.2, "dt": 1e-3}}), "computed_torque")
     assert fixed.dt_rule == "fixed"
     assert np.all(np.diff(fixed["t"]) > 0)
+
+
+def _omega_max(sc) -> float:
+    return float(np.max(flexspace.Plant(sc.plant).natural_frequencies(initial_state(sc)[0], "free")))
+
+
+@pytest.mark.parametrize(
+    "changed",
+    [
+        lambda sc: sc.with_modes(4),
+        lambda sc: flexspace.load_scenario("bundled:paper", ["plant.n_modes=4"]),
+        lambda sc: sc.replace("plant", EI=400.0),  # ten times stiffer
+        lambda sc: sc.replace("plant", m1=3.0),
+    ],
+    ids=["with_modes", "set_n_modes", "stiffer", "heavier_link_1"],
+)
+def test_the_paper_step_follows_the_model_when_n_or_the_stiffness_changes(changed):
+    # The bundled paper scenario leaves dt to the rule: 1 ms at n = 2, re-chosen for any other plant.
+    paper = flexspace.load_scenario("bundled:paper")
+    assert paper.simulation.dt == "auto" and core_simulation_config(paper).dt == 1e-3
+    sc = changed(paper)
+    dt = core_simulation_config(sc).dt
+    assert _omega_max(sc) * dt <= 0.5 * (1 + 1e-12)
+    assert math.isclose(1e-3 / dt, round(1e-3 / dt))
+
+
+def test_a_step_left_out_of_the_file_is_chosen_for_the_plant():
+    sc = scenario_from_mapping({"plant": {"n_modes": 4}})
+    assert sc.simulation.dt == "auto"
+    assert _omega_max(sc) * core_simulation_config(sc).dt <= 0.5
+
+
+def test_an_explicit_step_that_breaks_the_bound_warns_naming_the_bound_and_the_mode():
+    sc = flexspace.load_scenario("bundled:paper").with_modes(4).replace("simulation", dt=1e-3, duration=0.05)
+    omega = _omega_max(sc)
+    with pytest.warns(StepBoundWarning) as caught:
+        result = simulation.run(sc, "computed_torque")
+    text = str(caught[0].message)
+    assert "[simulation].dt = 0.001 s" in text and "free mode 4 of 4" in text
+    assert f"omega_max dt = {omega * 1e-3:.3g}, above the rk4 accuracy bound 0.5" in text
+    assert result.step_bound.endswith(": BROKEN")
+    # one that meets it does not warn, and the bound is stated for that run too
+    fine = sc.replace("simulation", dt=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = simulation.run(fine, "computed_torque")
+    assert result.step_bound == f"omega_max dt = {omega * 1e-4:.3g} (bound 0.5, free mode 4 of 4 at {omega:.4g} rad/s)"
+
+
+def test_every_run_records_its_step_bound(tmp_path):
+    result = simulation.run(scenario(2, "generalized_alpha", duration=0.2, mode="sampled"), "computed_torque")
+    _, meta = simulation.load_result(result.save(tmp_path / "r"))
+    assert meta["step_bound"].startswith("omega_1 dt = 0.1") and "; omega_max dt = " in meta["step_bound"]
+
+
+def test_the_paper_at_four_modes_loses_joint_2_by_tracking_not_by_a_numerical_torque():
+    # At dt = 1 ms the 4-mode run is integrated past the accuracy bound (omega_max dt = 1.8) and ends
+    # with an absurd torque; at the step the rule gives it is a tracking loss of a few tenths of a rad.
+    result = simulation.run(flexspace.load_scenario("bundled:paper").with_modes(4), "hybrid")
+    assert result.status.startswith("tracking_lost"), result.status
+    assert result.completed and np.max(result.metrics()["peak_torque"]) < 1e3

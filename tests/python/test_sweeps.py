@@ -380,3 +380,32 @@ def test_runs_that_differ_only_in_the_plant_share_the_design_they_would_each_get
     # One design per scheme: the items of a scheme hold the same configuration object.
     assert items[0][1] is items[2][1] is items[4][1]
     assert items[1][1] is items[3][1] is items[5][1]
+
+
+def test_a_sweep_without_schemes_runs_the_scenarios_own_scheme(tmp_path):
+    # A sweep of the flight scenario runs the flight design, not the paper's hybrid scheme.
+    path = tmp_path / "flight.toml"
+    path.write_text(
+        'scenario = "bundled:flight"\nruns = 2\n[parameters.payload]\ntarget = "plant.m1"\n'
+        'distribution = "uniform"\nlow = 0.9\nhigh = 1.1\nrelative = true\n'
+    )
+    spec = sw.load_sweep(path)
+    assert spec.schemes == ("observer_lqr",)
+    assert sw.schemes_text(spec) == "observer_lqr (the scenario's [controller].scheme)"
+    given = _sweep(tmp_path)
+    assert given.schemes == ("computed_torque", "hybrid")
+    assert sw.schemes_text(given) == "computed_torque, hybrid (the sweep file's schemes)"
+
+
+def test_summary_of_runs_that_never_reached_t_settle_gives_no_numpy_warning():
+    # pytest turns warnings into errors: an all-NaN column must not warn.
+    nan = np.full(2, np.nan)
+    table = {
+        "scheme": np.array(["hybrid", "hybrid"], dtype=object),
+        "diverged": np.array([True, True]),
+        "success": np.array([False, False]),
+        "control_status": np.array(["diverged: x", "diverged: x"], dtype=object),
+        **{f"tracking_error_after{i}": nan for i in range(3)},
+    }
+    text = sw.summarize(table, sw.Sweep(scenario=sw.load_scenario("bundled:paper"), parameters=()))
+    assert "| hybrid | 2 | 0 | 0 (0.0 %) | diverged 2 | nan, nan, nan |" in text

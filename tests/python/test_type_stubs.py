@@ -63,3 +63,56 @@ def test_every_bound_property_has_a_docstring():
         if isinstance(member, property) and not pname.startswith("_") and not (member.__doc__ or "").strip()
     ]
     assert not missing, f"bound properties without a docstring: {missing}"
+
+
+def _stub_names(tree: ast.Module) -> set[str]:
+    """Every class, function, method and attribute the stub declares, as "Class.member" or "name"."""
+    names = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        if isinstance(node, ast.ClassDef):
+            for member in node.body:
+                if isinstance(member, ast.FunctionDef) and (
+                    not member.name.startswith("_") or member.name == "__init__"
+                ):
+                    names.add(f"{node.name}.{member.name}")
+                elif isinstance(member, ast.AnnAssign) and isinstance(member.target, ast.Name):
+                    names.add(f"{node.name}.{member.target.id}")
+    return names
+
+
+def _module_names() -> set[str]:
+    """Every public class, function, method and property of the compiled module."""
+    names = set()
+    for name, obj in vars(_core).items():
+        if name.startswith("_"):
+            continue
+        if inspect.isclass(obj):
+            names.add(name)
+            for member_name, member in vars(obj).items():
+                if member_name.startswith("_") and member_name != "__init__":
+                    continue
+                if isinstance(member, property) or callable(member):
+                    names.add(f"{name}.{member_name}")
+        elif callable(obj):
+            names.add(name)
+    return names
+
+
+@pytest.mark.parametrize(
+    "where",
+    [
+        pytest.param(Path(__file__).resolve().parents[2] / "python" / "bindings" / "_core.pyi", id="checked-in"),
+        pytest.param(Path(_core.__file__).with_name("_core.pyi"), id="installed"),
+    ],
+)
+def test_stub_and_module_declare_the_same_names(where):
+    # Both directions: a binding added without refreshing the stub fails here as much as a stale one.
+    declared = _stub_names(ast.parse(where.read_text(), filename=str(where)))
+    bound = _module_names()
+    # enum values and pybind11's own members of enums are the generator's business
+    enum_members = {n for n in declared ^ bound if n.split(".")[0] == "ShapeFamily"}
+    missing, stale = sorted(bound - declared - enum_members), sorted(declared - bound - enum_members)
+    assert not missing, f"{where}: bound but not in the stub (run the flexspace_update_stub target): {missing}"
+    assert not stale, f"{where}: in the stub but not bound: {stale}"

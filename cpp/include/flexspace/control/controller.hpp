@@ -98,7 +98,14 @@ class Controller {
                   ControllerOutput& out, ControllerState& ds) noexcept;
 
   //! Flight-software entry. Structure kObserverLqr: the law of observer_lqr.hpp, dt must equal
-  //! observer_lqr.period (else kBadPeriod). Structure kPaper: evaluate with the internal state,
+  //! observer_lqr.period (else kBadPeriod); it does not use `qdd_rigid_estimate` (pass zeros), but
+  //! a non-finite one is refused (kNonFiniteInput) as by every structure.
+  //! Inputs (frames and units of docs/conventions.md, C1-C3): q = (th0 [rad] base attitude,
+  //! th1, th2 [rad] joint angles, eta_1..n [m] modal coordinates of the unnormalised shapes,
+  //! tip deflection u(l2) = sum_i eta_i phi_i(l2)), qd their rates; t [s]; dt [s].
+  //! Allocation-free when q and qd are stored vectors (VectorX, Eigen::VectorXd, a Map of a
+  //! double array, a contiguous head()/segment() of one); an expression such as `q * 1.0` is
+  //! evaluated into a heap temporary by Eigen::Ref (docs/flight.md, "Embedding the controller"). Structure kPaper: evaluate with the internal state,
   //! then advance that state by dt:
   //!   W    += dt W'                         (explicit Euler, W' from this evaluation; with the
   //!                                          projection bound W is then clamped to the ball)
