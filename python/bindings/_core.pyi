@@ -174,10 +174,10 @@ class PlantCore:
         """
         ValueError naming the field when params is invalid.
         """
-    def _rollout(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], steps: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4') -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], int, str]:
+    def _rollout(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], steps: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4', rho_inf: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], int, str]:
         """
         (q (N+1, n_dof), qd (N+1, n_dof), steps_completed, status) of `steps` steps of dt [s] from (q0, qd0);
-        tau (3,) held or (steps, 3) per step [N m]. Use flexspace.Plant.rollout.
+        tau (3,) held or (steps, 3) per step [N m]; rho_inf for generalized_alpha. Use flexspace.Plant.rollout.
         """
     def angular_momentum(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
         """
@@ -211,6 +211,11 @@ class PlantCore:
         q'' (n_dof,) [rad/s^2, m/s^2] from D q'' + h = [tau; 0].
         q: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,); tau: (3,) [N m].
         """
+    def inverse_dynamics(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qdd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Generalized force D(q) q'' + h(q, q'), (n_dof,) [N m, N], without forming D: [tau; 0] when
+        qdd is the free motion under tau. q, qd, qdd: (n_dof,).
+        """
     def kinetic_energy(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
         """
         Kinetic energy T [J] (exact, base translation eliminated). q, qd: (n_dof,).
@@ -234,11 +239,12 @@ class PlantCore:
         (D_req (3, 3) [kg m^2], C_req (3,) [N m]) with D_req th'' + C_req = tau exactly
         (the flexible rows eliminated). q, qd: (n_dof,).
         """
-    def step(self, q: typing.Any, qd: typing.Any, tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4') -> None:
+    def step(self, q: typing.Any, qd: typing.Any, tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4', rho_inf: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
         """
         Advance q, qd ((n_dof,) float64 arrays, modified in place) by dt [s] with tau (3,) [N m] held;
-        integrator 'rk4' or 'semi_implicit_euler'. RuntimeError with the status when the state would become
-        non-finite (q, qd unchanged).
+        integrator 'rk4', 'semi_implicit_euler' or 'generalized_alpha' (rho_inf: its spectral radius at
+        infinite frequency in [0, 1], 1 = no numerical dissipation). RuntimeError with the status when the
+        state would become non-finite or the implicit iteration does not converge (q, qd unchanged).
         """
     @property
     def damping(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
@@ -846,7 +852,7 @@ class SimulationConfig:
     @property
     def integrator(self) -> str:
         """
-        'rk4' or 'semi_implicit_euler'
+        'rk4', 'semi_implicit_euler' or 'generalized_alpha'
         """
     @integrator.setter
     def integrator(self, arg1: str) -> None:
@@ -948,6 +954,14 @@ class SimulationConfig:
     def record_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def rho_inf(self) -> float:
+        """
+        generalized_alpha: spectral radius at infinite frequency in [0, 1] (1: no dissipation)
+        """
+    @rho_inf.setter
+    def rho_inf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def torque_saturation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
         [N m] per-axis limit (inf = none).
@@ -973,7 +987,7 @@ class ClosedLoop:
         """
     def run(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict:
         """
-        Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop. On failure the rows up to it are kept.
+        Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.
         """
     def step(self) -> None:
         """

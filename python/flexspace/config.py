@@ -693,6 +693,7 @@ def _section_mapping(section: str, value: Any, changed: set[str]) -> dict[str, A
         elif "explicit_centres" in changed:
             raise ConfigError("[rbf].explicit_centres is only used with centres = 'explicit'")
     elif section == "trajectory":
+        _choice("trajectory", "kind", value.kind, (*_TRAJECTORY_KEYS, "table"))
         if value.kind == "table":
             table = {
                 "kind": "table",

@@ -111,16 +111,21 @@ def hybrid_on_top(rows: list[dict[str, Any]]) -> str:
 
 
 def tracking_figure(rows: list[dict[str, Any]], path: Path) -> Path:
-    """|e| of every structure at T = 1 ms, n = 2 (log scale), with the 1e-4 rad flight target."""
+    """|e| of every structure at T = 1 ms, n = 2 (log scale), with the 1e-4 rad flight target and
+    the status limit (the late error a run must stay within to be ``ok``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .plotting import legend_outside
+
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, sharey=True)
     styles = ["-", "--", "-.", ":", "-", "--"]
+    limit = None
     for k, r in enumerate(x for x in rows if x["n"] == 2 and x["period"] == 1e-3 and x["metrics"] is not None):
         res: Result = r["result"]
+        limit = res.scenario.status
         t, e = res["t"], np.abs(res["e"])
         stride = max(1, t.size // 4000)
         for j, ax in enumerate(axes):
@@ -128,11 +133,21 @@ def tracking_figure(rows: list[dict[str, Any]], path: Path) -> Path:
                 t[::stride], np.maximum(e[::stride, j], 1e-12), styles[k % len(styles)], lw=1.0, label=r["scheme"]
             )
     for j, ax in enumerate(axes):
-        ax.axhline(1e-4, color="k", lw=0.8, ls=":", label="flight target 1e-4 rad" if j == 0 else None)
+        ax.axhline(1e-4, color="k", lw=0.8, ls=":", label="flight target 1e-4 rad (docs/flight.md)" if j == 0 else None)
+        if limit is not None:
+            ax.hlines(
+                limit.tracking_error,
+                limit.t_settle,
+                float(res["t"][-1]),
+                color="tab:red",
+                lw=0.8,
+                ls="--",
+                label=f"status limit {limit.tracking_error:g} rad for t >= {limit.t_settle:g} s" if j == 0 else None,
+            )
         ax.set_ylabel(f"|e{j}| [rad]")
         ax.set_ylim(1e-8, 30)
         ax.grid(True, which="major", alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=2, loc="upper right")
+    legend_outside(axes[0], fontsize=7)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("Tracking error at a 1 ms control period (n = 2, torque held over each period)")
     fig.tight_layout()

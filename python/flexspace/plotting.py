@@ -32,11 +32,30 @@ STYLES = {  # computed torque and hybrid-without-RBF nearly coincide: different 
 BINS = 400  # min/max bins across the plot: about two pixels each at SIZE and DPI
 
 
+def legend_outside(ax, **kwargs):
+    """The legend to the right of the axes, where it cannot cover a curve (tight_layout makes room)."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kwargs)
+
+
+def legends_over_data(fig) -> int:
+    """How many legends overlap an axes' plotting area of the figure (0: no legend covers data)."""
+    renderer = fig.canvas.get_renderer()
+    boxes = [ax.get_window_extent(renderer) for ax in fig.axes]
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + list(fig.legends)
+    return sum(any(leg.get_window_extent(renderer).overlaps(box) for box in boxes) for leg in legends)
+
+
 def _save(fig, path: Path) -> Path:
-    """Write the PNG with the title and the axes limits in its text chunks (read back by tests)."""
+    """Write the PNG with the title, the axes limits, the legend labels and how many legends cover
+    an axes in its text chunks (read back by tests)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     title = fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
-    info = {"ylim": [list(ax.get_ylim()) for ax in fig.axes], "legend": _legend_labels(fig)}
+    fig.canvas.draw()
+    info = {
+        "ylim": [list(ax.get_ylim()) for ax in fig.axes],
+        "legend": _legend_labels(fig),
+        "legends_over_data": legends_over_data(fig),
+    }
     fig.savefig(path, dpi=DPI, metadata={"Title": title, "Description": json.dumps(info)})
     plt.close(fig)
     return path
@@ -58,7 +77,7 @@ def tracking_figure(signals: Mapping[str, np.ndarray], joints: tuple[int, ...], 
             ax.plot(t, signals["th_h"][:, j], "--", color="tab:purple", lw=1, label="hybrid th_h = th_d + e_h")
         ax.set_ylabel(f"{names[j]} [rad]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax, fontsize=8)
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
@@ -88,25 +107,30 @@ def modal_figure(
     title: str,
     reference: tuple[float, str] | None = None,
     limit: float | None = None,
+    zoom_from: float | None = None,
 ) -> Path:
     """eta_mode(t). Sampled finer than the plot resolves, the oscillation is drawn as its min/max
     band with the 0.1 s moving average (the quasi-static deflection) on top, not as a solid block
     of line. `reference` = (level [m], label) draws +-level dashed; `limit` fixes the y-range
-    (figures meant to be compared share it)."""
+    (figures meant to be compared share it). `zoom_from` [s] adds a lower panel of t >= zoom_from
+    scaled to the signal and the reference there, where a small level can be read."""
     from .simulation import moving_average
 
-    fig, ax = plt.subplots(figsize=SIZE)
     t, x = signals["t"], signals["q"][:, 3 + mode]
+    zoom = zoom_from is not None and bool(np.any(t >= zoom_from))
+    if zoom:
+        fig, (ax, az) = plt.subplots(2, 1, figsize=SIZE, gridspec_kw={"height_ratios": (3, 2)})
+    else:
+        fig, ax = plt.subplots(figsize=SIZE)
     band = _minmax_bins(t, x)
+    average = None
     if band is None:
         ax.plot(t, x, lw=1, label=f"eta_{mode + 1}")
     else:
         tb, lo, hi = band
         ax.fill_between(tb, lo, hi, color="tab:blue", alpha=0.35, lw=0, label=f"eta_{mode + 1}: oscillation (min/max)")
-        dt = float(t[1] - t[0])
-        ax.plot(
-            t, moving_average(x[:, None], round(0.1 / dt))[:, 0], color="tab:blue", lw=1.2, label="0.1 s moving average"
-        )
+        average = moving_average(x[:, None], round(0.1 / float(t[1] - t[0])))[:, 0]
+        ax.plot(t, average, color="tab:blue", lw=1.2, label="0.1 s moving average")
     if reference is not None:
         level, label = reference
         ax.axhline(level, color="tab:red", ls="--", lw=1, label=label)
@@ -117,8 +141,23 @@ def modal_figure(
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"eta_{mode + 1} [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend_outside(ax, fontsize=7)
     ax.set_title(title)
+    if zoom:
+        window = t >= zoom_from
+        az.plot(t[window], x[window], color="tab:blue", lw=0.6)
+        if average is not None:
+            az.plot(t[window], average[window], color="tab:blue", lw=1.2)
+        level = reference[0] if reference is not None else 0.0
+        if reference is not None:
+            az.axhline(level, color="tab:red", ls="--", lw=1)
+            az.axhline(-level, color="tab:red", ls="--", lw=1)
+        half = 1.2 * max(float(np.max(np.abs(x[window]))), level, 1e-12)
+        az.set_ylim(-half, half)
+        az.set_xlim(zoom_from, float(t[-1]))
+        az.set_xlabel(f"t [s] (zoom: t >= {zoom_from:g} s)")
+        az.set_ylabel(f"eta_{mode + 1} [m]")
+        az.grid(True, alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -145,7 +184,7 @@ def error_figure(results: Mapping[str, Mapping[str, np.ndarray]], path: Path, ti
             )
         ax.set_ylabel(f"|e{j}| [rad]")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=6, loc="lower left", ncol=2)
+        legend_outside(ax, fontsize=6)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
@@ -159,7 +198,7 @@ def torque_figure(signals: Mapping[str, np.ndarray], path: Path, title: str) -> 
     ax.set_xlabel("t [s]")
     ax.set_ylabel("torque [N m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(ax, fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
     return _save(fig, path)
@@ -176,7 +215,7 @@ def torque_comparison_figure(results: Mapping[str, Mapping[str, np.ndarray]], pa
     for j, ax in enumerate(axes):
         ax.set_ylabel(f"tau{j} [N m]")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6, loc="upper right", ncol=2)
+        legend_outside(ax, fontsize=6)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
@@ -229,6 +268,7 @@ def paper_figures(
                 f"Fig. {k}: eta_{mode + 1}, {names[key]}{tag}",
                 reference=(level, f"paper, Table 1: +-{level:g} m"),
                 limit=limit,
+                zoom_from=7.0 if key == "hybrid" else None,  # the hybrid levels are too small to read at full scale
             )
     return figs
 

@@ -101,7 +101,7 @@ def _omega_max(sc) -> float:
         lambda sc: sc.with_modes(4),
         lambda sc: flexspace.load_scenario("bundled:paper", ["plant.n_modes=4"]),
         lambda sc: sc.replace("plant", EI=400.0),  # ten times stiffer
-        lambda sc: sc.replace("plant", m1=3.0),
+        lambda sc: sc.with_modes(4).replace("plant", m1=3.0),
     ],
     ids=["with_modes", "set_n_modes", "stiffer", "heavier_link_1"],
 )

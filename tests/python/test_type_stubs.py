@@ -4,6 +4,7 @@ docstrings (shapes, units) of the binding; py.typed ships (PEP 561)."""
 
 import ast
 import inspect
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -116,3 +117,30 @@ def test_stub_and_module_declare_the_same_names(where):
     missing, stale = sorted(bound - declared - enum_members), sorted(declared - bound - enum_members)
     assert not missing, f"{where}: bound but not in the stub (run the flexspace_update_stub target): {missing}"
     assert not stale, f"{where}: in the stub but not bound: {stale}"
+
+
+def test_checked_in_stub_is_what_the_generator_makes_of_the_built_module(tmp_path):
+    # The generator imports flexspace._core through a stand-in package (as the build does), so
+    # flexspace/__init__.py is not needed; any difference, a signature or a docstring, fails.
+    stubgen = pytest.importorskip("pybind11_stubgen")
+    import shutil
+    import subprocess
+    import sys
+
+    package = tmp_path / "pkg" / "flexspace"
+    package.mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    shutil.copy(_core.__file__, package)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "pkg")}
+    subprocess.run(
+        [sys.executable, "-m", stubgen.__name__, "flexspace._core", "-o", str(tmp_path / "out")],
+        check=True,
+        env=env,
+        capture_output=True,
+    )
+    generated = (tmp_path / "out" / "flexspace" / "_core.pyi").read_text()
+    checked_in = Path(__file__).resolve().parents[2] / "python" / "bindings" / "_core.pyi"
+    assert generated == checked_in.read_text(), (
+        "python/bindings/_core.pyi differs from the built module: run "
+        "`cmake --build build/py --target flexspace_update_stub`"
+    )
