@@ -761,11 +761,11 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
     rd.count(*e_observer_k, grid * kNumRigid * (2 * static_cast<std::size_t>(p.n_modes) + 3 * kNumRigid));
   }
   if (e_indices) {
-    const int n_features = 3 * kNumRigid + 2 * p.n_modes;
+    const int n_features = rbf_feature_count(p.n_modes);
     for (std::size_t i = 0; i < n_in; ++i) {
       if (r.input_indices[i] < 0 || r.input_indices[i] >= n_features) {
         rd.fail(*e_indices, "index " + std::to_string(r.input_indices[i]) + " is outside the feature vector 0.." +
-                                std::to_string(n_features - 1) + " (9 + 2 n_modes features)");
+                                std::to_string(n_features - 1) + " (15 + 2 n_modes features)");
       }
     }
   }

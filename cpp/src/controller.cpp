@@ -150,7 +150,7 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
                                    generator_Bd_[i]);
     }
   }
-  features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
+  features_ = RbfInput::Zero(rbf_feature_count(n_modes_));
   evaluate_kernel_ = kEvaluate[n_modes_ - 1];
   observer_lqr_kernel_ = observer_lqr_kernel_for(n_modes_);
   state_ = initial_state();
@@ -245,12 +245,14 @@ Status Controller::evaluate_fixed(double t, const ConstVectorRef& q_in, const Co
 
   // RBF compensation and its weight law on x = (e_r, e_r').
   if (config_.use_rbf) {
-    Eigen::Map<Eigen::Matrix<double, 3 * kNumRigid + 2 * N, 1>> X(features_.data());
+    Eigen::Map<Eigen::Matrix<double, rbf_feature_count(N), 1>> X(features_.data());
     X.template segment<kNumRigid>(0) = th;
     X.template segment<kNumRigid>(kNumRigid) = thd;
     X.template segment<kNumRigid>(2 * kNumRigid) = qdd_rigid_estimate;
     X.template segment<N>(3 * kNumRigid) = q.template tail<N>();
     X.template segment<N>(3 * kNumRigid + N) = qd.template tail<N>();
+    X.template segment<kNumRigid>(3 * kNumRigid + 2 * N) = out.er;
+    X.template segment<kNumRigid>(4 * kNumRigid + 2 * N) = out.erd;
     rbf_.compute_activations(features_);
     out.f_hat = rbf_.output(s.W);
     TrackingState x;

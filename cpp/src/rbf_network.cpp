@@ -36,13 +36,13 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
     throw std::invalid_argument("RbfNetwork: n_modes = " + std::to_string(n_modes) + " must be in 1.." +
                                 std::to_string(kMaxModes));
   }
-  n_features_ = 3 * kNumRigid + 2 * n_modes;
+  n_features_ = rbf_feature_count(n_modes);
   if (c.n_nodes < 1 || c.n_nodes > kMaxRbfNodes) {
     fail("n_nodes = " + std::to_string(c.n_nodes) + " must be in 1.." + std::to_string(kMaxRbfNodes));
   }
   n_nodes_ = c.n_nodes;
   const std::size_t n_in = c.input_indices.size();
-  if (n_in == 0) fail("input_indices is empty: select at least one of the 9 + 2n features");
+  if (n_in == 0) fail("input_indices is empty: select at least one of the 15 + 2n features");
   if (n_in > static_cast<std::size_t>(kMaxRbfFeatures)) {
     fail("input_indices has " + std::to_string(n_in) + " entries, at most " + std::to_string(kMaxRbfFeatures));
   }
@@ -50,7 +50,7 @@ RbfNetwork::RbfNetwork(const RbfConfig& c, int n_modes) {
     const int k = c.input_indices[i];
     if (k < 0 || k >= n_features_) {
       fail("input_indices[" + std::to_string(i) + "] = " + std::to_string(k) + " is out of range 0.." +
-           std::to_string(n_features_ - 1) + " (features X = (th, th', th'', eta, eta'), length 9 + 2n = " +
+           std::to_string(n_features_ - 1) + " (features X = (th, th', th'', eta, eta', e_r, e_r'), length 15 + 2n = " +
            std::to_string(n_features_) + ")");
     }
   }

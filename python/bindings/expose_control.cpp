@@ -357,7 +357,7 @@ void expose_control(py::module_& m) {
       .def(py::init<>(), "Defaults of rbf_network.hpp (no nodes until configured).")
       .def_readwrite("n_nodes", &RbfConfig::n_nodes, "hidden nodes")
       .def_readwrite("input_indices", &RbfConfig::input_indices,
-                     "Indices into X = (th, th', th'', eta, eta') (length 9 + 2n), in order.")
+                     "Indices into X = (th, th', th'', eta, eta', e_r, e_r') (length 15 + 2n), in order.")
       .def_property(
           "input_offset", [](const RbfConfig& c) { return as_numpy(c.input_offset); },
           [](RbfConfig& c, const Array& a) { c.input_offset = to_vector_1d(a, "RbfConfig.input_offset"); },
@@ -407,7 +407,7 @@ void expose_control(py::module_& m) {
            "ValueError naming the field when config does not fit n_modes.")
       .def_property_readonly("n_nodes", [](const RbfHandle& h) { return h.net.n_nodes(); }, "hidden nodes")
       .def_property_readonly("n_inputs", [](const RbfHandle& h) { return h.net.n_inputs(); }, "selected inputs")
-      .def_property_readonly("n_features", [](const RbfHandle& h) { return h.net.n_features(); }, "length of X = 9 + 2n")
+      .def_property_readonly("n_features", [](const RbfHandle& h) { return h.net.n_features(); }, "length of X = 15 + 2n")
       .def_property_readonly("initial_weights", [](const RbfHandle& h) { return RowMatrix(h.net.initial_weights()); }, "(n_nodes, 3) W at reset")
       .def(
           "activations",
@@ -415,7 +415,7 @@ void expose_control(py::module_& m) {
             h.activate(X);
             return Eigen::VectorXd(h.net.activations());
           },
-          py::arg("X"), "alpha(X), (n_nodes,), for the full feature vector X (9 + 2n,).")
+          py::arg("X"), "alpha(X), (n_nodes,), for the full feature vector X (15 + 2n,).")
       .def(
           "output",
           [](RbfHandle& h, const Array& W, const Array& X) {
@@ -423,7 +423,7 @@ void expose_control(py::module_& m) {
             h.activate(X);
             return Eigen::Vector3d(h.net.output(w));
           },
-          py::arg("W"), py::arg("X"), "f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (9 + 2n,).")
+          py::arg("W"), py::arg("X"), "f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (15 + 2n,).")
       .def(
           "weight_derivative",
           [](RbfHandle& h, const Array& x6, const Array& W, const Array& X) {
@@ -435,7 +435,7 @@ void expose_control(py::module_& m) {
             return RowMatrix(dW);
           },
           py::arg("x"), py::arg("W"), py::arg("X"),
-          "W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (9 + 2n,).");
+          "W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (15 + 2n,).");
 
   // ---- hybrid and controller config
   py::class_<HybridConfig>(m, "HybridConfig", "Hybrid trajectory: e_h'' + a e_h' + b e_h = F, F = -K_F z.")

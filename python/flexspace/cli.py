@@ -107,7 +107,14 @@ def cmd_design(args: argparse.Namespace) -> int:
     try:
         spec, cfg = fl.write_design(scenario, doc, Path(args.out))
     except fl.FlightDesignError as exc:
-        log.error("flexspace design: refused: %s", exc)
+        # a short summary here, every candidate's verdict in the folder (its only file)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(
+            out / "refusal.txt",
+            str(exc).split("; tried: ", 1)[0] + ".\nCandidates tried:\n" + "\n".join(exc.tried) + "\n",
+        )
+        log.error("flexspace design: refused: %s\n(every candidate: %s)", exc.summary(), out / "refusal.txt")
         return 4
     f = spec.flight
     print(

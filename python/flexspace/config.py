@@ -29,7 +29,11 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr", "rbf_normalized")
 SCHEMES = PAPER_SCHEMES + FLIGHT_SCHEMES
 INTEGRATORS = ("rk4", "semi_implicit_euler", "generalized_alpha")
-RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
+# The RBF network's inputs: the states (the default set, the paper's) and the tracking errors
+# e_r = th - reference and their rates (the x of the weight law), the error-driven input set.
+RBF_STATE_INPUTS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
+RBF_ERROR_INPUTS = ("error", "error_rate")
+RBF_INPUT_GROUPS = RBF_STATE_INPUTS + RBF_ERROR_INPUTS
 # [simulation] keys of the sensor model (all >= 0, 0 = off)
 SENSOR_FIELDS = (
     "noise_angle_std",
@@ -176,7 +180,7 @@ class RbfSettings:
     centre_range with `seed`; "explicit" takes `centres` (nodes x inputs, scaled units)."""
 
     nodes: int = 7
-    inputs: tuple[str, ...] = RBF_INPUT_GROUPS
+    inputs: tuple[str, ...] = RBF_STATE_INPUTS
     scale: Mapping[str, float] = dataclasses.field(default_factory=dict)  # per group, default 1
     centres: str = "line"
     centre_range: tuple[float, float] = (-1.0, 1.0)
@@ -483,7 +487,7 @@ def _parse_rbf(t: Mapping[str, Any]) -> RbfSettings:
     nodes = t.get("nodes", 7)
     if isinstance(nodes, bool) or not isinstance(nodes, int) or not 1 <= nodes <= 512:
         raise ConfigError(f"[rbf].nodes = {nodes!r} must be an integer from 1 to 512")
-    inputs = t.get("inputs", list(RBF_INPUT_GROUPS))
+    inputs = t.get("inputs", list(RBF_STATE_INPUTS))
     if not isinstance(inputs, list) or not inputs:
         raise ConfigError(f"[rbf].inputs = {inputs!r} must be a non-empty list of {list(RBF_INPUT_GROUPS)}")
     for name in inputs:

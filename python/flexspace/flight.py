@@ -430,7 +430,27 @@ class FlightDesign:
 
 
 class FlightDesignError(ValueError):
-    """No candidate design passed the sampled-data stability check."""
+    """No candidate design passed the sampled-data stability check. ``tried`` holds one line per
+    candidate, ``radii`` its largest spectral radius (NaN where the design itself failed)."""
+
+    def __init__(self, message: str, tried: list[str] | None = None, radii: list[float] | None = None) -> None:
+        super().__init__(message)
+        self.tried, self.radii = list(tried or []), list(radii or [])
+
+    def summary(self, best: int = 3) -> str:
+        """The refusal in a few lines: how many candidates, the closest ones (smallest radii)."""
+        head = str(self).split("; tried: ", 1)[0]
+        ranked = sorted(
+            (r, line) for r, line in zip(self.radii, self.tried) if r == r
+        )  # NaN: the design failed, no radius
+        lines = [f"{head}: {len(self.tried)} candidates tried"]
+        if ranked:
+            lines.append(f"closest to stable (of {len(ranked)} with a radius):")
+            lines += [f"  {line}" for _, line in ranked[:best]]
+        failed = len(self.tried) - len(ranked)
+        if failed:
+            lines.append(f"{failed} candidates could not be designed at all")
+        return "\n".join(lines)
 
 
 def weights_for(bandwidth: float, settings, modal: float | None = None) -> ObserverLqrWeights:
@@ -483,6 +503,7 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
     t1, t2 = schedule_axes(lo, hi, nodes=fl.schedule_nodes)
     th0 = float(initial_state(scenario)[0][0])
     tried: list[str] = []
+    radii: list[float] = []  # per candidate tried: the check's largest radius (NaN: no design)
     q0, qd0 = initial_state(scenario)
     from .specs import core_trajectory
 
@@ -504,6 +525,7 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             )
         except ValueError as exc:
             tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}: {exc}")
+            radii.append(math.nan)
             continue
         result = FlightDesign(design, bandwidth, gain, fl.prediction, None, tried, modal)
         if not check or controller_config_for is None:
@@ -530,6 +552,7 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
             else chk.summary().split(": ", 1)[1]
         )
         tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}: {verdict}")
+        radii.append(chk.max_radius if chk.diverged_at is None else math.inf)
         if chk.stable:
             result.check = chk
             if best is None or chk.late_error < best.check.late_error:
@@ -540,7 +563,9 @@ def design_for_scenario(scenario, check: bool = True, controller_config_for=None
         return best
     raise FlightDesignError(
         f"no flight design for control_period = {period:g} s and n_modes = {scenario.plant.n_modes} passed the "
-        "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried)
+        "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried),
+        tried,
+        radii,
     )
 
 
@@ -587,11 +612,13 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
     from .flight_config import write_controller_config
     from .overrides import dumps_toml
     from .specs import controller_spec, core_controller_config
+    from .step_choice import resolve_step
 
     out = Path(out)
+    spec = controller_spec(scenario)  # before the folder exists: a refusal leaves none behind
     out.mkdir(parents=True, exist_ok=True)
-    spec = controller_spec(scenario)
     f = spec.flight
+    resolved, dt_rule = resolve_step(scenario)
     doc = dict(document)
     doc["controller"] = dict(doc.get("controller", {}), scheme=scenario.controller.scheme)
     doc["simulation"] = dict(
@@ -601,6 +628,10 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
         dt=scenario.simulation.dt,
     )
     doc["flight"] = dict(doc.get("flight", {}), bandwidth=f.bandwidth, observer_gain=f.observer_gain, modal=f.modal)
+    doc["description"] = (
+        f"The flight design for T = {f.design.period:g} s, n_modes = {scenario.plant.n_modes}, written by "
+        f"`flexspace design` from scenario {scenario.name!r}."
+    )
     header = (
         f"Scenario as designed by `flexspace design` for T = {f.design.period:g} s, n = {scenario.plant.n_modes}:\n"
         f"bandwidth {f.bandwidth:.4g} rad/s, observer gain {f.observer_gain:g}, modal weight {f.modal:g}, "
@@ -613,7 +644,17 @@ def write_design(scenario, document: dict, out, check_plant: bool = True) -> tup
         f"scenario {scenario.name!r}\nsampled-data stability check: {f.check.summary()}"
     )
     write_controller_config(core_controller_config(spec), cfg_path, trajectory=spec.trajectory, comment=comment)
-    (out / "design.json").write_text(json.dumps(f.to_dict(), indent=1))
+    record = f.to_dict() | {
+        "plant_dt": resolved.simulation.dt,
+        "plant_dt_rule": dt_rule,
+        "radii_meaning": {
+            "design_radius_max": "spectral radius of the design model's closed loop A - B K, the largest over the "
+            "gain schedule's nodes (each node's linear design on its own)",
+            "check_max_radius": "spectral radius of the linearized sampled closed loop along the run on the "
+            "nominal plant (the stability check: scheduled gains, observer, held torque, nonlinear dynamics)",
+        },
+    }
+    (out / "design.json").write_text(json.dumps(record, indent=1))
     _radius_figure(f.check, out / "stability.png")
     return spec, cfg_path
 

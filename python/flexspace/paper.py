@@ -32,7 +32,11 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 SAMPLED_RATES = (10000.0, 1000.0, 100.0)  # Hz
 MODE_COUNTS = (2, 4, 6)
 QUICK_RUNS = 2 * len(PAPER_SCHEMES)
-STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1  # step halving, sampled data, n modes
+# The RBF fed the tracking errors instead of the states: the schemes with an RBF run again.
+ERROR_INPUT_SCHEMES = ("rbf", "hybrid")
+# e_r / 0.05 rad, e_r' / 0.5 rad/s: order one over the first second, where the network learns
+ERROR_INPUT_SCALE = {"error": 0.05, "error_rate": 0.5}
+STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1 + len(ERROR_INPUT_SCHEMES)
 
 
 def full_runs(flight: bool = True) -> int:
@@ -141,6 +145,8 @@ def reproduce(
         sections.append(("Sampled-data control (torque held between samples, plant sub-stepped)", tables["sampled"]))
         tables["modes"] = modes_table(paper, ours["hybrid"], step)
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", tables["modes"]))
+        tables["error_inputs"] = error_inputs_table(paper, m_ours, {k: r.status for k, r in ours.items()}, step)
+        sections.append(("Error inputs: the RBF fed (e_r, e_r') instead of the states", tables["error_inputs"]))
         if flight is not None:
             from . import flight_report
 
@@ -219,6 +225,62 @@ def modes_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) 
             f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {report.cell(res.status or 'ok')} |"
         )
     return "\n".join(rows)
+
+
+def error_inputs_scenario(paper: Scenario) -> Scenario:
+    """``paper`` with the RBF fed the tracking errors e_r = th - reference and their rates."""
+    return paper.replace("rbf", inputs=("error", "error_rate"), scale=ERROR_INPUT_SCALE)
+
+
+def error_inputs_table(
+    paper: Scenario, m_states: dict[str, dict], states_status: dict[str, str], step: Callable[[str], None]
+) -> str:
+    """The schemes with an RBF run again with the error inputs, beside the state inputs and the
+    paper's Table 1; whether the hybrid trajectory then lowers the late vibration of both modes."""
+    errors = error_inputs_scenario(paper)
+    m_errors, statuses = {}, {}
+    for scheme in ERROR_INPUT_SCHEMES:
+        res = run(errors, scheme)
+        step(f"{scheme} with error inputs")
+        m_errors[scheme], statuses[scheme] = res.metrics(), res.status or "ok"
+    scale = ", ".join(f"{g}/{v:g}" for g, v in ERROR_INPUT_SCALE.items())
+    rows = [
+        f"| figure | paper | state inputs (paper.toml) | error inputs ({scale}) |",
+        "|---|---|---|---|",
+    ]
+    for j, name in enumerate(("th0", "th1", "th2")):
+        rows.append(
+            f"| tracking error {name} after 4 s (hybrid + RBF) [rad] | {report.PAPER_TRACKING_ERROR[j]:g} | "
+            f"{report._fmt(m_states['hybrid']['tracking_error_after'][j])} | "
+            f"{report._fmt(m_errors['hybrid']['tracking_error_after'][j])} |"
+        )
+    for scheme in ERROR_INPUT_SCHEMES:
+        for i in range(2):
+            cells = [
+                f"{report._fmt(m[scheme]['deflection_late'][i])} (envelope), "
+                f"{report._fmt(m[scheme]['vibration_late'][i])} (vibration)"
+                for m in (m_states, m_errors)
+            ]
+            rows.append(
+                f"| Table 1, eta{i + 1}, {report.SCHEME_TITLES[scheme]} [m] | {report.PAPER_TABLE1[scheme][i]:g} | "
+                f"{cells[0]} | {cells[1]} |"
+            )
+    rows.append(
+        f"| status (RBF; hybrid + RBF) | - | {report.cell(states_status['rbf'] or 'ok')}; "
+        f"{report.cell(states_status['hybrid'] or 'ok')} | "
+        f"{report.cell(statuses['rbf'])}; {report.cell(statuses['hybrid'])} |"
+    )
+    verdicts = []
+    for label, m in (("state inputs", m_states), ("error inputs", m_errors)):
+        lower = [m["hybrid"]["vibration_late"][i] < m["rbf"]["vibration_late"][i] for i in range(2)]
+        ratio = ", ".join(
+            f"eta{i + 1} {m['hybrid']['vibration_late'][i] / m['rbf']['vibration_late'][i]:.2g}x" for i in range(2)
+        )
+        verdict = "lowers" if all(lower) else "does not lower"
+        verdicts.append(
+            f"- {label}: the hybrid trajectory {verdict} the late vibration of both modes (hybrid / RBF: {ratio})."
+        )
+    return "\n".join(rows) + "\n\n" + "\n".join(verdicts)
 
 
 def write(rep: Reproduction, out: Path) -> Path:

@@ -171,8 +171,8 @@ class ReferenceController:
         f_hat, dW = np.zeros(3), np.zeros_like(W)
         if s.use_rbf:
             r = s.rbf
-            X = np.concatenate([th, thd, qdd_est, eta, etad])
-            assert X.size == 9 + 2 * n
+            X = np.concatenate([th, thd, qdd_est, eta, etad, er, erd])
+            assert X.size == 15 + 2 * n
             Xs = (X[r.input_indices] - r.input_offset) / r.input_scale
             alpha = np.exp(-np.sum((Xs[None, :] - r.centres) ** 2, axis=1) / r.widths**2)
             f_hat = W.T @ alpha

@@ -20,7 +20,8 @@ from .plant import Plant
 
 
 def feature_slices(n_modes: int) -> dict[str, slice]:
-    """Where each input group sits in the RBF feature vector X = (th, th', th'', eta, eta')."""
+    """Where each input group sits in the RBF feature vector X = (th, th', th'', eta, eta', e_r, e_r')
+    (e_r = th - reference, the tracking error the weight law drives to zero)."""
     n = n_modes
     return {
         "theta": slice(0, 3),
@@ -28,6 +29,8 @@ def feature_slices(n_modes: int) -> dict[str, slice]:
         "theta_acc": slice(6, 9),
         "eta": slice(9, 9 + n),
         "eta_rate": slice(9 + n, 9 + 2 * n),
+        "error": slice(9 + 2 * n, 12 + 2 * n),
+        "error_rate": slice(12 + 2 * n, 15 + 2 * n),
     }
 
 

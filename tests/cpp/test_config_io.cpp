@@ -281,7 +281,7 @@ TEST(ConfigIo, BadInputNamesLineAndKey) {
   expect_key_error(ct, "nominal.n_modes", "9", "key 'nominal.n_modes': n_modes = 9 must be in 1..6");
   expect_key_error(ct, "nominal.damping_ratio", "0 0 0", "key 'nominal.damping_ratio': expected 2 values, got 3");
   expect_key_error(hy, "rbf.centres", "1 2 3", "key 'rbf.centres': expected 91 values, got 3");
-  expect_key_error(hy, "rbf.input_indices", "0 1 2 3 4 5 6 7 8 9 10 11 13", "key 'rbf.input_indices': index 13 is outside");
+  expect_key_error(hy, "rbf.input_indices", "0 1 2 3 4 5 6 7 8 9 10 11 19", "key 'rbf.input_indices': index 19 is outside");
   expect_key_error(ct, "hybrid.K_F", "1 2 3", "key 'hybrid.K_F': expected 30 values, got 3");
   expect_error(sealed(ct + "kq = 1 1\\\n"), "the file ends after a continuation backslash");
   // Semantic problems found when the controller is built: the file, and the field.

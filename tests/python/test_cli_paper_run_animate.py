@@ -115,3 +115,56 @@ def test_run_with_an_automatic_step_records_it(tmp_path):
     assert meta["dt_rule"].startswith("auto: omega_max dt <= 0.5")
     assert meta["wall_time_s"] > 0.0
     assert "dt = 0.00025 s" in (tmp_path / "o" / "report.md").read_text()
+
+
+def test_run_with_an_explicit_step_past_the_bound_warns_and_the_report_states_the_bound(tmp_path, capsys):
+    # dt = 1 ms with 4 modes: omega_max dt = 1.83 for the stiffest free mode, past RK4's 0.5.
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(SHORT.format(scheme="computed_torque"))
+    main(
+        ["run", str(cfg), "--out", str(tmp_path / "o"), "--set", "plant.n_modes=4", "--set", "simulation.duration=0.05"]
+    )
+    err = capsys.readouterr().err
+    assert "WARNING" in err and "free mode 4 of 4" in err and "above the rk4 accuracy bound 0.5" in err
+    report = (tmp_path / "o" / "report.md").read_text()
+    assert "| step accuracy bound | omega_max dt = 1.83 (bound 0.5, free mode 4 of 4 at 1833 rad/s): BROKEN |" in report
+    _, meta = load_result(tmp_path / "o" / "computed_torque.npz")
+    assert meta["step_bound"].endswith("BROKEN")
+
+
+def test_each_schemes_report_lists_the_choices_that_scheme_uses(tmp_path):
+    from flexspace import load_scenario, report
+
+    paper, flight = load_scenario("bundled:paper"), load_scenario("bundled:flight")
+    design = {
+        "flight": {
+            "bandwidth_rad_s": 100.0,
+            "observer_gain": 1.0,
+            "design_radius_max": 0.99674,
+            "check_max_radius": 0.99539,
+            "schedule_theta1": [0.0] * 7,
+            "schedule_theta2": [0.0] * 7,
+        }
+    }
+    observer = report.choices_table(flight, "observer_lqr", design)
+    for used in (
+        "control period T | 0.001 s",
+        "bandwidth [rad/s] | 100 (auto)",
+        "observer gain L | 1 (auto)",
+        "gain schedule | 7 x 7 nodes",
+        "A - B K (max over the schedule nodes) | 0.99674",
+        "stability check along the run, nominal plant) | 0.99539",
+        "step accuracy bound",
+    ):
+        assert used in observer, used
+    for unused in ("gamma", "LQR weights q, r", "gains kp, kv", "command generator", "RBF"):
+        assert unused not in observer, unused
+    computed = report.choices_table(paper, "computed_torque")
+    assert "gains kp, kv" in computed and "RBF" not in computed and "LQR" not in computed
+    hybrid = report.choices_table(paper, "hybrid")
+    assert all(k in hybrid for k in ("RBF inputs", "LQR weights q, r", "command generator", "gains kp, kv"))
+    assert "bandwidth" not in hybrid
+    on_top = report.choices_table(flight, "hybrid_observer_lqr", design)
+    assert "command generator" in on_top and "bandwidth" in on_top and "RBF" not in on_top
+    normalized = report.choices_table(flight, "rbf_normalized")
+    assert "from the rate" in normalized and "RBF inputs" in normalized and "LQR" not in normalized

@@ -59,7 +59,7 @@ CASES = [
     (rbf_config, "rbf.n_nodes", 0, r"ControllerConfig.rbf: RbfConfig.n_nodes = 0"),
     (rbf_config, "rbf.n_nodes", 513, r"RbfConfig.n_nodes = 513 must be in 1..512"),
     (rbf_config, "rbf.input_indices", [], r"RbfConfig.input_indices is empty"),
-    (rbf_config, "rbf.input_indices", [0, 1, 13], r"RbfConfig.input_indices\[2\] = 13 is out of range 0..12"),
+    (rbf_config, "rbf.input_indices", [0, 1, 19], r"RbfConfig.input_indices\[2\] = 19 is out of range 0..18"),
     (
         rbf_config,
         "rbf.input_offset",

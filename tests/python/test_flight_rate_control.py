@@ -123,12 +123,16 @@ def test_design_writes_a_controller_file_that_cpp_reads_and_that_runs_the_same(t
     assert main(["design", "bundled:flight", "--out", str(out)]) == 0
     design = json.loads((out / "design.json").read_text())
     assert design["check_max_radius"] < 1.0 and design["period"] == 1e-3
+    assert design["plant_dt"] == 1e-3 and design["plant_dt_rule"].startswith("auto: omega_max dt <= 0.5")
+    assert set(design["radii_meaning"]) == {"design_radius_max", "check_max_radius"}
     cfg = _core.load_controller_config(str(out / "controller.cfg"))
     assert cfg.structure == "observer_lqr" and cfg.observer_lqr.period == 1e-3
     # the written scenario, run again, gives the design's behaviour
     assert main(["run", str(out / "scenario.toml"), "--out", str(tmp_path / "r")]) == 0
     # the file's controller and the designed one give the same torque at the same state
     scenario, _ = load_with_overrides(out / "scenario.toml", [])
+    # the written scenario describes the design it holds, not the scenario it came from
+    assert "flight design for T = 0.001 s, n_modes = 2" in scenario.description
     spec = specs.controller_spec(scenario)
     a = _core.Controller(specs.core_controller_config(spec), 2)
     b = _core.Controller(cfg, 2)
@@ -157,7 +161,23 @@ def test_design_refuses_when_no_candidate_passes_the_check(tmp_path, capsys):
     assert code == 4
     err = capsys.readouterr().err
     assert "refused" in err and "spectral radius" in err and "bandwidth 150" in err
-    assert not (tmp_path / "x" / "controller.cfg").exists()
+    assert "1 candidates tried" in err and "closest to stable" in err
+    # the summary on stderr; every candidate's verdict in the folder, its only file
+    assert [p.name for p in (tmp_path / "x").iterdir()] == ["refusal.txt"]
+    assert "bandwidth 150 rad/s, observer gain 1" in (tmp_path / "x" / "refusal.txt").read_text()
+
+
+def test_a_refusal_summary_names_the_closest_candidates_and_stays_short():
+    from flexspace.flight import FlightDesignError
+
+    tried = [f"bandwidth {b} rad/s: max {r}" for b, r in ((10, 1.5), (20, 1.01), (30, float("nan")), (40, 1.2))]
+    exc = FlightDesignError(
+        "no flight design for ... passed; tried: " + "; ".join(tried * 50), tried, [1.5, 1.01, float("nan"), 1.2]
+    )
+    text = exc.summary(best=2)
+    assert text.splitlines()[0] == "no flight design for ... passed: 4 candidates tried"
+    assert text.splitlines()[2:4] == ["  bandwidth 20 rad/s: max 1.01", "  bandwidth 40 rad/s: max 1.2"]
+    assert "1 candidates could not be designed at all" in text and len(text) < 400
 
 
 def test_the_controller_refuses_a_period_it_was_not_designed_for(at_1ms):

@@ -14,7 +14,7 @@ import scipy.linalg
 from flexspace import _core
 
 N_MODES = 2
-N_FEATURES = 9 + 2 * N_MODES
+N_FEATURES = 15 + 2 * N_MODES  # X = (th, th', th'', eta, eta', e_r, e_r')
 KP, KV, GAMMA = np.ones(3), np.full(3, 3.0), 20.0
 A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.diag(KP), -np.diag(KV)]])  # docs/conventions.md, E1
 B = np.vstack([np.zeros((3, 3)), np.eye(3)])

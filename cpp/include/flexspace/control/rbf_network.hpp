@@ -9,8 +9,13 @@
 namespace flexspace {
 
 inline constexpr int kMaxRbfNodes = 512;
-//! The full feature vector X = (th[3], th'[3], th''[3], eta[n], eta'[n]).
-inline constexpr int kMaxRbfFeatures = 3 * kNumRigid + 2 * kMaxModes;
+//! The full feature vector X = (th[3], th'[3], th''[3], eta[n], eta'[n], e_r[3], e_r'[3]): the states,
+//! then the tracking errors e_r = th - reference and their rates (the x of the weight law), the
+//! input set of the error-driven RBF compensators.
+inline constexpr int kRbfErrorFeatures = 2 * kNumRigid;
+inline constexpr int kMaxRbfFeatures = 3 * kNumRigid + 2 * kMaxModes + kRbfErrorFeatures;
+//! Length of X for n modes: 15 + 2n.
+constexpr int rbf_feature_count(int n_modes) noexcept { return 3 * kNumRigid + 2 * n_modes + kRbfErrorFeatures; }
 
 using RbfInput = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRbfFeatures, 1>;
 using RbfActivations = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRbfNodes, 1>;
@@ -26,7 +31,7 @@ enum class WeightBound : int {
 
 struct RbfConfig {
   int n_nodes = 0;
-  //! Indices into the full feature vector X (length 9 + 2n) that the network sees, in order.
+  //! Indices into the full feature vector X (length 15 + 2n) that the network sees, in order.
   std::vector<int> input_indices;
   //! Per selected input: X_scaled = (X_selected - input_offset) / input_scale. Either vector may
   //! be empty, meaning offset 0 / scale 1 for every input.
@@ -56,11 +61,11 @@ class RbfNetwork {
 
   int n_nodes() const noexcept { return n_nodes_; }
   int n_inputs() const noexcept { return static_cast<int>(input_indices_.size()); }
-  int n_features() const noexcept { return n_features_; }  //!< 9 + 2n
+  int n_features() const noexcept { return n_features_; }  //!< 15 + 2n
   double gamma() const noexcept { return gamma_; }
   const RbfWeights& initial_weights() const noexcept { return initial_weights_; }
 
-  //! alpha(X) for the full feature vector X (length 9 + 2n), stored in activations().
+  //! alpha(X) for the full feature vector X (length 15 + 2n), stored in activations().
   void compute_activations(const RbfInput& features) noexcept;
   const RbfActivations& activations() const noexcept { return activations_; }
   //! f_hat = W^T alpha (uses the last compute_activations).
