@@ -12,6 +12,11 @@
 # Sets Eigen3::Eigen, FLEXSPACE_EIGEN_FROM_PYPI (ON for the fallback) and FLEXSPACE_EIGEN_SOURCE
 # (what the extension module reports: "system <include dir>" or "PyPI cmeel-eigen").
 
+# A previous configure's PyPI Eigen is cached in Eigen3_DIR: forget it, so that this search is
+# for the system's Eigen only and the PyPI one is found again below (at this build's path).
+if(Eigen3_DIR MATCHES "cmeel\\.prefix")
+  unset(Eigen3_DIR CACHE)
+endif()
 find_package(Eigen3 3.4 CONFIG QUIET)
 set(FLEXSPACE_EIGEN_FROM_PYPI OFF)
 

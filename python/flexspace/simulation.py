@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -255,6 +256,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if spec.sampled_check is not None:
         design["sampled_check_max_radius"] = spec.sampled_check.max_radius
     numerics = str(out["status"])
+    if numerics.startswith("diverged"):
+        numerics += divergence_detail(signals, scenario)
     metrics = compute_metrics(signals, t_settle=scenario.status.t_settle, tip_shape=tip_shape(scenario.plant))
     status = control_status(numerics, metrics, ControlLimits.from_scenario(scenario))
     return Result(
@@ -268,6 +271,34 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         dt_rule=dt_rule,
         step_bound=bound_report(scenario, bounds),
     )
+
+
+def divergence_detail(signals: dict[str, np.ndarray], scenario: Scenario) -> str:
+    """Which divergence guard of [simulation] stopped the run, as text: the configured guard the
+    last recorded sample came nearest to (relative to its limit); the closed loop reports only
+    that one of them fired."""
+    sim = scenario.simulation
+    q, qd, tau = (np.asarray(signals[k]) for k in ("q", "qd", "tau"))
+    if not q.shape[0]:
+        return ""
+    guards = []  # (value / limit, key, limit, value, unit)
+    if math.isfinite(sim.max_abs_state):
+        value = float(max(np.max(np.abs(q[-1])), np.max(np.abs(qd[-1]))))
+        guards.append(
+            (value / sim.max_abs_state, "max_abs_state", sim.max_abs_state, value, "(rad, m, and their rates)")
+        )
+    if math.isfinite(sim.max_abs_torque):
+        value = float(np.max(np.abs(tau[-1])))
+        guards.append((value / sim.max_abs_torque, "max_abs_torque", sim.max_abs_torque, value, "N m"))
+    if math.isfinite(sim.max_energy):
+        from .plant import Plant
+
+        value = float(Plant(scenario.plant).energy(q[-1], qd[-1]))
+        guards.append((value / sim.max_energy, "max_energy", sim.max_energy, value, "J"))
+    if not guards:
+        return ""
+    _, key, limit, value, unit = max(guards)
+    return f": [simulation].{key} = {limit:g} {unit} (the last recorded sample is at {value:.4g})"
 
 
 def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

@@ -19,9 +19,28 @@ def test_figs_4_5_and_6_7_share_their_y_range_and_show_the_papers_table1(paper_r
     for sub in (paper_run, paper_run / "as_printed"):
         for a, b in (("fig4_eta1_rbf", "fig5_eta1_hybrid"), ("fig6_eta2_rbf", "fig7_eta2_hybrid")):
             (_, ia), (_, ib) = info(sub / f"{a}.png"), info(sub / f"{b}.png")
-            assert ia["ylim"] == ib["ylim"]
+            assert ia["ylim"][0] == ib["ylim"][0]  # the main panels; the hybrid figure adds a zoom
             assert any(label.startswith("paper, Table 1") for label in ia["legend"])
             assert any(label.startswith("paper, Table 1") for label in ib["legend"])
+
+
+def test_figs_5_and_7_zoom_on_the_table1_window_at_a_scale_where_the_papers_level_reads(paper_run):
+    from flexspace.report import PAPER_TABLE1
+
+    for mode, name in enumerate(("fig5_eta1_hybrid", "fig7_eta2_hybrid")):
+        _, meta = info(paper_run / f"{name}.png")
+        main_lim, zoom_lim = meta["ylim"]
+        level = PAPER_TABLE1["hybrid"][mode]
+        assert zoom_lim[1] >= level and zoom_lim[1] < main_lim[1] / 5, (name, zoom_lim, main_lim)
+
+
+def test_no_legend_covers_data(paper_run):
+    pngs = sorted(paper_run.rglob("*.png"))
+    assert len(pngs) >= 20
+    for path in pngs:
+        with Image.open(path) as im:
+            if "Description" in im.text:  # the figures drawn by flexspace.plotting
+                assert json.loads(im.text["Description"])["legends_over_data"] == 0, path.name
 
 
 def test_tracking_errors_carry_the_papers_figures_and_fig3_shows_th_h(paper_run):

@@ -61,6 +61,19 @@ def test_energy_guard_stops_the_run_and_keeps_the_rows(base):
     assert r["t"].shape[0] >= 2 and np.all(np.isfinite(r["q"]))
 
 
+@pytest.mark.parametrize(
+    ("guard", "needle"),
+    [
+        ({"max_energy": 1e-3}, "[simulation].max_energy = 0.001 J"),
+        ({"max_abs_torque": 10.0}, "[simulation].max_abs_torque = 10 N m"),
+        ({"max_abs_state": 1.55}, "[simulation].max_abs_state = 1.55"),  # th1 starts at 1.5 rad and rises
+    ],
+)
+def test_a_divergence_names_the_guard_that_stopped_the_run(base, guard, needle):
+    r = run(_sim(base, **guard))
+    assert r.status.startswith("diverged") and needle in r.status, r.status
+
+
 @pytest.mark.parametrize("key", SENSOR_FIELDS)
 def test_negative_sensor_settings_are_refused_by_name(key):
     with pytest.raises(ConfigError, match=key):
