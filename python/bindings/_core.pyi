@@ -440,7 +440,7 @@ class RbfConfig:
     @property
     def input_indices(self) -> list[int]:
         """
-        Indices into X = (th, th', th'', eta, eta') (length 9 + 2n), in order.
+        Indices into X = (th, th', th'', eta, eta', e_r, e_r') (length 15 + 2n), in order.
         """
     @input_indices.setter
     def input_indices(self, arg0: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex]) -> None:
@@ -511,15 +511,15 @@ class RbfNetwork:
         """
     def activations(self, X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        alpha(X), (n_nodes,), for the full feature vector X (9 + 2n,).
+        alpha(X), (n_nodes,), for the full feature vector X (15 + 2n,).
         """
     def output(self, W: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
-        f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (9 + 2n,).
+        f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (15 + 2n,).
         """
     def weight_derivative(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], W: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
-        W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (9 + 2n,).
+        W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (15 + 2n,).
         """
     @property
     def initial_weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
@@ -529,7 +529,7 @@ class RbfNetwork:
     @property
     def n_features(self) -> int:
         """
-        length of X = 9 + 2n
+        length of X = 15 + 2n
         """
     @property
     def n_inputs(self) -> int:

@@ -34,8 +34,11 @@ MODE_COUNTS = (2, 4, 6)
 QUICK_RUNS = 2 * len(PAPER_SCHEMES)
 # The RBF fed the tracking errors instead of the states: the schemes with an RBF run again.
 ERROR_INPUT_SCHEMES = ("rbf", "hybrid")
-# e_r / 0.05 rad, e_r' / 0.5 rad/s: order one over the first second, where the network learns
-ERROR_INPUT_SCALE = {"error": 0.05, "error_rate": 0.5}
+# e_r / 0.5 rad, e_r' / 5 rad/s: order one at the start, where the errors are largest (the arm
+# starts 0.55 rad off the trajectory on joints 1 and 2). Ten times smaller scales put every input
+# far out of the Gaussians' reach (alpha ~ 0) during the transient: the network never learns and
+# the run is computed torque's.
+ERROR_INPUT_SCALE = {"error": 0.5, "error_rate": 5.0}
 STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1 + len(ERROR_INPUT_SCHEMES)
 
 

@@ -207,7 +207,9 @@ class ReferenceController:
 def simulate(scenario: Scenario, spec: ControllerSpec, backend: str = "numpy", steps: int | None = None) -> dict:
     """Run the closed loop in NumPy (continuous or sampled mode), same record as the C++ run."""
     from .specs import initial_state
+    from .step_choice import resolve_step
 
+    scenario = resolve_step(scenario)[0]  # the step the C++ run of the scenario takes
     sim = scenario.simulation
     if any(getattr(sim, k) > 0 for k in SENSOR_FIELDS) or math.isfinite(sim.max_energy):
         raise ValueError("the NumPy reference has no sensor model and no energy guard: switch them off to compare")

@@ -104,7 +104,7 @@ def simulate(law_sign=1.0, duration=12.0, dt=5e-3, seed=1):
         p, v, a = traj.evaluate(t)
         eta = [0.01 * np.sin(5 * t), 0.002 * np.cos(3 * t)]
         etad = [0.05 * np.cos(5 * t), -0.006 * np.sin(3 * t)]
-        return np.concatenate([p + x[:3], v + x[3:], a, eta, etad])
+        return np.concatenate([p + x[:3], v + x[3:], a, eta, etad, x[:3], x[3:]])  # ..., e_r, e_r'
 
     def rhs(t, x, W):
         X = features(t, x)
@@ -159,7 +159,7 @@ def test_wrong_sign_law_increases_V():
     "field, value, message",
     [
         ("n_nodes", 0, r"RbfConfig.n_nodes = 0"),
-        ("input_indices", [0, 13], r"RbfConfig.input_indices\[1\] = 13 is out of range"),
+        ("input_indices", [0, N_FEATURES], rf"RbfConfig.input_indices\[1\] = {N_FEATURES} is out of range"),
         ("widths", np.full(15, -1.0), r"RbfConfig.widths\[0\] = -1 must be positive"),
         ("centres", np.zeros((2, 6)), r"RbfConfig.centres has 12 entries, expected n_nodes\*n_inputs = 90"),
         ("P", -P, r"RbfConfig.P is not positive definite"),
@@ -177,9 +177,9 @@ def test_network_validation(field, value, message):
 
 def test_array_arguments_checked():
     net = _core.RbfNetwork(make_config(), N_MODES)
-    with pytest.raises(ValueError, match=r"X must have shape \(13,\)"):
-        net.activations(np.zeros(12))
+    with pytest.raises(ValueError, match=rf"X must have shape \({N_FEATURES},\)"):
+        net.activations(np.zeros(N_FEATURES - 1))
     with pytest.raises(ValueError, match=r"W must have shape \(15, 3\)"):
-        net.output(np.zeros((14, 3)), np.zeros(13))
+        net.output(np.zeros((14, 3)), np.zeros(N_FEATURES))
     with pytest.raises(ValueError, match=r"x\[2\] = nan is not finite"):
-        net.weight_derivative(np.array([0, 0, np.nan, 0, 0, 0.0]), np.zeros((15, 3)), np.zeros(13))
+        net.weight_derivative(np.array([0, 0, np.nan, 0, 0, 0.0]), np.zeros((15, 3)), np.zeros(N_FEATURES))

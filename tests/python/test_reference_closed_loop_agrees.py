@@ -41,3 +41,21 @@ def test_numpy_reference_matches_cpp_with_weight_bounds(bound):
         assert np.max(cpp["weight_norm"]) <= 5.0 + 1e-12 and np.max(cpp["weight_norm"]) > 4.0  # the bound is active
     for key in ("q", "tau", "weight_norm"):
         assert np.max(np.abs(cpp[key][:n] - ref[key])) <= 1e-9 * max(1.0, float(np.max(np.abs(ref[key])))), key
+
+
+@pytest.mark.parametrize("scheme", ["rbf", "hybrid"])
+def test_numpy_reference_matches_cpp_with_the_error_inputs(scheme):
+    # The RBF fed (e_r, e_r') = (th - reference, its rate): under the hybrid trajectory the
+    # reference is th_h, so this also checks which error the network sees.
+    from flexspace.paper import error_inputs_scenario
+
+    s = error_inputs_scenario(load_scenario(bundled_scenario("paper"))).with_scheme(scheme)
+    s = s.replace("simulation", duration=0.2)
+    cpp = run(s)
+    ref = reference_control.simulate(s, specs.controller_spec(s), backend="numpy")
+    n = ref["t"].shape[0]
+    assert np.max(cpp["weight_norm"]) > 1e-3  # the network adapts: its inputs reach it
+    for key in ("q", "tau", "f_hat", "weight_norm"):
+        assert np.max(np.abs(cpp[key][:n] - ref[key])) <= 1e-9 * max(1.0, float(np.max(np.abs(ref[key])))), key
+    states = run(load_scenario(bundled_scenario("paper")).with_scheme(scheme).replace("simulation", duration=0.2))
+    assert np.max(np.abs(states["f_hat"] - cpp["f_hat"])) > 1e-6  # another input set, another compensation
