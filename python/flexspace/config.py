@@ -273,7 +273,7 @@ class Scenario:
         sim = self.simulation
         return (
             f"<Scenario {self.name!r}: {self.controller.scheme}, {self.plant.n_modes} modes, "
-            f"{sim.duration:g} s at dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g')} s "
+            f"{sim.duration:g} s at dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g') + ' s'} "
             f"({sim.mode}, {sim.integrator})>"
         )
 
@@ -595,11 +595,8 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     for key, value in (("dt", dt), ("control_period", period)):
         if value != "auto" and value > duration:
             raise ConfigError(f"[simulation].{key} = {value:g} s is longer than duration = {duration:g} s")
-    if dt != "auto" and rec * dt > duration / 10:  # the metrics and figures need a signal, not a few points
-        raise ConfigError(
-            f"[simulation].record_every = {rec} records every {rec * dt:g} s of a {duration:g} s run: at most "
-            f"{max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
-        )
+    if dt != "auto":  # an automatic step is checked once it is chosen (simulation.run)
+        check_record_interval(rec, dt, duration)
     return SimulationSettings(
         duration=duration,
         dt=dt,
@@ -618,6 +615,16 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
         **{k: _number(w, k, t.get(k, 0.0), nonneg=True) for k in SENSOR_FIELDS},
         noise_seed=_seed(w, t.get("noise_seed", 1)),
     )
+
+
+def check_record_interval(record_every: int, dt: float, duration: float) -> None:
+    """ConfigError when the run would record fewer than 10 intervals: the metrics and figures
+    need a signal, not a few points."""
+    if record_every * dt > duration / 10:
+        raise ConfigError(
+            f"[simulation].record_every = {record_every} records every {record_every * dt:g} s of a {duration:g} s "
+            f"run: at most {max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
+        )
 
 
 def _rho_inf(value: Any) -> float:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import Scenario
+from .config import Scenario, check_record_interval
 from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import OK, ControlLimits, control_status
@@ -232,6 +232,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
     scenario, dt_rule = resolve_step(scenario)
+    sim = scenario.simulation
+    check_record_interval(sim.record_every, sim.dt, sim.duration)
     bounds = step_bounds(scenario)
     if dt_rule == "fixed" and (message := step_warning(scenario, bounds)):
         warnings.warn(message, StepBoundWarning, stacklevel=2)

@@ -59,7 +59,8 @@ def test_reprs_are_short_and_say_what_they_are():
     assert repr(PlantParams()) == "PlantParams()"
     assert repr(Plant(p)) == "Plant(PlantParams(n_modes=4))"
     s = load_scenario("paper")
-    assert repr(s) == "<Scenario 'paper': hybrid, 2 modes, 8 s at dt = 0.001 s (continuous, rk4)>"
+    assert repr(s) == "<Scenario 'paper': hybrid, 2 modes, 8 s at dt = auto (continuous, rk4)>"
+    assert "8 s at dt = 0.0005 s (continuous" in repr(s.replace("simulation", dt=5e-4))
     r = run(s.replace("simulation", duration=0.1), "rbf")
     assert repr(r).startswith("<Result 'paper'/rbf: ok, t = 0..0.1 s, 101 samples, 2 modes") and len(repr(r)) < 200
     roll = Plant(p).rollout(np.zeros(7), np.zeros(7), np.zeros(3), steps=5, dt=1e-3)

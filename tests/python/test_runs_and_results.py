@@ -258,7 +258,7 @@ def test_deep_nesting_and_non_utf8_name_the_file(tmp_path):
     [
         ({"duration": 0.01, "dt": 0.02}, "dt = 0.02 s is longer than duration = 0.01 s"),
         ({"duration": 0.01, "dt": 1e-3, "control_period": 0.02}, "control_period = 0.02 s is longer than duration"),
-        ({"duration": 8.0, "record_every": 1000000000}, "record_every = 1000000000 records every"),
+        ({"duration": 8.0, "dt": 1e-3, "record_every": 1000000000}, "record_every = 1000000000 records every"),
     ],
 )
 def test_simulation_settings_that_cannot_give_a_signal_are_refused(sim, needle):
@@ -266,6 +266,15 @@ def test_simulation_settings_that_cannot_give_a_signal_are_refused(sim, needle):
 
     with pytest.raises(ConfigError, match=re.escape(needle)):
         scenario_from_mapping({"simulation": sim})
+
+
+def test_a_record_interval_too_long_for_the_automatic_step_is_refused_when_the_step_is_chosen():
+    from flexspace.config import ConfigError, scenario_from_mapping
+    from flexspace.simulation import run
+
+    sc = scenario_from_mapping({"simulation": {"duration": 8.0, "record_every": 1000000000}})  # dt = "auto"
+    with pytest.raises(ConfigError, match=re.escape("record_every = 1000000000 records every")):
+        run(sc, "computed_torque")
 
 
 def test_huge_durations_are_refused_up_front_suggesting_record_every():
