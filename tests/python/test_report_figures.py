@@ -36,7 +36,7 @@ def test_figs_5_and_7_zoom_on_the_table1_window_at_a_scale_where_the_papers_leve
 
 def test_no_legend_covers_data(paper_run):
     pngs = sorted(paper_run.rglob("*.png"))
-    assert len(pngs) >= 20
+    assert len(pngs) == 16  # Figs. 2-7, errors and torques of each set
     for path in pngs:
         with Image.open(path) as im:
             if "Description" in im.text:  # the figures drawn by flexspace.plotting
