@@ -55,11 +55,11 @@ def test_hybrid_lowers_early_vibration_relative_to_rbf(results):
 
 @pytest.mark.parametrize("scheme", ["rbf", "hybrid"])
 def test_halving_the_step_changes_no_reported_figure_by_more_than_1_percent(paper, results, scheme):
+    from flexspace.step_choice import resolve_step
+
+    step = resolve_step(paper)[0].simulation.dt  # the step the rule chose (paper.toml: dt = "auto")
     half = dataclasses.replace(
-        paper,
-        simulation=dataclasses.replace(
-            paper.simulation, dt=paper.simulation.dt / 2, control_period=paper.simulation.dt / 2
-        ),
+        paper, simulation=dataclasses.replace(paper.simulation, dt=step / 2, control_period=step / 2)
     )
     a, b = results[scheme].metrics(), run(half, scheme).metrics()
     for key in ("tracking_error_after", "deflection_late", "vibration_late", "vibration_early", "peak_torque"):
