@@ -16,13 +16,14 @@ import sys
 import numpy as np
 from flexspace import load_scenario, run
 from flexspace.specs import with_modes_and_step
+from flexspace.step_choice import resolve_step
 
 SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 KEYS = ("tracking_error_after", "deflection_late", "vibration_late", "vibration_early", "peak_torque")
 
 
 def spread(name: str, k_runs: int, n_modes: int = 2, schemes=SCHEMES, rate: float = 0.0) -> None:
-    base = load_scenario(f"bundled:{name}")
+    base = resolve_step(load_scenario(f"bundled:{name}"))[0]  # a numeric step, as flexspace paper fixes it
     if n_modes != base.plant.n_modes:
         base = with_modes_and_step(base, n_modes)
         name = f"{name}, n = {n_modes}"

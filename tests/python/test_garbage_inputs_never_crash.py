@@ -90,4 +90,6 @@ def test_scenario_mapping_garbage(data):
     except ConfigError as exc:
         assert str(exc)
     else:
-        assert all(math.isfinite(v) for v in (s.simulation.dt, s.rbf.width, s.rbf.gamma))
+        dt = s.simulation.dt  # "auto" (the default) or a number
+        assert dt == "auto" or math.isfinite(dt)
+        assert all(math.isfinite(v) for v in (s.rbf.width, s.rbf.gamma))
