@@ -218,7 +218,7 @@ Controller::Controller(Prevalidated, const ControllerConfig& config, int n_modes
                                    generator_Bd_[i]);
     }
   }
-  features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
+  features_ = RbfInput::Zero(rbf_feature_count(n_modes_));
   measured_q_ = VectorX::Zero(n_dof());
   measured_qd_ = VectorX::Zero(n_dof());
   evaluate_kernel_ = kEvaluate[n_modes_ - 1];
@@ -339,12 +339,14 @@ Status Controller::evaluate_fixed(double t, const ConstVectorRef& q_in, const Co
 
   // RBF compensation and its weight law on x = (e_r, e_r').
   if (config_.use_rbf) {
-    Eigen::Map<Eigen::Matrix<double, 3 * kNumRigid + 2 * N, 1>> X(features_.data());
+    Eigen::Map<Eigen::Matrix<double, rbf_feature_count(N), 1>> X(features_.data());
     X.template segment<kNumRigid>(0) = th;
     X.template segment<kNumRigid>(kNumRigid) = thd;
     X.template segment<kNumRigid>(2 * kNumRigid) = qdd_rigid_estimate;
     X.template segment<N>(3 * kNumRigid) = q.template tail<N>();
     X.template segment<N>(3 * kNumRigid + N) = qd.template tail<N>();
+    X.template segment<kNumRigid>(3 * kNumRigid + 2 * N) = out.er;
+    X.template segment<kNumRigid>(4 * kNumRigid + 2 * N) = out.erd;
     rbf_.compute_activations(features_);
     out.f_hat = rbf_.output(s.W);
     TrackingState x;
@@ -376,7 +378,10 @@ Status Controller::step(double t, const ConstVectorRef& q, const ConstVectorRef&
     return st;
   };
   if (q.size() != n_dof() || qd.size() != n_dof()) return refuse(Status::kBadSize);
-  if (!q.allFinite() || !qd.allFinite() || !std::isfinite(t) || !std::isfinite(dt)) {
+  // The observer-LQR law does not read the estimate, but a non-finite one is refused by every
+  // structure: a caller's broken acceleration signal must not pass unnoticed.
+  if (!q.allFinite() || !qd.allFinite() || !qdd_rigid_estimate.allFinite() || !std::isfinite(t) ||
+      !std::isfinite(dt)) {
     return refuse(Status::kNonFiniteInput);
   }
   const Status screened = screen_sample(t, dt, q.head<kNumRigid>(), qd.head<kNumRigid>(), q.tail(n_modes_),

@@ -30,7 +30,11 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 FLIGHT_SCHEMES = ("observer_lqr", "hybrid_observer_lqr", "rbf_normalized")
 SCHEMES = PAPER_SCHEMES + FLIGHT_SCHEMES
 INTEGRATORS = ("rk4", "semi_implicit_euler", "generalized_alpha")
-RBF_INPUT_GROUPS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
+# The RBF network's inputs: the states (the default set, the paper's) and the tracking errors
+# e_r = th - reference and their rates (the x of the weight law), the error-driven input set.
+RBF_STATE_INPUTS = ("theta", "theta_rate", "theta_acc", "eta", "eta_rate")
+RBF_ERROR_INPUTS = ("error", "error_rate")
+RBF_INPUT_GROUPS = RBF_STATE_INPUTS + RBF_ERROR_INPUTS
 # [simulation] keys of the sensor model (all >= 0, 0 = off)
 SENSOR_FIELDS = (
     "noise_angle_std",
@@ -39,6 +43,23 @@ SENSOR_FIELDS = (
     "noise_modal_rate_std",
     "quantization_angle",
     "quantization_rate",
+)
+
+
+SECTIONS = (
+    "plant",
+    "nominal",
+    "trajectory",
+    "initial",
+    "controller",
+    "rbf",
+    "lqr",
+    "simulation",
+    "flight",
+    "status",
+    "model",
+    "sensors",
+    "actuators",
 )
 
 
@@ -223,7 +244,7 @@ class RbfSettings:
     centre_range with `seed`; "explicit" takes `centres` (nodes x inputs, scaled units)."""
 
     nodes: int = 7
-    inputs: tuple[str, ...] = RBF_INPUT_GROUPS
+    inputs: tuple[str, ...] = RBF_STATE_INPUTS
     scale: Mapping[str, float] = dataclasses.field(default_factory=dict)  # per group, default 1
     centres: str = "line"
     centre_range: tuple[float, float] = (-1.0, 1.0)
@@ -254,7 +275,9 @@ class LqrSettings:
 @dataclasses.dataclass(frozen=True)
 class SimulationSettings:
     duration: float = 8.0
-    dt: float | str = 1e-3  # [s] or "auto": chosen by step_choice.choose_step (docs/model.md, section 9)
+    # [s] or "auto" (the default): chosen for the plant by step_choice.choose_step (docs/model.md,
+    # section 9), so that it follows the number of modes and the stiffness
+    dt: float | str = "auto"
     integrator: str = "rk4"
     rho_inf: float = 1.0  # generalized_alpha only: spectral radius at infinite frequency, in [0, 1]
     mode: str = "continuous"
@@ -325,7 +348,7 @@ class Scenario:
         sim = self.simulation
         return (
             f"<Scenario {self.name!r}: {self.controller.scheme}, {self.plant.n_modes} modes, "
-            f"{sim.duration:g} s at dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g')} s "
+            f"{sim.duration:g} s at dt = {sim.dt if isinstance(sim.dt, str) else format(sim.dt, 'g') + ' s'} "
             f"({sim.mode}, {sim.integrator})>"
         )
 
@@ -336,8 +359,9 @@ class Scenario:
         added ones), [plant].damping_ratio (likewise), an explicit [lqr].design_point (eta part
         kept or zero-padded) and [nominal.params].n_modes. Refused with a ``ConfigError`` saying
         what to set when a choice cannot be resized without guessing: a per-entry [lqr].q list
-        and explicit RBF centres that include modal inputs. dt is not changed: stiffer modes may
-        need a smaller one (``specs.stable_step``).
+        and explicit RBF centres that include modal inputs. A step of ``dt = "auto"`` (the
+        default) is chosen again for the new modes when the scenario runs; an explicit dt is kept,
+        and ``run`` warns (``StepBoundWarning``) when it breaks the integrator's accuracy bound.
         """
         try:
             self.plant.replace(n_modes=n, damping_ratio=())
@@ -374,14 +398,24 @@ class Scenario:
         return dataclasses.replace(self, controller=dataclasses.replace(self.controller, scheme=scheme))
 
     def replace(self, section: str | None = None, **changes: Any) -> Scenario:
-        """Copy with top-level fields, or fields of one section, replaced (validated again)."""
+        """Copy with top-level fields, or fields of one section, replaced and validated again as a
+        scenario file's would be (``ConfigError`` naming the field and the value; an unknown section
+        or field lists the valid names)."""
         if section is None:
-            return dataclasses.replace(self, **changes)
+            _check_keys(changes, {f.name for f in dataclasses.fields(Scenario)}, "Scenario.replace")
+            return _check_scenario(dataclasses.replace(self, **changes))
+        if section not in SECTIONS:
+            raise ConfigError(f"no section {section!r} in a scenario (sections: {', '.join(SECTIONS)})")
         current = getattr(self, section)
-        updated = (
-            current.replace(**changes) if isinstance(current, PlantParams) else dataclasses.replace(current, **changes)
-        )
-        return dataclasses.replace(self, **{section: updated})
+        _check_keys(changes, {f.name for f in dataclasses.fields(current)}, section)
+        if isinstance(current, PlantParams):
+            try:
+                updated = current.replace(**changes)
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"[plant]: {exc}") from None
+        else:
+            updated = _reparse(self, section, dataclasses.replace(current, **changes), set(changes))
+        return _check_scenario(dataclasses.replace(self, **{section: updated}))
 
     @property
     def model_params(self) -> PlantParams:
@@ -614,7 +648,7 @@ def _parse_rbf(t: Mapping[str, Any]) -> RbfSettings:
     nodes = t.get("nodes", 7)
     if isinstance(nodes, bool) or not isinstance(nodes, int) or not 1 <= nodes <= 512:
         raise ConfigError(f"[rbf].nodes = {nodes!r} must be an integer from 1 to 512")
-    inputs = t.get("inputs", list(RBF_INPUT_GROUPS))
+    inputs = t.get("inputs", list(RBF_STATE_INPUTS))
     if not isinstance(inputs, list) or not inputs:
         raise ConfigError(f"[rbf].inputs = {inputs!r} must be a non-empty list of {list(RBF_INPUT_GROUPS)}")
     for name in inputs:
@@ -702,7 +736,7 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     _check_keys(t, {f.name for f in dataclasses.fields(SimulationSettings)}, "simulation")
     w = "simulation"
     d = SimulationSettings()
-    raw_dt = t.get("dt", d.dt)
+    raw_dt = t.get("dt", d.dt)  # not given: "auto", the step follows the plant
     if raw_dt == "auto":  # the step is chosen per plant at run time as control_period / k
         dt: float | str = "auto"
         period = _number(w, "control_period", t.get("control_period", 1e-3), positive=True)
@@ -724,11 +758,8 @@ def _parse_simulation(t: Mapping[str, Any]) -> SimulationSettings:
     for key, value in (("dt", dt), ("control_period", period)):
         if value != "auto" and value > duration:
             raise ConfigError(f"[simulation].{key} = {value:g} s is longer than duration = {duration:g} s")
-    if dt != "auto" and rec * dt > duration / 10:  # the metrics and figures need a signal, not a few points
-        raise ConfigError(
-            f"[simulation].record_every = {rec} records every {rec * dt:g} s of a {duration:g} s run: at most "
-            f"{max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
-        )
+    if dt != "auto":  # an automatic step is checked once it is chosen (simulation.run)
+        check_record_interval(rec, dt, duration)
     sensors = {k: _number(w, k, t.get(k, 0.0), nonneg=True) for k in SENSOR_FIELDS}
     max_abs_state = _number(w, "max_abs_state", t.get("max_abs_state", d.max_abs_state), positive=True)
     _check_sensor_scales(sensors, max_abs_state)
@@ -785,6 +816,16 @@ def _check_sensor_scales(sensors: Mapping[str, float], max_abs_state: float) -> 
             )
 
 
+def check_record_interval(record_every: int, dt: float, duration: float) -> None:
+    """ConfigError when the run would record fewer than 10 intervals: the metrics and figures
+    need a signal, not a few points."""
+    if record_every * dt > duration / 10:
+        raise ConfigError(
+            f"[simulation].record_every = {record_every} records every {record_every * dt:g} s of a {duration:g} s "
+            f"run: at most {max(1, int(duration / (10 * dt)))} (10 recorded intervals)"
+        )
+
+
 def _rho_inf(value: Any) -> float:
     rho = _number("simulation", "rho_inf", value, nonneg=True)
     if rho > 1.0:
@@ -800,22 +841,7 @@ def _seed(where: str, value: Any) -> int:
 
 def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     """Validate a parsed TOML document (or any mapping of the same shape)."""
-    sections = {
-        "plant",
-        "nominal",
-        "trajectory",
-        "initial",
-        "controller",
-        "rbf",
-        "lqr",
-        "simulation",
-        "flight",
-        "status",
-        "model",
-        "sensors",
-        "actuators",
-    }
-    _check_keys(data, sections | {"name", "description"}, "top level")
+    _check_keys(data, set(SECTIONS) | {"name", "description"}, "top level")
     try:
         plant = PlantParams.from_mapping(_table("plant", data.get("plant", {})))
     except ValueError as exc:
@@ -843,6 +869,11 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         sensors=_parse_sensors(_table("sensors", data.get("sensors", {}))),
         actuators=_parse_actuators(_table("actuators", data.get("actuators", {}))),
     )
+    return _check_scenario(scenario)
+
+
+def _check_scenario(scenario: Scenario) -> Scenario:
+    """What no single section can check."""
     bandwidth, period = scenario.flight.bandwidth, scenario.simulation.control_period
     if scenario.controller.scheme in FLIGHT_SCHEMES and bandwidth != "auto" and not bandwidth < math.pi / period:
         raise ConfigError(
@@ -875,11 +906,83 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
                     f"{sim.dt:g} s (the delay acts on the plant-step grid)"
                 )
     for j, x in enumerate(scenario.sensors.strain_gauges):
-        if not 0.0 <= x <= plant.l2:
+        if not 0.0 <= x <= scenario.plant.l2:
             raise ConfigError(
-                f"[sensors].strain_gauges[{j}] = {x:g} m must lie on the flexible link, in [0, l2 = {plant.l2:g} m]"
+                f"[sensors].strain_gauges[{j}] = {x:g} m must lie on the flexible link, in [0, l2 = {scenario.plant.l2:g} m]"
             )
     return scenario
+
+
+def _plain(value: Any) -> Any:
+    """A section's value as a TOML reader gives it (lists, not tuples; dicts, not mappings)."""
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+_TRAJECTORY_KEYS = {
+    "paper": (),
+    "sinusoid": ("offset", "amplitude", "angular_frequency", "phase"),
+    "constant": ("position",),
+    "quintic": ("start", "goal", "t_start", "duration"),
+}
+
+
+def _section_mapping(section: str, value: Any, changed: set[str]) -> dict[str, Any]:
+    """The TOML table that parses back to the section ``value`` (the inverse of its parser)."""
+    table = {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if section == "rbf":
+        centres = table.pop("explicit_centres")
+        if value.centres == "explicit":
+            table["centre_values"] = centres
+        elif "explicit_centres" in changed:
+            raise ConfigError("[rbf].explicit_centres is only used with centres = 'explicit'")
+    elif section == "trajectory":
+        _choice("trajectory", "kind", value.kind, (*_TRAJECTORY_KEYS, "table"))
+        if value.kind == "table":
+            table = {
+                "kind": "table",
+                "time": table["time"],
+                "position": table["table_position"],
+                "velocity": table["table_velocity"],
+                "acceleration": table["table_acceleration"],
+            }
+        else:
+            table = {"kind": value.kind, **{k: table[k] for k in _TRAJECTORY_KEYS[value.kind]}}
+        used = set(table) | (
+            {"table_position", "table_velocity", "table_acceleration"} if value.kind == "table" else set()
+        )
+        unused = sorted(changed - used)
+        if unused:
+            raise ConfigError(
+                f"[trajectory].{unused[0]} is not used by kind = {value.kind!r} (its keys: {', '.join(sorted(used))})"
+            )
+    elif section == "initial":
+        table = {k: v for k, v in table.items() if v != []}  # () = zeros
+    elif section == "lqr":
+        table = {k: v for k, v in table.items() if not (k.startswith("schedule_") and v == [])}
+    elif section == "simulation" and "dt" in changed and "control_period" not in changed and value.mode == "continuous":
+        del table["control_period"]  # as in a file: continuous mode's period follows dt
+    return table
+
+
+def _reparse(scenario: Scenario, section: str, value: Any, changed: set[str]) -> Any:
+    table = _section_mapping(section, value, changed)
+    n = scenario.plant.n_modes
+    parsers = {
+        "nominal": lambda t: _parse_nominal(t, scenario.plant),
+        "trajectory": _parse_trajectory,
+        "initial": lambda t: _parse_initial(t, n),
+        "controller": _parse_controller,
+        "rbf": _parse_rbf,
+        "lqr": lambda t: _parse_lqr(t, n),
+        "simulation": _parse_simulation,
+        "flight": _parse_flight,
+        "status": _parse_status,
+    }
+    return parsers[section](table)
 
 
 def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:

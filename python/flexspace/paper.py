@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -25,13 +26,20 @@ import numpy as np
 from . import plotting, report
 from .config import Scenario, load_scenario
 from .simulation import Result, run
-from .specs import with_modes_and_step
+from .step_choice import resolve_step
 
 PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 SAMPLED_RATES = (10000.0, 1000.0, 100.0)  # Hz
 MODE_COUNTS = (2, 4, 6)
 QUICK_RUNS = 2 * len(PAPER_SCHEMES)
-STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1  # step halving, sampled data, n modes
+# The RBF fed the tracking errors instead of the states: the schemes with an RBF run again.
+ERROR_INPUT_SCHEMES = ("rbf", "hybrid")
+# e_r / 0.5 rad, e_r' / 5 rad/s: order one at the start, where the errors are largest (the arm
+# starts 0.55 rad off the trajectory on joints 1 and 2). Ten times smaller scales put every input
+# far out of the Gaussians' reach (alpha ~ 0) during the transient: the network never learns and
+# the run is computed torque's.
+ERROR_INPUT_SCALE = {"error": 0.5, "error_rate": 5.0}
+STUDY_RUNS = 1 + 2 * len(SAMPLED_RATES) + len(MODE_COUNTS) - 1 + len(ERROR_INPUT_SCHEMES)
 
 
 def full_runs(flight: bool = True) -> int:
@@ -56,8 +64,14 @@ class Reproduction:
 
 
 def run_and_save(scenario: Scenario, scheme: str, out: Path) -> Result:
-    """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early."""
-    result = run(scenario, scheme)
+    """Run one scheme, save ``out/SCHEME.npz`` (and .csv), warn when it stopped early. The run's
+    warnings (a step that breaks the accuracy bound, ...) go to the log, where the command-line
+    tool's messages go."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run(scenario, scheme)
+    for w in caught:
+        log.warning("%s: %s", scheme, w.message)
     result.save(out / f"{scheme}.npz")
     if not result.completed:
         log.warning("%s stopped at t = %.4g s: %s", scheme, result.t_stop, result.status)
@@ -83,7 +97,8 @@ def reproduce(
     (:data:`QUICK_RUNS` or :func:`full_runs` calls). ``flight``: the (paper, flight) scenario
     references of the flight table (full runs only), or None to leave it out."""
     out = Path(out)
-    paper = scenario or load_scenario("bundled:paper")
+    # A step of "auto" is fixed once here, so that the step-size check can halve it.
+    paper = resolve_step(scenario or load_scenario("bundled:paper"))[0]
     printed = as_printed or load_scenario("bundled:paper_as_printed")
 
     def schemes(sc: Scenario, where: Path) -> dict[str, Result]:
@@ -133,6 +148,8 @@ def reproduce(
         sections.append(("Sampled-data control (torque held between samples, plant sub-stepped)", tables["sampled"]))
         tables["modes"] = modes_table(paper, ours["hybrid"], step)
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", tables["modes"]))
+        tables["error_inputs"] = error_inputs_table(paper, m_ours, {k: r.status for k, r in ours.items()}, step)
+        sections.append(("Error inputs: the RBF fed (e_r, e_r') instead of the states", tables["error_inputs"]))
         if flight is not None:
             from . import flight_report
 
@@ -201,17 +218,72 @@ def modes_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) 
     ]
     for n in MODE_COUNTS:
         if n == paper.plant.n_modes:
-            sc, res = paper, base_run
-        else:
-            sc = with_modes_and_step(paper, n)
-            res = run(sc, "hybrid")
+            res = base_run
+        else:  # the step re-chosen for the stiffer modes by the rule of dt = "auto"
+            res = run(paper.with_modes(n).replace("simulation", dt="auto"), "hybrid")
             step(f"n = {n} modes")
         m = res.metrics()
         rows.append(
-            f"| {n} | {sc.simulation.dt:g} | {report._vec(m['tracking_error_after'])} | "
+            f"| {n} | {res.scenario.simulation.dt:.4g} | {report._vec(m['tracking_error_after'])} | "
             f"{report._vec(m['deflection_late'])} | {report._vec(m['vibration_late'])} | {report.cell(res.status or 'ok')} |"
         )
     return "\n".join(rows)
+
+
+def error_inputs_scenario(paper: Scenario) -> Scenario:
+    """``paper`` with the RBF fed the tracking errors e_r = th - reference and their rates."""
+    return paper.replace("rbf", inputs=("error", "error_rate"), scale=ERROR_INPUT_SCALE)
+
+
+def error_inputs_table(
+    paper: Scenario, m_states: dict[str, dict], states_status: dict[str, str], step: Callable[[str], None]
+) -> str:
+    """The schemes with an RBF run again with the error inputs, beside the state inputs and the
+    paper's Table 1; whether the hybrid trajectory then lowers the late vibration of both modes."""
+    errors = error_inputs_scenario(paper)
+    m_errors, statuses = {}, {}
+    for scheme in ERROR_INPUT_SCHEMES:
+        res = run(errors, scheme)
+        step(f"{scheme} with error inputs")
+        m_errors[scheme], statuses[scheme] = res.metrics(), res.status or "ok"
+    scale = ", ".join(f"{g}/{v:g}" for g, v in ERROR_INPUT_SCALE.items())
+    rows = [
+        f"| figure | paper | state inputs (paper.toml) | error inputs ({scale}) |",
+        "|---|---|---|---|",
+    ]
+    for j, name in enumerate(("th0", "th1", "th2")):
+        rows.append(
+            f"| tracking error {name} after 4 s (hybrid + RBF) [rad] | {report.PAPER_TRACKING_ERROR[j]:g} | "
+            f"{report._fmt(m_states['hybrid']['tracking_error_after'][j])} | "
+            f"{report._fmt(m_errors['hybrid']['tracking_error_after'][j])} |"
+        )
+    for scheme in ERROR_INPUT_SCHEMES:
+        for i in range(2):
+            cells = [
+                f"{report._fmt(m[scheme]['deflection_late'][i])} (envelope), "
+                f"{report._fmt(m[scheme]['vibration_late'][i])} (vibration)"
+                for m in (m_states, m_errors)
+            ]
+            rows.append(
+                f"| Table 1, eta{i + 1}, {report.SCHEME_TITLES[scheme]} [m] | {report.PAPER_TABLE1[scheme][i]:g} | "
+                f"{cells[0]} | {cells[1]} |"
+            )
+    rows.append(
+        f"| status (RBF; hybrid + RBF) | - | {report.cell(states_status['rbf'] or 'ok')}; "
+        f"{report.cell(states_status['hybrid'] or 'ok')} | "
+        f"{report.cell(statuses['rbf'])}; {report.cell(statuses['hybrid'])} |"
+    )
+    verdicts = []
+    for label, m in (("state inputs", m_states), ("error inputs", m_errors)):
+        lower = [m["hybrid"]["vibration_late"][i] < m["rbf"]["vibration_late"][i] for i in range(2)]
+        ratio = ", ".join(
+            f"eta{i + 1} {m['hybrid']['vibration_late'][i] / m['rbf']['vibration_late'][i]:.2g}x" for i in range(2)
+        )
+        verdict = "lowers" if all(lower) else "does not lower"
+        verdicts.append(
+            f"- {label}: the hybrid trajectory {verdict} the late vibration of both modes (hybrid / RBF: {ratio})."
+        )
+    return "\n".join(rows) + "\n\n" + "\n".join(verdicts)
 
 
 def write(rep: Reproduction, out: Path) -> Path:

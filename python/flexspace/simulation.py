@@ -8,17 +8,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import _core
-from .config import Scenario
+from .config import Scenario, check_record_interval
 from .outputs import atomic_path
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import ControlLimits, control_status, is_ok
-from .step_choice import resolve_step
+from .step_choice import StepBoundWarning, bound_report, resolve_step, step_bounds, step_warning
 
 SIGNALS = ("t", "q", "qd", "tau", "tau_command", "th_d", "th_h", "e", "f_hat", "F", "weight_norm")
 
@@ -37,6 +39,7 @@ class Result:
     dt_rule: str = "fixed"  # how the plant step was set ("fixed" or the "auto" rule applied)
     saturated_fraction: float = 0.0  # of the plant steps, with a torque or rate limit active
     modal_oracle: bool = False  # the controller was handed the plant's modal coordinates
+    step_bound: str = ""  # the integrator's accuracy bound and its value for this plant and step
 
     @property
     def ok(self) -> bool:
@@ -88,6 +91,7 @@ class Result:
             "modal_oracle": self.modal_oracle,
             "saturated_fraction": self.saturated_fraction,
             **run_metadata(self.scenario, self.wall_time_s, self.dt_rule),
+            "step_bound": self.step_bound,
             "design": self.design,
             "plant": self.scenario.plant.to_dict(),
         }
@@ -247,6 +251,11 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
     scenario, dt_rule = resolve_step(scenario)
+    sim = scenario.simulation
+    check_record_interval(sim.record_every, sim.dt, sim.duration)
+    bounds = step_bounds(scenario)
+    if dt_rule == "fixed" and (message := step_warning(scenario, bounds)):
+        warnings.warn(message, StepBoundWarning, stacklevel=2)
     check_recording_size(scenario)
     if spec is None:
         spec = controller_spec(scenario)
@@ -268,6 +277,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if spec.sampled_check is not None:
         design["sampled_check_max_radius"] = spec.sampled_check.max_radius
     numerics = str(out["status"])
+    if numerics.startswith("diverged"):
+        numerics += divergence_detail(signals, scenario)
     steps = int(out["steps_completed"])
     saturated = int(out["saturated_steps"]) / steps if steps > 0 else 0.0
     metrics = compute_metrics(
@@ -287,6 +298,7 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         dt_rule=dt_rule,
         saturated_fraction=saturated,
         modal_oracle=scenario.uses_modal_oracle,
+        step_bound=bound_report(scenario, bounds),
     )
 
 
@@ -295,6 +307,34 @@ def oracle_note(scenario: Scenario) -> bool:
     [actuators] set) but still hands the controller the plant's modal coordinates."""
     bench = not (scenario.sensors.ideal and scenario.actuators.pass_through)
     return bench and scenario.uses_modal_oracle
+
+
+def divergence_detail(signals: dict[str, np.ndarray], scenario: Scenario) -> str:
+    """Which divergence guard of [simulation] stopped the run, as text: the configured guard the
+    last recorded sample came nearest to (relative to its limit); the closed loop reports only
+    that one of them fired."""
+    sim = scenario.simulation
+    q, qd, tau = (np.asarray(signals[k]) for k in ("q", "qd", "tau"))
+    if not q.shape[0]:
+        return ""
+    guards = []  # (value / limit, key, limit, value, unit)
+    if math.isfinite(sim.max_abs_state):
+        value = float(max(np.max(np.abs(q[-1])), np.max(np.abs(qd[-1]))))
+        guards.append(
+            (value / sim.max_abs_state, "max_abs_state", sim.max_abs_state, value, "(rad, m, and their rates)")
+        )
+    if math.isfinite(sim.max_abs_torque):
+        value = float(np.max(np.abs(tau[-1])))
+        guards.append((value / sim.max_abs_torque, "max_abs_torque", sim.max_abs_torque, value, "N m"))
+    if math.isfinite(sim.max_energy):
+        from .plant import Plant
+
+        value = float(Plant(scenario.plant).energy(q[-1], qd[-1]))
+        guards.append((value / sim.max_energy, "max_energy", sim.max_energy, value, "J"))
+    if not guards:
+        return ""
+    _, key, limit, value, unit = max(guards)
+    return f": [simulation].{key} = {limit:g} {unit} (the last recorded sample is at {value:.4g})"
 
 
 def load_result(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

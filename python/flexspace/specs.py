@@ -20,7 +20,8 @@ from .plant import Plant
 
 
 def feature_slices(n_modes: int) -> dict[str, slice]:
-    """Where each input group sits in the RBF feature vector X = (th, th', th'', eta, eta')."""
+    """Where each input group sits in the RBF feature vector X = (th, th', th'', eta, eta', e_r, e_r')
+    (e_r = th - reference, the tracking error the weight law drives to zero)."""
     n = n_modes
     return {
         "theta": slice(0, 3),
@@ -28,6 +29,8 @@ def feature_slices(n_modes: int) -> dict[str, slice]:
         "theta_acc": slice(6, 9),
         "eta": slice(9, 9 + n),
         "eta_rate": slice(9 + n, 9 + 2 * n),
+        "error": slice(9 + 2 * n, 12 + 2 * n),
+        "error_rate": slice(12 + 2 * n, 15 + 2 * n),
     }
 
 
@@ -366,20 +369,10 @@ __all__ = [
 ]
 
 
-def stable_step(scenario: Scenario, courant: float = 0.5) -> float:
-    """The scenario's dt, halved until omega_max dt <= courant for the stiffest free flexible
-    mode at the initial configuration: RK4 needs that for accuracy long before its stability
-    limit (omega dt < 2.8)."""
-    omega = float(np.max(Plant(scenario.plant).natural_frequencies(initial_state(scenario)[0], "free")))
-    dt = scenario.simulation.dt
-    while omega * dt > courant:
-        dt /= 2
-    return dt
-
-
 def with_modes_and_step(scenario: Scenario, n: int) -> Scenario:
-    """``scenario.with_modes(n)`` with dt (and the control period, continuous mode) fitted to the
-    stiffer modes by :func:`stable_step`; the LQR is redesigned for the larger z by the run."""
-    sc = scenario.with_modes(n)
-    dt = stable_step(sc)
-    return sc.replace("simulation", dt=dt, control_period=dt)
+    """``scenario.with_modes(n)`` with the plant step (and, in continuous mode, the control period)
+    chosen for the new modes by the rule of ``dt = "auto"`` (flexspace.step_choice); the LQR is
+    redesigned for the larger z by the run."""
+    from .step_choice import resolve_step
+
+    return resolve_step(scenario.with_modes(n).replace("simulation", dt="auto"))[0]

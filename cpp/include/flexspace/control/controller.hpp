@@ -127,6 +127,12 @@ class Controller {
                   ControllerOutput& out, ControllerState& ds) noexcept;
 
   //! Flight-software entry: the safety layer of safety.hpp around the structure's law.
+  //! Inputs (frames and units of docs/conventions.md, C1-C3): q = (th0 [rad] base attitude,
+  //! th1, th2 [rad] joint angles, eta_1..n [m] modal coordinates of the unnormalised shapes,
+  //! tip deflection u(l2) = sum_i eta_i phi_i(l2)), qd their rates; t [s]; dt [s].
+  //! Allocation-free when q and qd are stored vectors (VectorX, Eigen::VectorXd, a Map of a
+  //! double array, a contiguous head()/segment() of one); an expression such as `q * 1.0` is
+  //! evaluated into a heap temporary by Eigen::Ref (docs/flight.md, "Embedding the controller").
   //!   refused before the law (zero torque, state unchanged): kBadSize, kNonFiniteInput (q, q',
   //!     t, dt), kBadPeriod (dt <= 0, or not observer_lqr.period for that structure), kBadTime
   //!     (t off the sample grid t0 + sum of dt by more than safety.time_tolerance dt, or going
@@ -135,7 +141,7 @@ class Controller {
   //!   after the law: out.tau clipped to +-safety.torque_limit (out.tau_demand, out.clipped say by
   //!     how much); kDiverged / kTrackingLost from the monitor with the step done (latched).
   //! Structure kObserverLqr: the law of observer_lqr.hpp (the observer is told the clipped
-  //! torque). Structure kPaper: evaluate with the internal state, then advance that state by dt:
+  //! torque; it does not use `qdd_rigid_estimate`, but a non-finite one is refused). Structure kPaper: evaluate with the internal state, then advance that state by dt:
   //!   W    += dt W'                         (explicit Euler, W' from this evaluation; with the
   //!                                          projection bound W is then clamped to the ball)
   //!   e_h' += dt e_h'';  e_h += dt e_h'     (semi-implicit Euler: e_h uses the updated e_h')
