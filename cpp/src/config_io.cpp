@@ -107,6 +107,13 @@ constexpr Range kScheduleAngle{1e-300, 100.0, true, true, "rad"};
 constexpr Range kControlPeriod{1e-6, 10.0, false, false, "s"};
 constexpr Range kObserverGain{1e-6, 1.0, false, false, "-"};
 constexpr Range kObserverLqrGain{1e-300, 1e12, true, true, "rad/s^2 per state unit"};
+constexpr Range kFilterEntry{1e-300, 1e15, true, true, "design units"};
+constexpr Range kTorqueLimit{1e-6, 1e9, false, false, "N m"};
+constexpr Range kTorqueRateLimit{1e-6, 1e12, false, false, "N m/s"};
+constexpr Range kGaugeStation{1e-6, 1e4, false, true, "m"};
+constexpr Range kRadius{1e-300, 1e6, false, true, "-"};
+constexpr Range kFraction{1e-300, 10.0, false, true, "-"};
+constexpr Range kPayload{1e-300, 1e9, false, true, "kg"};
 constexpr Range kBlendTime{1e-6, 1e4, false, true, "s"};  // 0 = off; below 1 us the blend overflows
 constexpr Range kAngle{1e-300, 1e3, true, true, "rad"};
 constexpr Range kRate{1e-300, 1e4, true, true, "rad/s"};
@@ -361,6 +368,7 @@ bool with_projection(const ControllerConfig& c) { return c.use_rbf && c.rbf.boun
 bool with_sigma(const ControllerConfig& c) { return c.use_rbf && c.rbf.bound == WeightBound::kSigma; }
 bool with_hybrid(const ControllerConfig& c) { return c.hybrid.enabled; }
 bool with_observer_lqr(const ControllerConfig& c) { return c.structure == ControlStructure::kObserverLqr; }
+bool with_output_feedback(const ControllerConfig& c) { return c.structure == ControlStructure::kOutputFeedback; }
 constexpr Need kOptional = nullptr;
 
 struct Key {
@@ -497,7 +505,21 @@ Status first_evaluation(Controller& controller, const DesiredTrajectory& traject
     q.tail(n).setConstant(0.1 * offset);
     qd.tail(n).setConstant(0.1 * offset);
     Status st;
-    if (controller.config().structure == ControlStructure::kObserverLqr) {
+    if (controller.config().structure == ControlStructure::kOutputFeedback) {
+      // The flight entry from sensor outputs: the reference's state with the offset, gauges at 0.
+      const OutputFeedbackConfig& of = controller.config().output_feedback;
+      Measurement m;
+      m.angle = q.head<kNumRigid>();
+      m.rate = qd.head<kNumRigid>();
+      m.curvature = GaugeVector::Constant(static_cast<Eigen::Index>(of.gauges.size()), offset);
+      controller.reset();
+      st = Status::kOk;
+      for (int k = 0; k < 2 && st == Status::kOk; ++k) {
+        m.t = k * of.period;
+        st = controller.step(m, of.period, out);
+      }
+      controller.reset();
+    } else if (controller.config().structure == ControlStructure::kObserverLqr) {
       controller.reset();
       st = controller.step(0.0, q, qd, d.acceleration, controller.config().observer_lqr.period, out);
     } else {
@@ -590,6 +612,8 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
               *e_weights = nullptr, *e_kf = nullptr, *e_indices = nullptr, *e_damping = nullptr,
               *e_observer_k = nullptr;
   ObserverLqrConfig& o = c.observer_lqr;
+  OutputFeedbackConfig& of = c.output_feedback;
+  const Entry* e_region[2] = {nullptr, nullptr};
 
   const auto plant_param = [&](double PlantParams::*field) {
     return [&rd, &p, field](const Entry& e) { p.*field = rd.scalar(e); };
@@ -681,8 +705,10 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
        [&](const Entry& e) { c.hybrid.schedule_theta2 = rd.numbers(e); }},
       {"structure", always, nullptr,
        [&](const Entry& e) {
-         c.structure = rd.word(e, {"paper", "observer_lqr"}) == "observer_lqr" ? ControlStructure::kObserverLqr
-                                                                                : ControlStructure::kPaper;
+         const std::string& w = rd.word(e, {"paper", "observer_lqr", "output_feedback"});
+         c.structure = w == "observer_lqr"      ? ControlStructure::kObserverLqr
+                       : w == "output_feedback" ? ControlStructure::kOutputFeedback
+                                                : ControlStructure::kPaper;
        }},
       {"start_blend", always, &kBlendTime, [&](const Entry& e) { c.start_blend.time = rd.scalar(e); }},
       {"observer_lqr.period", with_observer_lqr, &kControlPeriod, [&](const Entry& e) { o.period = rd.scalar(e); }},
@@ -699,6 +725,44 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
        [&](const Entry& e) { o.schedule_theta1 = rd.numbers(e); }},
       {"observer_lqr.schedule_theta2", kOptional, &kScheduleAngle,
        [&](const Entry& e) { o.schedule_theta2 = rd.numbers(e); }},
+      {"output_feedback.period", with_output_feedback, &kControlPeriod,
+       [&](const Entry& e) { of.period = rd.scalar(e); }},
+      {"output_feedback.gauges", with_output_feedback, &kGaugeStation,
+       [&](const Entry& e) {
+         if (e.tokens.size() > static_cast<std::size_t>(kMaxStrainGauges)) {
+           rd.fail(e, std::to_string(e.tokens.size()) + " gauges, at most " + std::to_string(kMaxStrainGauges));
+         }
+         of.gauges = rd.numbers(e);
+       }},
+      {"output_feedback.Ad", with_output_feedback, &kFilterEntry, [&](const Entry& e) { of.Ad = rd.numbers(e); }},
+      {"output_feedback.Bd", with_output_feedback, &kFilterEntry, [&](const Entry& e) { of.Bd = rd.numbers(e); }},
+      {"output_feedback.Bf", with_output_feedback, &kFilterEntry, [&](const Entry& e) { of.Bf = rd.numbers(e); }},
+      {"output_feedback.L", with_output_feedback, &kFilterEntry, [&](const Entry& e) { of.L = rd.numbers(e); }},
+      {"output_feedback.K", with_output_feedback, &kFilterEntry, [&](const Entry& e) { of.K = rd.numbers(e); }},
+      {"output_feedback.torque_limit", kOptional, &kTorqueLimit,
+       [&](const Entry& e) { of.torque_limit = rd.vector3(e); }},
+      {"output_feedback.torque_rate_limit", kOptional, &kTorqueRateLimit,
+       [&](const Entry& e) { of.torque_rate_limit = rd.vector3(e); }},
+      {"output_feedback.region_theta1", with_output_feedback, &kScheduleAngle,
+       [&](const Entry& e) { e_region[0] = &e; }},
+      {"output_feedback.region_theta2", with_output_feedback, &kScheduleAngle,
+       [&](const Entry& e) { e_region[1] = &e; }},
+      {"output_feedback.check.plant_n_modes", kOptional, nullptr,
+       [&](const Entry& e) { of.check.plant_n_modes = rd.integer(e); }},
+      {"output_feedback.check.cases", kOptional, nullptr, [&](const Entry& e) { of.check.cases = rd.integer(e); }},
+      {"output_feedback.check.worst_radius", kOptional, &kRadius,
+       [&](const Entry& e) { of.check.worst_radius = rd.scalar(e); }},
+      {"output_feedback.check.worst_late_error", kOptional, &kAngle,
+       [&](const Entry& e) { of.check.worst_late_error = rd.scalar(e); }},
+      {"output_feedback.check.delay", kOptional, &kBlendTime, [&](const Entry& e) { of.check.delay = rd.scalar(e); }},
+      {"output_feedback.check.relative_uncertainty", kOptional, &kFraction,
+       [&](const Entry& e) { of.check.relative_uncertainty = rd.scalar(e); }},
+      {"output_feedback.check.tip_mass_range", kOptional, &kPayload,
+       [&](const Entry& e) {
+         rd.count(e, 2);
+         of.check.tip_mass_min = rd.number(e, 0);
+         of.check.tip_mass_max = rd.number(e, 1);
+       }},
   };
 
   std::map<std::string, int> seen;  // key -> first line
@@ -768,6 +832,16 @@ ControllerConfig parse_controller_config_text(std::string_view text, const std::
                                 std::to_string(n_features - 1) + " (9 + 2 n_modes features)");
       }
     }
+  }
+  for (int axis = 0; axis < 2; ++axis) {
+    if (!e_region[axis]) continue;
+    const Entry& e = *e_region[axis];
+    rd.count(e, 2);
+    const double lo = rd.number(e, 0), hi = rd.number(e, 1);
+    if (!(lo <= hi)) rd.fail(e, "the region's minimum must not exceed its maximum");
+    double* region = axis == 0 ? of.region_theta1 : of.region_theta2;
+    region[0] = lo;
+    region[1] = hi;
   }
   c.trajectory = build_trajectory(rd, traj);
 
@@ -908,7 +982,9 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
 
   os << "\n# Structure: paper (the law above) or observer_lqr (sampled-data flight structure)\n";
   const bool observer = c.structure == ControlStructure::kObserverLqr;
-  put(os, "structure", observer ? "observer_lqr" : "paper");
+  put(os, "structure", observer                                             ? "observer_lqr"
+                       : c.structure == ControlStructure::kOutputFeedback ? "output_feedback"
+                                                                          : "paper");
   put(os, "start_blend", c.start_blend.time);
   if (observer) {
     const ObserverLqrConfig& o = c.observer_lqr;
@@ -923,6 +999,35 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
       put_rows(os, "observer_lqr.schedule_theta2", o.schedule_theta2, 0);
     }
     put_rows(os, "observer_lqr.K", o.K, 2 * static_cast<std::size_t>(c.nominal.params.n_modes) + 3 * kNumRigid);
+  }
+  if (c.structure == ControlStructure::kOutputFeedback) {
+    const OutputFeedbackConfig& of = c.output_feedback;
+    const std::size_t ns = 2 * (kNumRigid + static_cast<std::size_t>(c.nominal.params.n_modes));
+    os << "# Kalman filter on (th - r, th' - r', gauge curvatures) + integral LQR on torque + inverse-dynamics\n"
+          "# feed-forward (output_feedback.hpp); matrices row-major\n";
+    put(os, "output_feedback.period", of.period);
+    put_rows(os, "output_feedback.gauges", of.gauges, 0);
+    if (of.torque_limit.allFinite()) put(os, "output_feedback.torque_limit", of.torque_limit);
+    if (of.torque_rate_limit.allFinite()) put(os, "output_feedback.torque_rate_limit", of.torque_rate_limit);
+    os << "# the workspace region (th1, th2) [rad] the fixed gains were checked over\n";
+    put(os, "output_feedback.region_theta1", fmt(of.region_theta1[0]) + " " + fmt(of.region_theta1[1]));
+    put(os, "output_feedback.region_theta2", fmt(of.region_theta2[0]) + " " + fmt(of.region_theta2[1]));
+    put_rows(os, "output_feedback.Ad", of.Ad, ns);
+    put_rows(os, "output_feedback.Bd", of.Bd, kNumRigid);
+    put_rows(os, "output_feedback.Bf", of.Bf, static_cast<std::size_t>(c.nominal.params.n_modes));
+    put_rows(os, "output_feedback.L", of.L, 2 * kNumRigid + of.gauges.size());
+    put_rows(os, "output_feedback.K", of.K, ns + 2 * kNumRigid);
+    const OutputFeedbackCheckRecord& k = of.check;
+    if (k.plant_n_modes > 0) {
+      os << "# what the design was checked against (plant modes, plants, worst radius and late error, delay, set)\n";
+      put(os, "output_feedback.check.plant_n_modes", std::to_string(k.plant_n_modes));
+      put(os, "output_feedback.check.cases", std::to_string(k.cases));
+      if (std::isfinite(k.worst_radius)) put(os, "output_feedback.check.worst_radius", k.worst_radius);
+      if (std::isfinite(k.worst_late_error)) put(os, "output_feedback.check.worst_late_error", k.worst_late_error);
+      put(os, "output_feedback.check.delay", k.delay);
+      put(os, "output_feedback.check.relative_uncertainty", k.relative_uncertainty);
+      put(os, "output_feedback.check.tip_mass_range", fmt(k.tip_mass_min) + " " + fmt(k.tip_mass_max));
+    }
   }
   os << "\n";
   const std::string content = os.str();
@@ -953,7 +1058,14 @@ void save_controller_config(const ControllerConfig& config, const std::string& p
 std::string summarize_controller_config(const ControllerConfig& c) {
   std::ostringstream os;
   const auto v3 = [](const Vector3& v) { return "(" + fmt(v(0)) + "," + fmt(v(1)) + "," + fmt(v(2)) + ")"; };
-  os << "structure=" << (c.structure == ControlStructure::kObserverLqr ? "observer_lqr" : "paper");
+  os << "structure="
+     << (c.structure == ControlStructure::kObserverLqr      ? "observer_lqr"
+         : c.structure == ControlStructure::kOutputFeedback ? "output_feedback"
+                                                            : "paper");
+  if (c.structure == ControlStructure::kOutputFeedback) {
+    os << "(period=" << fmt(c.output_feedback.period) << ", gauges=" << c.output_feedback.gauges.size()
+       << ", checked on plant n=" << c.output_feedback.check.plant_n_modes << ")";
+  }
   if (c.structure == ControlStructure::kObserverLqr) {
     const std::size_t nodes = c.observer_lqr.schedule_theta1.empty()
                                   ? 1

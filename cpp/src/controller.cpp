@@ -75,6 +75,56 @@ GainSchedule<Gain> make_schedule(const std::vector<double>& ax1, const std::vect
   return GainSchedule<Gain>(ax1, ax2, std::move(gains));
 }
 
+// The design's matrices sized for the model's n and its gauges, finite; limits positive.
+void validate_output_feedback(const OutputFeedbackConfig& o, int n_modes) {
+  if (n_modes > kMaxOutputFeedbackModes) {
+    throw std::invalid_argument("OutputFeedbackConfig: the model's n_modes = " + std::to_string(n_modes) +
+                                " exceeds the output-feedback step's " + std::to_string(kMaxOutputFeedbackModes));
+  }
+  if (!(o.period > 0.0) || !std::isfinite(o.period)) {
+    throw std::invalid_argument("OutputFeedbackConfig.period = " + detail::format_number(o.period) +
+                                " must be positive and finite");
+  }
+  if (o.gauges.size() > static_cast<std::size_t>(kMaxStrainGauges)) {
+    throw std::invalid_argument("OutputFeedbackConfig.gauges has " + std::to_string(o.gauges.size()) +
+                                " stations, at most " + std::to_string(kMaxStrainGauges));
+  }
+  const std::size_t nd = kNumRigid + static_cast<std::size_t>(n_modes), ns = 2 * nd, G = o.gauges.size();
+  const struct {
+    const char* name;
+    const std::vector<double>& v;
+    std::size_t rows, cols;
+  } blocks[] = {{"Ad", o.Ad, ns, ns},
+                {"Bd", o.Bd, ns, kNumRigid},
+                {"Bf", o.Bf, ns, static_cast<std::size_t>(n_modes)},
+                {"L", o.L, ns + kNumRigid, 2 * kNumRigid + G},
+                {"K", o.K, kNumRigid, ns + 2 * kNumRigid}};
+  for (const auto& b : blocks) {
+    if (b.v.size() != b.rows * b.cols) {
+      throw std::invalid_argument(std::string("OutputFeedbackConfig.") + b.name + " has " + std::to_string(b.v.size()) +
+                                  " entries, expected " + std::to_string(b.rows) + " x " + std::to_string(b.cols) +
+                                  " (n = " + std::to_string(n_modes) + ", " + std::to_string(G) + " gauges)");
+    }
+    for (std::size_t i = 0; i < b.v.size(); ++i) {
+      if (!std::isfinite(b.v[i])) {
+        throw std::invalid_argument(std::string("OutputFeedbackConfig.") + b.name + "[" + std::to_string(i / b.cols) +
+                                    "][" + std::to_string(i % b.cols) + "] = " + detail::format_number(b.v[i]) +
+                                    " is not finite");
+      }
+    }
+  }
+  for (int i = 0; i < kNumRigid; ++i) {
+    if (!(o.torque_limit(i) > 0.0)) {
+      throw std::invalid_argument("OutputFeedbackConfig.torque_limit[" + std::to_string(i) +
+                                  "] = " + detail::format_number(o.torque_limit(i)) + " must be positive");
+    }
+    if (!(o.torque_rate_limit(i) > 0.0)) {
+      throw std::invalid_argument("OutputFeedbackConfig.torque_rate_limit[" + std::to_string(i) +
+                                  "] = " + detail::format_number(o.torque_rate_limit(i)) + " must be positive");
+    }
+  }
+}
+
 const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
   if (n_modes < 1 || n_modes > kMaxModes) {
     throw std::invalid_argument("Controller: n_modes = " + std::to_string(n_modes) + " must be in 1.." +
@@ -92,6 +142,7 @@ const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
     validate_schedule("HybridConfig", "K_F", "3*(2n+6)", c.hybrid.schedule_theta1, c.hybrid.schedule_theta2,
                       c.hybrid.K_F, 2 * static_cast<std::size_t>(n_modes) + 2 * kNumRigid, n_modes);
   }
+  if (c.structure == ControlStructure::kOutputFeedback) validate_output_feedback(c.output_feedback, n_modes);
   return c;
 }
 
@@ -124,7 +175,8 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
     : config_(validated(config, n_modes)),
       n_modes_(n_modes),
       nominal_(make_nominal(config_.nominal)),
-      rbf_(make_rbf(config_, n_modes)) {
+      rbf_(make_rbf(config_, n_modes)),
+      of_data_(nominal_.model()) {
   const int m = 2 * n_modes_ + 2 * kNumRigid;
   K_F_ = LqrGain::Zero(kNumRigid, m);
   if (config_.hybrid.enabled) {
@@ -153,6 +205,10 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
   features_ = RbfInput::Zero(3 * kNumRigid + 2 * n_modes_);
   evaluate_kernel_ = kEvaluate[n_modes_ - 1];
   observer_lqr_kernel_ = observer_lqr_kernel_for(n_modes_);
+  if (config_.structure == ControlStructure::kOutputFeedback) {
+    setup_output_feedback();
+    output_feedback_kernel_ = output_feedback_kernel_for(n_modes_);
+  }
   state_ = initial_state();
   scratch_derivative_ = initial_state();
   scratch_derivative_.W.setZero();
@@ -167,6 +223,10 @@ ControllerState Controller::initial_state() const noexcept {
   }
   s.eh.setZero();
   s.ehd.setZero();
+  if (config_.structure == ControlStructure::kOutputFeedback) {
+    s.x_pred = FilterVector::Zero(2 * (kNumRigid + n_modes_) + kNumRigid);
+    s.g_flight = ModalVector::Zero(n_modes_);
+  }
   return s;
 }
 

@@ -207,7 +207,10 @@ Controller::ObserverLqrKernel Controller::observer_lqr_kernel_for(int n_modes) n
 }
 
 int Controller::packed_state_size() const noexcept {
-  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 1;
+  const int output_feedback = config_.structure == ControlStructure::kOutputFeedback
+                                  ? static_cast<int>(state_.x_pred.size() + state_.g_flight.size()) + kNumRigid
+                                  : 0;
+  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 1 + output_feedback;
 }
 
 void Controller::pack_state(double* out) const noexcept {
@@ -218,7 +221,11 @@ void Controller::pack_state(double* out) const noexcept {
   for (const Vector3* v : {&s.eh, &s.ehd, &s.xi, &s.d_hat, &s.rate_prev, &s.acc_prev, &s.tau_prev, &s.blend_e0, &s.blend_ed0}) {
     for (int i = 0; i < kNumRigid; ++i) out[k++] = (*v)(i);
   }
-  out[k] = static_cast<double>(s.samples);
+  out[k++] = static_cast<double>(s.samples);
+  if (config_.structure != ControlStructure::kOutputFeedback) return;
+  for (int i = 0; i < s.x_pred.size(); ++i) out[k++] = s.x_pred(i);
+  for (int i = 0; i < kNumRigid; ++i) out[k++] = s.p_flight(i);
+  for (int i = 0; i < s.g_flight.size(); ++i) out[k++] = s.g_flight(i);
 }
 
 void Controller::unpack_state(const double* in) noexcept {
@@ -229,7 +236,11 @@ void Controller::unpack_state(const double* in) noexcept {
   for (Vector3* v : {&s.eh, &s.ehd, &s.xi, &s.d_hat, &s.rate_prev, &s.acc_prev, &s.tau_prev, &s.blend_e0, &s.blend_ed0}) {
     for (int i = 0; i < kNumRigid; ++i) (*v)(i) = in[k++];
   }
-  s.samples = static_cast<long>(in[k]);
+  s.samples = static_cast<long>(in[k++]);
+  if (config_.structure != ControlStructure::kOutputFeedback) return;
+  for (int i = 0; i < s.x_pred.size(); ++i) s.x_pred(i) = in[k++];
+  for (int i = 0; i < kNumRigid; ++i) s.p_flight(i) = in[k++];
+  for (int i = 0; i < s.g_flight.size(); ++i) s.g_flight(i) = in[k++];
 }
 
 }  // namespace flexspace

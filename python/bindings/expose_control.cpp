@@ -1,6 +1,8 @@
 // Thin layer over cpp/include/flexspace/control and sim: array conversion and string enums only.
 #include <pybind11/stl.h>
 
+#include <array>
+#include <functional>
 #include <memory>
 #include <sstream>
 
@@ -94,6 +96,15 @@ Eigen::VectorXd as_numpy(const std::vector<double>& v) {
 }
 
 Vector3 vec3(const Array& a, const char* name) { return checked_vector(a, name, 3); }
+
+// A limit per axis: inf means none, NaN is refused.
+Vector3 vec3_allow_inf(const Array& a, const char* name) {
+  if (a.ndim() != 1 || a.shape(0) != 3) throw py::value_error(std::string(name) + " must have shape (3,), got " + shape_text(a));
+  for (int i = 0; i < 3; ++i) {
+    if (std::isnan(a.data()[i])) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] is NaN");
+  }
+  return Eigen::Map<const Vector3>(a.data());
+}
 
 // The fast path of step_into: a native, aligned, C-contiguous float64 ndarray of length n with
 // finite entries is used in place (no conversion object, no copy); anything else goes through
@@ -513,6 +524,64 @@ void expose_control(py::module_& m) {
           py::arg("theta1"), py::arg("theta2"), py::arg("gains"),
           "K per grid node over (th1, th2), bilinearly interpolated at the measured joint angles.");
 
+  py::class_<OutputFeedbackCheckRecord>(m, "OutputFeedbackCheckRecord",
+                                        "What an output-feedback design was checked against (recorded in the file).")
+      .def(py::init<>())
+      .def_readwrite("plant_n_modes", &OutputFeedbackCheckRecord::plant_n_modes, "modes of the truth model (0 = none)")
+      .def_readwrite("cases", &OutputFeedbackCheckRecord::cases, "plants checked (nominal + uncertainty corners)")
+      .def_readwrite("worst_radius", &OutputFeedbackCheckRecord::worst_radius, "largest one-period spectral radius")
+      .def_readwrite("worst_late_error", &OutputFeedbackCheckRecord::worst_late_error, "[rad] of the nonlinear runs")
+      .def_readwrite("delay", &OutputFeedbackCheckRecord::delay, "[s] torque delay of the check")
+      .def_readwrite("relative_uncertainty", &OutputFeedbackCheckRecord::relative_uncertainty,
+                     "m1, EI, rho each +- this fraction")
+      .def_readwrite("tip_mass_min", &OutputFeedbackCheckRecord::tip_mass_min, "[kg]")
+      .def_readwrite("tip_mass_max", &OutputFeedbackCheckRecord::tip_mass_max, "[kg]");
+
+  const auto matrix_property = [](std::vector<double> OutputFeedbackConfig::*field, const char* name) {
+    return std::make_pair(
+        std::function<RowMatrix(const OutputFeedbackConfig&)>([field](const OutputFeedbackConfig& c) {
+          const std::vector<double>& v = c.*field;
+          return RowMatrix(Eigen::Map<const RowMatrix>(v.data(), v.empty() ? 0 : 1, static_cast<Eigen::Index>(v.size())));
+        }),
+        std::function<void(OutputFeedbackConfig&, const Array&)>([field, name](OutputFeedbackConfig& c, const Array& a) {
+          const auto M = checked_matrix(a, name, -1, -1);
+          (c.*field).assign(M.data(), M.data() + M.size());
+        }));
+  };
+  auto of = py::class_<OutputFeedbackConfig>(m, "OutputFeedbackConfig",
+                                             "Output-feedback flight structure: Kalman filter + integral LQR on torque "
+                                             "+ inverse-dynamics feed-forward (see output_feedback.hpp).");
+  of.def(py::init<>())
+      .def_readwrite("period", &OutputFeedbackConfig::period, "[s] control period of the design")
+      .def_readwrite("gauges", &OutputFeedbackConfig::gauges, "[m from joint 2] strain-gauge stations")
+      .def_property(
+          "torque_limit", [](const OutputFeedbackConfig& c) { return Eigen::Vector3d(c.torque_limit); },
+          [](OutputFeedbackConfig& c, const Array& v) { c.torque_limit = vec3_allow_inf(v, "torque_limit"); },
+          "(3,) [N m] the limits the step clips to (inf = none)")
+      .def_property(
+          "torque_rate_limit", [](const OutputFeedbackConfig& c) { return Eigen::Vector3d(c.torque_rate_limit); },
+          [](OutputFeedbackConfig& c, const Array& v) { c.torque_rate_limit = vec3_allow_inf(v, "torque_rate_limit"); },
+          "(3,) [N m/s] (inf = none)")
+      .def_property(
+          "region",
+          [](const OutputFeedbackConfig& c) {
+            return py::make_tuple(c.region_theta1[0], c.region_theta1[1], c.region_theta2[0], c.region_theta2[1]);
+          },
+          [](OutputFeedbackConfig& c, const std::array<double, 4>& r) {
+            c.region_theta1[0] = r[0];
+            c.region_theta1[1] = r[1];
+            c.region_theta2[0] = r[2];
+            c.region_theta2[1] = r[3];
+          },
+          "(th1_min, th1_max, th2_min, th2_max) [rad]: where the gains were checked")
+      .def_readwrite("check", &OutputFeedbackConfig::check, "OutputFeedbackCheckRecord");
+  for (const auto& [name, field] : {std::pair{"Ad", &OutputFeedbackConfig::Ad}, std::pair{"Bd", &OutputFeedbackConfig::Bd},
+                                    std::pair{"Bf", &OutputFeedbackConfig::Bf}, std::pair{"L", &OutputFeedbackConfig::L},
+                                    std::pair{"K", &OutputFeedbackConfig::K}}) {
+    auto [get, set] = matrix_property(field, name);
+    of.def_property(name, get, set, "design matrix (flat as one row when read; set from its 2-D array, row-major)");
+  }
+
   py::class_<ControllerConfig>(m, "ControllerConfig", "Computed torque + optional RBF compensation + optional hybrid.")
       .def(py::init<>(), "Computed torque on the paper's nominal model, kp = 1, kv = 3.")
       .def_readwrite("nominal", &ControllerConfig::nominal, "NominalModelConfig")
@@ -531,15 +600,21 @@ void expose_control(py::module_& m) {
       .def_property(
           "structure",
           [](const ControllerConfig& c) {
-            return std::string(c.structure == ControlStructure::kObserverLqr ? "observer_lqr" : "paper");
+            return std::string(c.structure == ControlStructure::kObserverLqr      ? "observer_lqr"
+                               : c.structure == ControlStructure::kOutputFeedback ? "output_feedback"
+                                                                                  : "paper");
           },
           [](ControllerConfig& c, const std::string& v) {
             if (v == "paper") c.structure = ControlStructure::kPaper;
             else if (v == "observer_lqr") c.structure = ControlStructure::kObserverLqr;
-            else throw py::value_error("ControllerConfig.structure = '" + v + "' is not one of paper, observer_lqr");
+            else if (v == "output_feedback") c.structure = ControlStructure::kOutputFeedback;
+            else throw py::value_error("ControllerConfig.structure = '" + v + "' is not one of paper, observer_lqr, output_feedback");
           },
-          "'paper' (computed torque [+ RBF] [+ hybrid]) or 'observer_lqr' (sampled-data flight structure)")
+          "'paper' (computed torque [+ RBF] [+ hybrid]), 'observer_lqr' (sampled-data flight structure) or "
+          "'output_feedback' (Kalman filter on sensor outputs + integral LQR on torque)")
       .def_readwrite("observer_lqr", &ControllerConfig::observer_lqr, "ObserverLqrConfig (structure 'observer_lqr')")
+      .def_readwrite("output_feedback", &ControllerConfig::output_feedback,
+                     "OutputFeedbackConfig (structure 'output_feedback')")
       .def_property(
           "start_blend_time", [](const ControllerConfig& c) { return c.start_blend.time; },
           [](ControllerConfig& c, double v) { c.start_blend.time = v; },
@@ -611,6 +686,52 @@ void expose_control(py::module_& m) {
           },
           py::arg("tau_out"), py::arg("t"), py::arg("q"), py::arg("qd"), py::arg("qdd_estimate"), py::arg("dt"),
           "As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.")
+      .def(
+          "step_measurement",
+          [](ControllerHandle& h, double t, const Array& angle, const Array& rate, const Array& curvature, double dt,
+             const py::object& reference) {
+            Measurement meas;
+            meas.t = t;
+            meas.angle = vec3(angle, "angle");
+            meas.rate = vec3(rate, "rate");
+            if (curvature.ndim() != 1 || curvature.shape(0) > kMaxStrainGauges) {
+              throw py::value_error("curvature must be 1-D with at most " + std::to_string(kMaxStrainGauges) +
+                                    " entries, got shape " + shape_text(curvature));
+            }
+            meas.curvature = Eigen::Map<const Eigen::VectorXd>(curvature.data(), curvature.shape(0));
+            if (!(dt > 0.0) || !std::isfinite(dt)) throw py::value_error("dt = " + num(dt) + " must be positive and finite");
+            Status st;
+            if (reference.is_none()) {
+              st = h.ctl.step(meas, dt, h.out);
+            } else {
+              const auto r = reference.cast<std::tuple<Array, Array, Array>>();
+              TrajectorySample ref;
+              ref.position = vec3(std::get<0>(r), "reference[0]");
+              ref.velocity = vec3(std::get<1>(r), "reference[1]");
+              ref.acceleration = vec3(std::get<2>(r), "reference[2]");
+              st = h.ctl.step(meas, ref, dt, h.out);
+            }
+            raise_on(st, "Controller.step_measurement");
+            return Eigen::Vector3d(h.out.tau);
+          },
+          py::arg("t"), py::arg("angle"), py::arg("rate"), py::arg("curvature"), py::arg("dt"),
+          py::arg("reference") = py::none(),
+          "The flight step from sensor outputs (angles, rates, gauge curvatures at t); with reference = (r, r', r'') "
+          "at t the caller's reference replaces the file's trajectory. Returns the torque to apply from the next "
+          "sample on.")
+      .def_property_readonly(
+          "last_output",
+          [](const ControllerHandle& h) {
+            py::dict d;
+            d["tau"] = Eigen::Vector3d(h.out.tau);
+            d["e"] = Eigen::Vector3d(h.out.e);
+            d["er"] = Eigen::Vector3d(h.out.er);
+            d["th_d"] = Eigen::Vector3d(h.out.desired.position);
+            d["th_ref"] = Eigen::Vector3d(h.out.reference.position);
+            d["f_hat"] = Eigen::Vector3d(h.out.f_hat);
+            return d;
+          },
+          "Signals of the last step: tau, e, er, th_d, th_ref, f_hat.")
       .def("reset", [](ControllerHandle& h) { h.ctl.reset(); }, "W = initial weights, e_h = e_h' = 0.")
       .def_property_readonly(
           "rbf_activations", [](const ControllerHandle& h) { return Eigen::VectorXd(h.ctl.rbf().activations()); },

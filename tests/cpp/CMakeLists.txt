@@ -29,7 +29,7 @@ flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_
 
 if(FLEXSPACE_HAVE_CONTROLLER)
   flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp
-    test_controller_contract.cpp test_observer_lqr.cpp test_stop_request.cpp)
+    test_controller_contract.cpp test_observer_lqr.cpp test_output_feedback.cpp test_stop_request.cpp)
   target_compile_definitions(flexspace_test_closed_loop PRIVATE
     FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   # Loads a controller configuration file and prints a summary (used by the Python

@@ -295,6 +295,33 @@ TEST_P(ClosedLoopAllocations, ObserverLqrFlightStepAllocatesNothing) {
   EXPECT_EQ(allocations, 0);
 }
 
+TEST_P(ClosedLoopAllocations, OutputFeedbackStepAllocatesNothing) {
+  // The output-feedback flight step from a Measurement, on the file's trajectory and on a
+  // reference given at run time.
+  const int n = GetParam();
+  if (n > fs::kMaxOutputFeedbackModes) GTEST_SKIP() << "beyond the output-feedback model's size";
+  fs::Controller controller(fs::testing::output_feedback_config(n), n);
+  fs::ControllerOutput out;
+  fs::Measurement m;
+  m.angle = fs::Vector3(0.1, 1.2, -0.9);
+  m.curvature = fs::GaugeVector::Constant(3, 1e-3);
+  fs::TrajectorySample reference;
+  fs::Status status = fs::Status::kOk;
+  long allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
+      m.t = k * 1e-3;
+      status = k % 2 ? controller.step(m, 1e-3, out) : controller.step(m, reference, 1e-3, out);
+    }
+    allocations = scope.total();
+  }
+  EXPECT_EQ(status, fs::Status::kOk) << fs::to_string(status);
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(out.tau.allFinite());
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, ClosedLoopAllocations, ::testing::Range(1, fs::kMaxModes + 1),
                          [](const auto& info) { return "n" + std::to_string(info.param); });
 #endif

@@ -5,6 +5,7 @@
 // what these tests check: allocations, determinism, file round trips, timing).
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include "flexspace/sim/closed_loop.hpp"
@@ -95,6 +96,36 @@ inline ControllerConfig hybrid_rbf_config(int n_modes, int nodes = 7) {
 //! The sampled-data flight structure with a synthetic, mild gain (a PD with integral action on
 //! the joints, a little modal damping) scheduled on a 2 x 2 grid, the hybrid generator on top and
 //! a 0.5 s smooth start: every code path of the flight step, not a tuned design.
+//! An output-feedback config whose matrices are arbitrary but well-scaled (no design behind them):
+//! for the contract and allocation tests, which check the update rule, not the design.
+inline ControllerConfig output_feedback_config(int n_modes, int gauges = 3) {
+  ControllerConfig c = computed_torque_config(n_modes);
+  c.nominal.mass_scale = 1.0;
+  c.nominal.bias_scale = 1.0;
+  c.structure = ControlStructure::kOutputFeedback;
+  OutputFeedbackConfig& o = c.output_feedback;
+  o.period = 1e-3;
+  for (int j = 0; j < gauges; ++j) o.gauges.push_back(0.05 + 0.3 * j);
+  const int nd = kNumRigid + n_modes, ns = 2 * nd, nx = ns + kNumRigid, ny = 2 * kNumRigid + gauges;
+  const auto fill = [](std::vector<double>& v, int rows, int cols, double diag, double off) {
+    v.assign(static_cast<std::size_t>(rows) * cols, 0.0);
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < cols; ++j) v[i * cols + j] = (i == j ? diag : 0.0) + off * std::sin(1.0 + i + 2.0 * j);
+  };
+  fill(o.Ad, ns, ns, 1.0, 1e-3);
+  fill(o.Bd, ns, kNumRigid, 1e-4, 1e-5);
+  fill(o.Bf, ns, n_modes, 1e-4, 1e-5);
+  fill(o.L, nx, ny, 0.3, 0.01);
+  fill(o.K, kNumRigid, ns + 2 * kNumRigid, 50.0, 1.0);
+  o.torque_limit = Vector3::Constant(30.0);
+  o.torque_rate_limit = Vector3::Constant(1e4);
+  o.region_theta1[0] = 0.0;
+  o.region_theta1[1] = 2.0;
+  o.region_theta2[0] = -2.0;
+  o.region_theta2[1] = 0.0;
+  return c;
+}
+
 inline ControllerConfig observer_lqr_config(int n_modes, double period = 1e-3, bool hybrid = true) {
   ControllerConfig c = computed_torque_config(n_modes);
   c.structure = ControlStructure::kObserverLqr;

@@ -13,6 +13,7 @@
 #include "flexspace/control/gain_schedule.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/observer_lqr.hpp"
+#include "flexspace/control/output_feedback.hpp"
 #include "flexspace/control/rbf_network.hpp"
 #include "flexspace/control/trajectory.hpp"
 
@@ -44,6 +45,7 @@ struct ControllerConfig {
   RbfConfig rbf;
   HybridConfig hybrid;
   ObserverLqrConfig observer_lqr;  //!< structure == kObserverLqr only
+  OutputFeedbackConfig output_feedback;  //!< structure == kOutputFeedback only
   StartBlendConfig start_blend;    //!< applied by step() (the sampled-data entry) only
 };
 
@@ -58,6 +60,12 @@ struct ControllerState {
   Vector3 rate_prev = Vector3::Zero(), acc_prev = Vector3::Zero(), tau_prev = Vector3::Zero();
   Vector3 blend_e0 = Vector3::Zero(), blend_ed0 = Vector3::Zero();
   long samples = 0;
+  // Output feedback (structure kOutputFeedback; empty otherwise): the filter's prediction
+  // x_{k|k-1} = (z, z', d), the torque deviation in flight and the reference's flexible forcing
+  // over the interval in flight. xi and tau_prev above are shared with the observer-LQR.
+  FilterVector x_pred;
+  Vector3 p_flight = Vector3::Zero();
+  ModalVector g_flight;
 };
 
 //! Everything a run records about one evaluation.
@@ -110,13 +118,24 @@ class Controller {
   Status step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
               const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
 
+  //! Flight-software entry from sensor outputs (structure kOutputFeedback): the law of
+  //! output_feedback.hpp at m.t on the file's trajectory (plus the start blend). dt must equal
+  //! output_feedback.period (else kBadPeriod); m.curvature must have one entry per design gauge
+  //! (else kBadSize). The returned out.tau (already clipped to the design's limits) is the torque
+  //! to apply from the next sample on. Other structures: with the oracle modal coordinates in m,
+  //! the (q, q') entry above; without them kBadSize. On failure the state is unchanged.
+  Status step(const Measurement& m, double dt, ControllerOutput& out) noexcept;
+  //! The same with the reference sample (r, r', r'') at m.t given by the caller (guidance at run
+  //! time); the feed-forward extrapolates it to the instant the torque acts.
+  Status step(const Measurement& m, const TrajectorySample& reference, double dt, ControllerOutput& out) noexcept;
+
   const NominalModel& nominal() const noexcept { return nominal_; }
   const RbfNetwork& rbf() const noexcept { return rbf_; }  //!< default (0 nodes) without RBF
   const LqrGain& lqr_gain() const noexcept { return K_F_; }  //!< zero without hybrid
   const ObserverLqrGain& observer_lqr_gain() const noexcept { return K_obs_; }  //!< last used
 
   //! The internal state as a flat vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev,
-  //! tau_prev, blend_e0, blend_ed0, samples) and back: for linearizing the sampled closed loop from Python.
+  //! tau_prev, blend_e0, blend_ed0, samples; then for output feedback x_pred, p_flight, g_flight) and back: for linearizing the sampled closed loop from Python.
   int packed_state_size() const noexcept;
   void pack_state(double* out) const noexcept;
   void unpack_state(const double* in) noexcept;
@@ -150,10 +169,17 @@ class Controller {
   using ObserverLqrKernel = Status (Controller::*)(double, const ConstVectorRef&, const ConstVectorRef&, double,
                                                    ControllerOutput&) noexcept;
   static ObserverLqrKernel observer_lqr_kernel_for(int n_modes) noexcept;
+  template <int N>
+  Status step_output_feedback_fixed(const Measurement& m, const TrajectorySample* reference, double dt,
+                                    ControllerOutput& out) noexcept;
+  using OutputFeedbackKernel = Status (Controller::*)(const Measurement&, const TrajectorySample*, double,
+                                                      ControllerOutput&) noexcept;
+  static OutputFeedbackKernel output_feedback_kernel_for(int n_modes) noexcept;
 
  private:
   EvaluateKernel evaluate_kernel_ = nullptr;
   ObserverLqrKernel observer_lqr_kernel_ = nullptr;
+  OutputFeedbackKernel output_feedback_kernel_ = nullptr;
   double desired_time_ = std::numeric_limits<double>::quiet_NaN();
   TrajectorySample desired_cache_;
 
@@ -170,6 +196,17 @@ class Controller {
   Eigen::Vector2d generator_Bd_[kNumRigid];
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
+  void setup_output_feedback();
+  // The output-feedback design as fixed-maximum-size matrices (built at construction), and the
+  // buffers of the feed-forward's inverse dynamics.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 2 * kMaxOutputFeedbackDof, 2 * kMaxOutputFeedbackDof> of_Ad_;
+  Eigen::Matrix<double, Eigen::Dynamic, kNumRigid, 0, 2 * kMaxOutputFeedbackDof, kNumRigid> of_Bd_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 2 * kMaxOutputFeedbackDof, kMaxOutputFeedbackModes> of_Bf_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFilterState, kMaxFilterOutputs> of_L_;
+  Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxOutputFeedbackLqrState> of_K_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStrainGauges, kMaxOutputFeedbackModes> of_curvature_;
+  Data of_data_;
+  VectorX of_q_, of_qd_, of_qdd_;
 };
 
 }  // namespace flexspace

@@ -23,6 +23,7 @@ namespace flexspace {
 enum class ControlStructure : int {
   kPaper = 0,        //!< computed torque [+ RBF] [+ hybrid], continuous-time law (the paper's)
   kObserverLqr = 1,  //!< disturbance observer + discrete integral LQR at a fixed period
+  kOutputFeedback = 2,  //!< Kalman filter on sensor outputs + integral LQR on torque (output_feedback.hpp)
 };
 
 inline constexpr int kMaxObserverLqrState = 2 * kMaxDof + kNumRigid;  // (xi, e, eta, e', eta')
