@@ -39,20 +39,6 @@ void Controller::setup_output_feedback() {
   of_qdd_ = VectorX::Zero(nd);
 }
 
-Status Controller::step(const Measurement& m, double dt, ControllerOutput& out) noexcept {
-  if (config_.structure == ControlStructure::kOutputFeedback) return (this->*output_feedback_kernel_)(m, nullptr, dt, out);
-  out.tau.setZero();
-  // The other structures need the modal coordinates: only the idealised oracle sensing has them.
-  const int nd = n_dof();
-  if (m.eta.size() != n_modes_ || m.eta_rate.size() != n_modes_) return Status::kBadSize;
-  VectorX q(nd), qd(nd);
-  q.head<kNumRigid>() = m.angle;
-  qd.head<kNumRigid>() = m.rate;
-  q.tail(n_modes_) = m.eta;
-  qd.tail(n_modes_) = m.eta_rate;
-  return step(m.t, q, qd, Vector3::Zero(), dt, out);
-}
-
 Status Controller::step(const Measurement& m, const TrajectorySample& reference, double dt,
                         ControllerOutput& out) noexcept {
   out.tau.setZero();

@@ -308,7 +308,44 @@ def controller_config_text(config: Any, trajectory: Any = None, comment: str | N
             out += _rows("observer_lqr.schedule_theta1", np.asarray(o.schedule_theta1, dtype=float), 0)
             out += _rows("observer_lqr.schedule_theta2", np.asarray(o.schedule_theta2, dtype=float), 0)
         out += _rows("observer_lqr.K", np.asarray(o.K, dtype=float).reshape(-1, m), m)
+    if config.structure == "output_feedback":
+        out += _output_feedback_text(config.output_feedback, n)
     return seal(out + "\n")
+
+
+def _output_feedback_text(o: Any, n: int) -> str:
+    """The output-feedback section, line for line as the C++ writer puts it."""
+    ns = 2 * (3 + n)
+    out = (
+        "# Kalman filter on (th - r, th' - r', gauge curvatures) + integral LQR on torque + inverse-dynamics\n"
+        "# feed-forward (output_feedback.hpp); matrices row-major\n"
+    )
+    out += _line("output_feedback.period", _num(o.period))
+    out += _rows("output_feedback.gauges", np.asarray(o.gauges, dtype=float), 0)
+    for key in ("torque_limit", "torque_rate_limit"):
+        v = np.asarray(getattr(o, key), dtype=float)
+        if np.all(np.isfinite(v)):
+            out += _line(f"output_feedback.{key}", _nums(v))
+    out += "# the workspace region (th1, th2) [rad] the fixed gains were checked over\n"
+    region = o.region
+    out += _line("output_feedback.region_theta1", _nums(region[:2]))
+    out += _line("output_feedback.region_theta2", _nums(region[2:]))
+    G = len(o.gauges)
+    for key, cols in (("Ad", ns), ("Bd", 3), ("Bf", n), ("L", 6 + G), ("K", ns + 6)):
+        out += _rows(f"output_feedback.{key}", np.asarray(getattr(o, key), dtype=float), cols)
+    k = o.check
+    if k.plant_n_modes > 0:
+        out += "# what the design was checked against (plant modes, plants, worst radius and late error, delay, set)\n"
+        out += _line("output_feedback.check.plant_n_modes", str(k.plant_n_modes))
+        out += _line("output_feedback.check.cases", str(k.cases))
+        if math.isfinite(k.worst_radius):
+            out += _line("output_feedback.check.worst_radius", _num(k.worst_radius))
+        if math.isfinite(k.worst_late_error):
+            out += _line("output_feedback.check.worst_late_error", _num(k.worst_late_error))
+        out += _line("output_feedback.check.delay", _num(k.delay))
+        out += _line("output_feedback.check.relative_uncertainty", _num(k.relative_uncertainty))
+        out += _line("output_feedback.check.tip_mass_range", _nums([k.tip_mass_min, k.tip_mass_max]))
+    return out
 
 
 def write_controller_config(

@@ -371,7 +371,7 @@ def run_sampled(
         kappa = curv @ q[3:] + sensors.gauge_noise * rng.standard_normal(curv.shape[0])
         ref = None if reference is None else reference(t)
         try:
-            cmd = ctl.step_measurement(t, angle, rate_m, kappa, T, ref)
+            cmd = ctl.step_sensors(t, angle, rate_m, kappa, T, ref)
         except ValueError:
             status = "controller_failed"
             break
@@ -483,7 +483,7 @@ def cpp_linear_map(config):
         s[samples_at] = 1.0
         s[index] = c
         probe.packed_state = s
-        tau = probe.step_measurement(0.0, y[:3], y[3:6], y[6:], T, ref)
+        tau = probe.step_sensors(0.0, y[:3], y[3:6], y[6:], T, ref)
         return probe.packed_state[index], np.asarray(tau)
 
     nc = index.size

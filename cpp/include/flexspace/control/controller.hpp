@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "flexspace/control/gain_schedule.hpp"
+#include "flexspace/control/measurement.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/observer_lqr.hpp"
 #include "flexspace/control/output_feedback.hpp"
@@ -118,15 +119,24 @@ class Controller {
   Status step(double t, const ConstVectorRef& q, const ConstVectorRef& qd,
               const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
 
-  //! Flight-software entry from sensor outputs (structure kOutputFeedback): the law of
-  //! output_feedback.hpp at m.t on the file's trajectory (plus the start blend). dt must equal
-  //! output_feedback.period (else kBadPeriod); m.curvature must have one entry per design gauge
-  //! (else kBadSize). The returned out.tau (already clipped to the design's limits) is the torque
-  //! to apply from the next sample on. Other structures: with the oracle modal coordinates in m,
-  //! the (q, q') entry above; without them kBadSize. On failure the state is unchanged.
+  //! Flight-software entry on sensor outputs (the same law as the step above, at t = m.t). The law
+  //! is given q = (m.angle, eta) and q' = (m.rate, eta'), where eta, eta' are the first n_modes()
+  //! entries of m.eta, m.eta_rate when the measurement carries them (the modal oracle of idealised
+  //! studies; the plant may have more modes) and zeros otherwise: a structure that needs the modal
+  //! state then gets none, as on flight hardware. The th'' fed to the RBF is the backward
+  //! difference of m.rate over dt (zero at the first step after reset()). Returns kBadSize when
+  //! m.eta or m.eta_rate holds fewer than n_modes() entries but not 0, else as the step above.
+  //! Structure kOutputFeedback: the law of output_feedback.hpp at m.t on the file's trajectory
+  //! (plus the start blend); it needs no modal coordinates. dt must equal output_feedback.period
+  //! (else kBadPeriod); m.curvature must have one entry per design gauge (else kBadSize). The
+  //! returned out.tau (already clipped to the design's limits) is the torque to apply from the next
+  //! sample on. On failure the state is unchanged.
   Status step(const Measurement& m, double dt, ControllerOutput& out) noexcept;
-  //! The same with the reference sample (r, r', r'') at m.t given by the caller (guidance at run
-  //! time); the feed-forward extrapolates it to the instant the torque acts.
+  //! The same with the th'' fed to the RBF given by the caller (unused by kOutputFeedback).
+  Status step(const Measurement& m, const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
+  //! Structure kOutputFeedback with the reference sample (r, r', r'') at m.t given by the caller
+  //! (guidance at run time); the feed-forward extrapolates it to the instant the torque acts.
+  //! Other structures: kBadSize.
   Status step(const Measurement& m, const TrajectorySample& reference, double dt, ControllerOutput& out) noexcept;
 
   const NominalModel& nominal() const noexcept { return nominal_; }
@@ -196,6 +206,7 @@ class Controller {
   Eigen::Vector2d generator_Bd_[kNumRigid];
   ControllerState state_, scratch_derivative_;
   RbfInput features_;
+  VectorX measured_q_, measured_qd_;  // the law's (q, q') built from a Measurement
   void setup_output_feedback();
   // The output-feedback design as fixed-maximum-size matrices (built at construction), and the
   // buffers of the feed-forward's inverse dynamics.
