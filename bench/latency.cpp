@@ -11,6 +11,11 @@
 //   allocations_in_timed_steps=0
 //
 //   flexspace_latency [--steps N] [--n MODES] [--nodes K] [--config FILE] [--cpu N] [--warmup N]
+//
+// A flight file (structure observer_lqr or output_feedback) runs at its own period, so the
+// closed-loop step above does not apply: what is timed is then the controller's step alone, at
+// the file's period, on measurements along its trajectory (a small offset, gauges slightly bent),
+// and the first line says timed=controller_step.
 #include <sched.h>
 
 #include <algorithm>
@@ -93,6 +98,73 @@ double quantile(const std::vector<std::int64_t>& sorted, double p) {
   return static_cast<double>(sorted[rank - 1]);
 }
 
+void print_order_statistics(std::vector<std::int64_t>& ns) {
+  double mean = 0.0;
+  for (const auto v : ns) mean += static_cast<double>(v);
+  mean /= static_cast<double>(ns.size());
+  std::sort(ns.begin(), ns.end());
+  const double median = quantile(ns, 0.5), p90 = quantile(ns, 0.9), p99 = quantile(ns, 0.99),
+               p999 = quantile(ns, 0.999), mx = static_cast<double>(ns.back());
+  std::printf("latency_ns: min=%.0f median=%.0f p90=%.0f p99=%.0f p99.9=%.0f max=%.0f mean=%.1f\n",
+              static_cast<double>(ns.front()), median, p90, p99, p999, mx, mean);
+  std::printf("ratios: p99/median=%.3f max/median=%.3f\n", p99 / median, mx / median);
+}
+
+// The flight structures' step on its own: a measurement along the file's trajectory per sample.
+int time_flight_step(const fs::ControllerConfig& cfg, const Options& opt) {
+  const int n = cfg.nominal.params.n_modes;
+  fs::Controller ctl(cfg, n);
+  const bool of = cfg.structure == fs::ControlStructure::kOutputFeedback;
+  const double T = of ? cfg.output_feedback.period : cfg.observer_lqr.period;
+  fs::Measurement m;
+  m.curvature = fs::GaugeVector::Constant(of ? static_cast<Eigen::Index>(cfg.output_feedback.gauges.size()) : 0, 1e-4);
+  fs::VectorX q = fs::VectorX::Zero(fs::kNumRigid + n), qd = q;
+  fs::ControllerOutput out;
+  fs::TrajectorySample d;
+  constexpr long long kRestart = 8000;  // an 8 s run at 1 kHz, then the controller is reset (untimed)
+  const auto one = [&](long long k) {
+    const double t = static_cast<double>(k % kRestart) * T;
+    cfg.trajectory.evaluate(t, d);
+    m.t = t;
+    m.angle = d.position + fs::Vector3::Constant(1e-4 * std::sin(30.0 * t));
+    m.rate = d.velocity;
+    if (of) return ctl.step(m, T, out);
+    q.head<fs::kNumRigid>() = m.angle;
+    qd.head<fs::kNumRigid>() = m.rate;
+    return ctl.step(t, q, qd, fs::Vector3::Zero(), T, out);
+  };
+  for (long long k = 0; k < opt.warmup; ++k) {
+    if (k % kRestart == 0) ctl.reset();
+    const fs::Status s = one(k);
+    if (s != fs::Status::kOk) {
+      std::fprintf(stderr, "controller step failed during warm-up: %s\n", fs::to_string(s));
+      return 1;
+    }
+  }
+  std::vector<std::int64_t> ns(static_cast<std::size_t>(opt.steps));
+  std::int64_t allocations = 0;
+  ctl.reset();
+  for (long long k = 0; k < opt.steps; ++k) {
+    if (k > 0 && k % kRestart == 0) ctl.reset();  // untimed
+    const fs::testing::AllocationScope scope;
+    const auto t0 = Clock::now();
+    const fs::Status s = one(k);
+    const auto t1 = Clock::now();
+    allocations += scope.total();
+    ns[static_cast<std::size_t>(k)] = std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count();
+    if (s != fs::Status::kOk) {
+      std::fprintf(stderr, "controller step failed at timed step %lld: %s\n", k, fs::to_string(s));
+      return 1;
+    }
+  }
+  std::printf("flexspace_latency: steps=%lld n_modes=%d structure=%s timed=controller_step period=%g config=%s cpu=%s\n",
+              opt.steps, n, of ? "output_feedback" : "observer_lqr", T, opt.config.c_str(),
+              opt.cpu >= 0 ? std::to_string(opt.cpu).c_str() : "any");
+  print_order_statistics(ns);
+  std::printf("allocations_in_timed_steps=%lld\n", static_cast<long long>(allocations));
+  return allocations == 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -116,6 +188,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int n = cfg.nominal.params.n_modes;
+  if (cfg.structure != fs::ControlStructure::kPaper) return time_flight_step(cfg, opt);
   fs::ClosedLoop loop(fs::testing::plant_params(n), cfg, fs::testing::short_simulation(8000));
   const fs::VectorX q0 = fs::testing::initial_q(n), qd0 = fs::VectorX::Zero(fs::kNumRigid + n);
   loop.reset(q0, qd0);

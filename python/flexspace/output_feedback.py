@@ -52,14 +52,14 @@ class OutputFeedbackWeights:
     eta [m] and eta' [m/s] per N m of torque."""
 
     bandwidth: float = 45.0  # [rad/s]
-    integral: float = 0.1  # factor on (J w^3)^2
+    integral: float = 10.0  # factor on (J w^3)^2
     rate: float = 1.0  # factor on (J w)^2
     modal: float = 1e6
     modal_rate: float = 1e3
     in_flight: float = 0.0  # on the torque in flight [1/(N m)^2]
     # Kalman process noise, per period: disturbance random walk [N m], model accelerations
     disturbance: float = 0.05  # [N m] per sqrt(period)
-    acceleration: float = 1e-3  # [rad/s^2 or m/s^2] white, on every coordinate's acceleration
+    acceleration: float = 0.1  # [rad/s^2 or m/s^2] white, on every coordinate's acceleration
 
 
 @dataclasses.dataclass(frozen=True)
@@ -601,3 +601,49 @@ def refusal_cause(plant: PlantParams, chk: OutputFeedbackCheck) -> str:
     if min(zeta) == 0.0:
         return f"modal damping 0: the plant's modes are unstable at {where}"
     return f"the sampled closed loop on the plant is unstable at {where}"
+
+
+def bench_simulation(
+    sensors: SensorSet,
+    actuators: Actuators,
+    period: float,
+    dt: float,
+    duration: float,
+    integrator: str = "rk4",
+    seed: int = 0,
+):
+    """The C++ sampled closed loop's settings for these sensors and drives (one-period delay)."""
+    from . import _core
+
+    sim = _core.SimulationConfig()
+    sim.duration, sim.dt, sim.integrator = duration, dt, integrator
+    sim.mode = "sampled"
+    sim.control_period = period
+    sim.record_every = max(1, round(period / dt))
+    s = _core.SensorConfig()
+    s.encoder_quantum = np.full(3, sensors.encoder_quantum)
+    s.angle_noise_std = np.full(3, sensors.encoder_noise)
+    s.rate_source = "gyro"
+    s.rate_noise_std = np.full(3, sensors.rate_noise)
+    s.strain_gauges = list(sensors.gauges)
+    s.strain_noise_std = sensors.gauge_noise
+    s.modal_oracle = False
+    s.seed = seed
+    sim.sensors = s
+    a = _core.ActuatorConfig()
+    a.torque_limit = np.asarray(actuators.torque_limit, float)
+    a.torque_rate_limit = np.asarray(actuators.torque_rate_limit, float)
+    a.delay = np.full(3, actuators.delay_periods * period)
+    sim.actuators = a
+    return sim
+
+
+def run_bench(plant_params: PlantParams, config, q0, qd0, sim) -> dict:
+    """One nonlinear run of the C++ sampled loop (plant, sensors, drives, this controller)."""
+    from . import _core
+
+    loop = _core.ClosedLoop(plant_params.to_cpp(), config, sim)
+    rec = loop.run(np.asarray(q0, float), np.asarray(qd0, float))
+    rec["status"] = rec["status"] or "ok"
+    rec["limit"] = np.asarray(sim.actuators.torque_limit, float)
+    return rec
