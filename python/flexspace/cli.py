@@ -97,8 +97,73 @@ def _warn_if_unstable(result: Result) -> None:
         log.warning("on this plant, %s: the design is predicted to lose the trajectory", chk.summary())
 
 
+def cmd_design_output_feedback(args: argparse.Namespace) -> int:
+    """`flexspace design --structure output_feedback`: design on the controller's model, check on
+    the plant with all its modes and on the uncertainty set, refuse (exit 4) naming the cause."""
+    import json
+
+    from . import output_feedback as ofb
+    from .flight_config import write_controller_config
+    from .specs import core_trajectory, initial_state
+
+    sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
+    scenario, _ = load_with_overrides(args.scenario, sets)
+    plant = scenario.plant
+    model = getattr(scenario, "model_params", None)
+    if model is None:
+        model = scenario.plant.replace(n_modes=args.model_modes, damping_ratio=tuple(plant.damping_ratio)[: args.model_modes])
+    period = scenario.simulation.control_period
+    q0, qd0 = initial_state(scenario)
+    try:
+        result = ofb.design_and_check(
+            model,
+            plant,
+            period,
+            core_trajectory(scenario.trajectory),
+            q0,
+            qd0,
+            duration=scenario.simulation.duration,
+            nonlinear=not args.no_runs,
+        )
+    except ofb.OutputFeedbackRefused as exc:
+        log.error("flexspace design: refused: %s", exc)
+        return 4
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    chk = result.check
+    comment = (
+        f"output-feedback flight design, T = {period:g} s, model n = {model.n_modes}, scenario {scenario.name!r}\n"
+        f"checked on the plant with n = {plant.n_modes} and {chk.cases - 1} corners of the uncertainty set over "
+        f"(th1, th2) in [{result.region[0]:.4g}, {result.region[1]:.4g}] x [{result.region[2]:.4g}, "
+        f"{result.region[3]:.4g}] rad: worst radius {chk.worst_radius:.6f} ({chk.worst_case})"
+    )
+    cfg_path = write_controller_config(result.config, out / "controller.cfg", comment=comment)
+    doc = {
+        "period": period,
+        "model_n_modes": model.n_modes,
+        "plant_n_modes": plant.n_modes,
+        "region": list(result.region),
+        "worst_radius": chk.worst_radius,
+        "worst_case": chk.worst_case,
+        "worst_frequency_rad_s": chk.worst_frequency,
+        "radius_per_case": chk.radii,
+        "late_error_per_case": chk.late_errors,
+    }
+    (out / "design.json").write_text(json.dumps(doc, indent=1))
+    print(
+        f"output-feedback design for T = {period:g} s, model n = {model.n_modes}, plant n = {plant.n_modes}: "
+        f"worst one-period radius {chk.worst_radius:.6f} over {chk.cases} plants"
+        + (f", worst late error {chk.worst_late_error:.3g} rad" if chk.late_errors else "")
+    )
+    log.info("wrote %s, %s", cfg_path, out / "design.json")
+    return 0
+
+
 def cmd_design(args: argparse.Namespace) -> int:
     from . import flight as fl
+
+    if args.structure == "output_feedback":
+        return cmd_design_output_feedback(args)
 
     sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
     sets.append('simulation.mode="sampled"')
@@ -309,6 +374,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--period", type=float, default=None, help="control period T [s] (none: the scenario's)")
     p.add_argument("--out", required=True, help="output directory (controller.cfg, scenario.toml, design.json)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
+    p.add_argument(
+        "--structure",
+        choices=("observer_lqr", "output_feedback"),
+        default="observer_lqr",
+        help="observer_lqr (the measured-state flight design) or output_feedback (Kalman filter on the sensors, "
+        "checked on the plant with all its modes; docs/flight.md)",
+    )
+    p.add_argument("--model-modes", type=int, default=2, help="output_feedback: modes of the controller's model")
+    p.add_argument("--no-runs", action="store_true", help="output_feedback: check the radius only, no nonlinear runs")
     quiet(p)
     p.set_defaults(func=cmd_design)
 

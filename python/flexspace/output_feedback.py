@@ -647,3 +647,92 @@ def run_bench(plant_params: PlantParams, config, q0, qd0, sim) -> dict:
     rec["status"] = rec["status"] or "ok"
     rec["limit"] = np.asarray(sim.actuators.torque_limit, float)
     return rec
+
+
+def workspace_region(trajectory, duration: float, q0, margin: float = 0.1, samples: int = 2001) -> tuple:
+    """(th1_min, th1_max, th2_min, th2_max) covering the trajectory and the initial state, +- margin."""
+    ts = np.linspace(0.0, duration, samples)
+    th = trajectory.sample(ts)[0]
+    q0 = np.asarray(q0, float)[:3]
+    lo, hi = np.minimum(th.min(axis=0), q0) - margin, np.maximum(th.max(axis=0), q0) + margin
+    return (float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2]))
+
+
+@dataclasses.dataclass
+class FlightOutputFeedback:
+    """What the design tool produces: the design, the controller config and what it was checked on."""
+
+    design: OutputFeedbackDesign
+    config: object  # _core.ControllerConfig
+    check: OutputFeedbackCheck
+    region: tuple
+    runs: dict  # case label -> bench_figures of its nonlinear run
+
+
+def design_and_check(
+    model: PlantParams,
+    plant: PlantParams,
+    period: float,
+    trajectory,
+    q0,
+    qd0,
+    sensors: SensorSet | None = None,
+    actuators: Actuators | None = None,
+    uncertainty: UncertaintySet | None = UncertaintySet(),
+    weights: OutputFeedbackWeights | None = None,
+    duration: float = 8.0,
+    dt: float | None = None,
+    integrator: str = "rk4",
+    start_blend: float = 2.0,
+    late_error_limit: float = 1e-3,
+    nonlinear: bool = True,
+    seed: int = 0,
+) -> FlightOutputFeedback:
+    """Design on `model`, check on `plant` (all its modes) and on the corners of `uncertainty`:
+    the one-period loop's spectral radius over the workspace region, then the nonlinear run on
+    each. Raises OutputFeedbackRefused naming the cause when any of them does not hold."""
+    from . import _core
+
+    sensors = sensors or SensorSet()
+    actuators = actuators or Actuators()
+    region = workspace_region(trajectory, duration, q0)
+    centre = (float(np.asarray(q0, float)[0]), 0.5 * (region[0] + region[1]), 0.5 * (region[2] + region[3]))
+    try:
+        design = design_output_feedback(model, period, centre, sensors, weights)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise OutputFeedbackRefused(f"the filter or the LQR of the model has no stabilizing solution ({exc})") from None
+    cfg = controller_config(design, model, trajectory, actuators, region, start_blend)
+    chk = check_closed_loop(cfg, plant, region, uncertainty, th0=centre[0])
+    if not chk.worst_radius < 1.0:
+        raise OutputFeedbackRefused(refusal_cause(plant, chk))
+    runs = {}
+    if nonlinear:
+        if dt is None:
+            dt = period / 4
+        sim = bench_simulation(sensors, actuators, period, dt, duration, integrator, seed)
+        cases = [("nominal plant", plant)] + (uncertainty.corners(plant) if uncertainty else [])
+        for label, p in cases:
+            q = np.zeros(3 + p.n_modes)
+            qd = np.zeros(3 + p.n_modes)
+            q[:3], qd[:3] = np.asarray(q0, float)[:3], np.asarray(qd0, float)[:3]
+            fig = bench_figures(run_bench(p, cfg, q, qd, sim))
+            runs[label] = fig
+            chk.late_errors[label] = float(np.max(fig["late_error"]))
+            if fig["status"] != "ok" or not chk.late_errors[label] <= late_error_limit:
+                raise OutputFeedbackRefused(
+                    f"the nonlinear run on the {label} ends {fig['status']} with a late error of "
+                    f"{chk.late_errors[label]:.3g} rad (limit {late_error_limit:g} rad)"
+                )
+    rec = _core.OutputFeedbackCheckRecord()
+    rec.plant_n_modes = plant.n_modes
+    rec.cases = chk.cases
+    rec.worst_radius = chk.worst_radius
+    rec.worst_late_error = chk.worst_late_error if runs else math.nan
+    rec.delay = actuators.delay_periods * period
+    if uncertainty is not None:
+        rec.relative_uncertainty = uncertainty.relative
+        rec.tip_mass_min, rec.tip_mass_max = (float(x) for x in uncertainty.tip_mass)
+    o = cfg.output_feedback
+    o.check = rec
+    cfg.output_feedback = o
+    return FlightOutputFeedback(design, cfg, chk, region, runs)
