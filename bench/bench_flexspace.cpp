@@ -296,6 +296,43 @@ BENCHMARK_REGISTER_F(RbfCompensation, Step)->ArgName("n")->Arg(2)->Arg(6);
 BENCHMARK_REGISTER_F(HybridRbf, Evaluate)->ArgName("n")->Arg(2)->Arg(6);
 BENCHMARK_REGISTER_F(HybridRbf, Step)->ArgName("n")->Arg(2)->Arg(6);
 
+// --- The output-feedback flight step from a Measurement (filter + LQR + inverse-dynamics
+// --- feed-forward), n_model = 2 and 4, three gauges: the figures of bench/README.md.
+class OutputFeedbackFixture : public benchmark::Fixture {
+ public:
+  void SetUp(const benchmark::State& st) override {
+    n = static_cast<int>(st.range(0));
+    controller = std::make_unique<fs::Controller>(fs::testing::output_feedback_config(n), n);
+    controller->reset();
+    m.curvature = fs::GaugeVector::Constant(3, 1e-4);
+  }
+  void TearDown(const benchmark::State&) override { controller.reset(); }
+  int n = 2;
+  std::unique_ptr<fs::Controller> controller;
+  fs::Measurement m;
+  fs::ControllerOutput out;
+};
+BENCHMARK_DEFINE_F(OutputFeedbackFixture, Step)(benchmark::State& st) {
+  AllocationScope scope;
+  int k = 0;
+  fs::TrajectorySample d;
+  for (auto _ : st) {
+    m.t = 1e-3 * k;
+    controller->config().trajectory.evaluate(m.t, d);
+    m.angle = d.position + fs::Vector3::Constant(1e-5 * (k % 7));
+    m.rate = d.velocity;
+    benchmark::DoNotOptimize(controller->step(m, 1e-3, out));
+    if (++k == 8000) {
+      st.PauseTiming();
+      controller->reset();
+      k = 0;
+      st.ResumeTiming();
+    }
+  }
+  report_allocations(st, scope);
+}
+BENCHMARK_REGISTER_F(OutputFeedbackFixture, Step)->ArgName("n")->Arg(2)->Arg(4);
+
 // --- One full closed-loop step: hybrid + RBF controller, RK4 plant, continuous mode (the
 // --- paper's: the control law at every RK4 stage, controller states integrated with the plant).
 class ClosedLoopFixture : public benchmark::Fixture {

@@ -16,6 +16,13 @@
 //   flight_loop [--duration S] [--rate HZ] [--config FILE] [--substeps N] [--cpu N] [--no-sleep]
 //               [--late-from S] [--max-late-error RAD]
 //
+// An output-feedback file (structure output_feedback) runs on the bench it was designed for:
+// the plant is the file's model with --plant-modes modes (default 6; the extra modes get the
+// model's last damping ratio), the controller sees only the Sensors' Measurement (encoders of
+// 6e-6 rad, gyro 1e-4 rad/s, the file's gauges with 2e-4 1/m, seed --seed), and the torque it
+// computes at t_k acts from t_{k+1} (one period in flight), clipped and rate-limited to the file's
+// limits. Its late error is measured on the plant's state, never on what the controller believes.
+//
 // Without --config the controller is computed torque on the paper's nominal model; pass a file
 // written by flexspace.flight_config.write_controller_config (or save_controller_config), e.g.
 // examples/flight_n2.cfg (the flight design of `flexspace design bundled:flight`) or
@@ -35,6 +42,7 @@
 #include "flexspace/control/config_io.hpp"
 #include "flexspace/control/controller.hpp"
 #include "flexspace/sim/plant.hpp"
+#include "flexspace/sim/sensors.hpp"
 
 namespace {
 
@@ -49,6 +57,8 @@ struct Options {
   int substeps = 1;       //!< plant integration steps per control period
   int cpu = -1;           //!< pin to this CPU (sched_setaffinity); -1 = no pinning
   bool sleep = true;      //!< false: run back to back (no pacing, no misses counted)
+  int plant_modes = 6;    //!< output-feedback files: modes of the simulated plant
+  unsigned seed = 1;      //!< output-feedback files: sensor-noise seed
 };
 
 void usage(const char* argv0) {
@@ -62,7 +72,9 @@ void usage(const char* argv0) {
       "  --cpu N        pin the process to CPU N\n"
       "  --no-sleep     do not pace the loop (as fast as possible)\n"
       "  --late-from S  start of the late window of late_max_abs_error_rad (default 4)\n"
-      "  --max-late-error RAD  status tracking_lost (exit 1) above this late error (default 1e-3)\n",
+      "  --max-late-error RAD  status tracking_lost (exit 1) above this late error (default 1e-3)\n"
+      "  --plant-modes N  output-feedback files: modes of the simulated plant (default 6)\n"
+      "  --seed N       output-feedback files: sensor-noise seed (default 1)\n",
       argv0);
 }
 
@@ -100,6 +112,10 @@ bool parse(int argc, char** argv, Options& o) {
       o.late_from = number("--late-from");
     } else if (a == "--max-late-error") {
       o.max_late_error = number("--max-late-error");
+    } else if (a == "--plant-modes") {
+      o.plant_modes = static_cast<int>(number("--plant-modes"));
+    } else if (a == "--seed") {
+      o.seed = static_cast<unsigned>(number("--seed"));
     } else if (a == "--no-sleep") {
       o.sleep = false;
     } else if (a == "--help" || a == "-h") {
@@ -157,13 +173,36 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int n = config.nominal.params.n_modes;
+  const bool output_feedback = config.structure == ControlStructure::kOutputFeedback;
   PlantParams plant_params = PlantParams::paper();  // the "true" plant: the paper's arm
   plant_params.n_modes = n;
+  if (output_feedback) {  // the arm as built: the model's parameters, more modes
+    if (opt.plant_modes < n || opt.plant_modes > kMaxModes) {
+      std::fprintf(stderr, "--plant-modes %d must be in %d..%d (the model's n to the largest)\n", opt.plant_modes, n,
+                   kMaxModes);
+      return 2;
+    }
+    plant_params = config.nominal.params;
+    plant_params.n_modes = opt.plant_modes;
+    for (int i = n; i < opt.plant_modes; ++i) plant_params.damping_ratio[i] = plant_params.damping_ratio[n - 1];
+    opt.rate = 1.0 / config.output_feedback.period;
+  }
   Plant plant(plant_params);  // the simulated plant (the environment): model, workspaces, state
   Controller controller(config, n);
   controller.reset();
 
   const int nd = plant.n_dof();
+  SensorConfig sensor_config;
+  sensor_config.encoder_quantum = Vector3::Constant(6e-6);
+  sensor_config.rate_noise_std = Vector3::Constant(1e-4);
+  sensor_config.strain_gauges = config.output_feedback.gauges;
+  sensor_config.strain_noise_std = 2e-4;
+  sensor_config.modal_oracle = false;
+  sensor_config.seed = opt.seed;
+  Sensors sensors(plant.model(), sensor_config, 1.0 / opt.rate);
+  Measurement measurement;
+  Vector3 tau_in_flight = Vector3::Zero(), tau_applied = Vector3::Zero();
+  const VectorX no_acceleration = VectorX::Zero(nd);
   VectorX q0 = VectorX::Zero(nd);
   q0.head<3>() << 0.1, 1.5, -0.5;  // the paper's initial attitude/joints, at rest
   plant.set_state(q0, VectorX::Zero(nd));

@@ -107,13 +107,94 @@ def test_a_wrong_gain_size_is_refused_naming_the_matrix(design_n2):
         _core.Controller(bad, 2)
 
 
-def test_zero_damping_makes_the_unmodelled_modes_unstable_and_is_named(design_n2):
-    # The same design on a plant of 6 modes with and without structural damping: damped, the
-    # one-period loop holds; undamped, a high mode the model does not have loses it.
-    _, _, cfg = design_n2
-    region = (0.0, 2.1, -2.1, 0.0)
-    damped = of.check_closed_loop(cfg, _params(6), region)
-    undamped = of.check_closed_loop(cfg, _params(6, zeta=0.0), region)
-    assert undamped.worst_radius > 1.0 > damped.worst_radius or damped.worst_radius >= 1.0
-    if undamped.worst_radius > 1.0:
-        assert of.refusal_cause(_params(6, zeta=0.0), undamped).startswith("modal damping 0")
+# ---------------------------------------------------------------------------------------------
+# The arm as built: rotors, 0.5 % damping, a plant with more modes than the model, the bench's
+# sensors and drives (encoders 6e-6 rad, gyro 1e-4 rad/s, three gauges, |tau| <= 30 N m,
+# 1e4 N m/s, one period in flight)
+
+Q0 = np.array([0.1, 1.5, -0.5])
+
+
+def _realistic(n: int, zeta: float = 0.005, rotor: tuple = (1e-5, 2e-6), **kw) -> PlantParams:
+    return PlantParams(
+        n_modes=n, damping_ratio=(zeta,) * n, rotor_inertia=rotor, gear_ratio=(100.0, 100.0), **kw
+    )
+
+
+def _design(model: PlantParams, plant: PlantParams, period: float = T, **kw):
+    return of.design_and_check(
+        model, plant, period, _core.DesiredTrajectory.paper(), Q0, np.zeros(3), uncertainty=None, nonlinear=False, **kw
+    )
+
+
+def _bench(cfg, plant: PlantParams, period: float = T, seed: int = 0, duration: float = 8.0) -> dict:
+    sim = of.bench_simulation(of.SensorSet(), of.Actuators(), period, period / 4, duration, seed=seed)
+    q = np.zeros(3 + plant.n_modes)
+    q[:3] = Q0
+    return of.bench_figures(of.run_bench(plant, cfg, q, np.zeros_like(q), sim))
+
+
+@pytest.fixture(scope="module")
+def realistic_design():
+    return _design(_realistic(2), _realistic(6))
+
+
+def _assert_targets(fig: dict, error: float = 1e-4) -> None:
+    assert fig["status"] == "ok", fig
+    assert np.all(fig["late_error"] <= error), fig["late_error"]
+    assert fig["vibration_eta1"] <= 5e-5, fig["vibration_eta1"]
+    assert fig["peak_torque"] <= 30.0 + 1e-9 and fig["saturated_fraction"] < 0.01, fig
+
+
+def test_design_on_two_modes_holds_a_six_mode_plant(realistic_design):
+    assert realistic_design.check.worst_radius < 1.0
+    _assert_targets(_bench(realistic_design.config, _realistic(6)))
+
+
+def test_no_joint_rotor_is_refused_naming_it():
+    with pytest.raises(of.OutputFeedbackRefused, match="joint-2 rotor inertia 0 kg m\\^2: the unmodelled modes"):
+        _design(_realistic(2, rotor=(1e-5, 0.0)), _realistic(6, rotor=(1e-5, 0.0)))
+
+
+def test_no_structural_damping_is_refused_naming_it():
+    with pytest.raises(of.OutputFeedbackRefused, match="modal damping 0"):
+        _design(_realistic(2, zeta=0.0), _realistic(6, zeta=0.0))
+
+
+@pytest.mark.slow
+def test_the_same_design_holds_a_ten_mode_plant(realistic_design):
+    _assert_targets(_bench(realistic_design.config, _realistic(10)))
+
+
+@pytest.mark.slow
+def test_a_four_mode_model_on_a_ten_mode_plant():
+    d = _design(_realistic(4), _realistic(10))
+    _assert_targets(_bench(d.config, _realistic(10)))
+
+
+@pytest.mark.slow
+def test_two_millisecond_period():
+    d = _design(_realistic(2), _realistic(6), period=2e-3)
+    _assert_targets(_bench(d.config, _realistic(6), period=2e-3), error=2e-4)
+
+
+@pytest.mark.slow
+def test_a_sensor_noise_seed_moves_the_late_error_by_less_than_two(realistic_design):
+    a = np.max(_bench(realistic_design.config, _realistic(6), seed=0)["late_error"])
+    b = np.max(_bench(realistic_design.config, _realistic(6), seed=12345)["late_error"])
+    assert 0.5 < a / b < 2.0, (a, b)
+
+
+@pytest.mark.slow
+def test_one_hundred_plants_drawn_once_all_hold(realistic_design):
+    # m1, EI, rho each uniform in +-10 %, tip mass uniform in 0-0.5 kg; designed once, on nominal.
+    rng = np.random.default_rng(2026)
+    worst = 0.0
+    for _ in range(100):
+        f = rng.uniform(0.9, 1.1, 3)
+        plant = _realistic(6, m1=2.0 * f[0], EI=40.0 * f[1], rho=1.0 * f[2], tip_mass=rng.uniform(0.0, 0.5))
+        fig = _bench(realistic_design.config, plant)
+        assert fig["status"] == "ok", (plant, fig)
+        worst = max(worst, float(np.max(fig["late_error"])))
+    assert worst <= 1e-3
+    print(f"worst late error over 100 plants: {worst:.3g} rad")
