@@ -111,7 +111,9 @@ def cmd_design_output_feedback(args: argparse.Namespace) -> int:
     plant = scenario.plant
     model = getattr(scenario, "model_params", None)
     if model is None:
-        model = scenario.plant.replace(n_modes=args.model_modes, damping_ratio=tuple(plant.damping_ratio)[: args.model_modes])
+        model = scenario.plant.replace(
+            n_modes=args.model_modes, damping_ratio=tuple(plant.damping_ratio)[: args.model_modes]
+        )
     period = scenario.simulation.control_period
     q0, qd0 = initial_state(scenario)
     try:

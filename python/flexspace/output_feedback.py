@@ -77,32 +77,16 @@ class SensorSet:
         return math.hypot(self.encoder_quantum / math.sqrt(12.0), self.encoder_noise)
 
 
-def rotor_mass_matrix(rotor_inertia: Sequence[float], gear_ratio: Sequence[float], n_dof: int) -> np.ndarray:
-    """The joint rotors' kinetic energy 1/2 J_i (omega_up,i + N_i th_i')^2 as a mass matrix over q
-    (omega_up,1 = th0', omega_up,2 = th0' + th1')."""
-    D = np.zeros((n_dof, n_dof))
-    for i, (J, N) in enumerate(zip(rotor_inertia, gear_ratio)):
-        a = np.zeros(n_dof)
-        a[: i + 1] = 1.0  # the upstream body's absolute rate
-        a[i + 1] += N
-        D += J * np.outer(a, a)
-    return D
-
-
 def _params_rotors(params: PlantParams) -> tuple[tuple[float, float], tuple[float, float]]:
-    J = tuple(getattr(params, "rotor_inertia", (0.0, 0.0)))
-    N = tuple(getattr(params, "gear_ratio", (1.0, 1.0)))
-    return J, N
+    return tuple(params.rotor_inertia), tuple(params.gear_ratio)
 
 
-def linear_model(params: PlantParams, q0: np.ndarray, extra_mass: np.ndarray | None = None):
+def linear_model(params: PlantParams, q0: np.ndarray):
     """(M, K, C) of the arm linearized at rest at q0 (eta = 0): mass, stiffness and damping over q."""
     plant = Plant(params)
     nd = plant.n_dof
     q0 = np.asarray(q0, float)
     M = plant.mass_matrix(q0)
-    if extra_mass is not None:
-        M = M + extra_mass
     K = np.zeros((nd, nd))
     C = np.zeros((nd, nd))
     K[3:, 3:] = plant.stiffness
@@ -169,7 +153,6 @@ def design_output_feedback(
     q_design: Sequence[float],
     sensors: SensorSet | None = None,
     weights: OutputFeedbackWeights | None = None,
-    extra_mass: np.ndarray | None = None,
 ) -> OutputFeedbackDesign:
     """The filter and the LQR on the model `params` linearized at rest at q_design."""
     sensors = sensors or SensorSet()
@@ -180,7 +163,7 @@ def design_output_feedback(
     nd = 3 + n
     q0 = np.zeros(nd)
     q0[:3] = q_design
-    M, K, C = linear_model(params, q0, extra_mass)
+    M, K, C = linear_model(params, q0)
     Ad, Bgen = zoh(M, K, C, period)
     Bd, Bf = Bgen[:, :3], Bgen[:, 3:]
     Cy = measurement_matrix(params, sensors.gauges)
@@ -283,7 +266,6 @@ def closed_loop_radius(
     Cu: np.ndarray,
     Du: np.ndarray,
     gauges: Sequence[float],
-    extra_mass: np.ndarray | None = None,
     return_eigs: bool = False,
 ):
     """Spectral radius of one period of plant + sensors + torque in flight + controller, linearized
@@ -293,7 +275,7 @@ def closed_loop_radius(
     nd = 3 + n
     qq = np.zeros(nd)
     qq[:3] = q0
-    M, K, C = linear_model(plant_params, qq, extra_mass)
+    M, K, C = linear_model(plant_params, qq)
     Ad, Bgen = zoh(M, K, C, period)
     Bd = Bgen[:, :3]
     Cy = measurement_matrix(plant_params, gauges)
@@ -322,81 +304,6 @@ class Actuators:
     torque_limit: tuple[float, float, float] = (30.0, 30.0, 30.0)  # [N m]
     torque_rate_limit: tuple[float, float, float] = (1e4, 1e4, 1e4)  # [N m/s]
     delay_periods: int = 1  # whole control periods from the sample to the torque acting
-
-
-def run_sampled(
-    plant_params: PlantParams,
-    controller_config,
-    q0: np.ndarray,
-    qd0: np.ndarray,
-    duration: float,
-    dt: float,
-    sensors: SensorSet | None = None,
-    actuators: Actuators | None = None,
-    integrator: str = "rk4",
-    seed: int = 0,
-    extra_mass_step=None,
-    reference=None,
-) -> dict[str, np.ndarray]:
-    """Run the C++ output-feedback step against the plant period by period: the plant's state is
-    sampled through the sensors (quantised encoders, noisy rates, gauge curvatures of every plant
-    mode), the commanded torque waits `delay_periods` periods, then is clipped and rate-limited
-    by the actuator and held. Returns the record (t, q, qd, e, tau applied, tau commanded)."""
-    from . import _core
-
-    sensors = sensors or SensorSet()
-    actuators = actuators or Actuators()
-    T = controller_config.output_feedback.period
-    ctl = _core.Controller(controller_config, controller_config.nominal.params.n_modes)
-    plant = Plant(plant_params)
-    steps = max(1, round(T / dt))
-    curv = curvature_rows(plant_params, sensors.gauges)
-    rng = np.random.default_rng(seed)
-    limit = np.asarray(actuators.torque_limit, float)
-    rate = np.asarray(actuators.torque_rate_limit, float) * T
-    samples = int(round(duration / T))
-    q, qd = np.asarray(q0, float).copy(), np.asarray(qd0, float).copy()
-    pending = [np.zeros(3)] * actuators.delay_periods
-    applied = np.zeros(3)
-    traj = controller_config.trajectory
-    rec = {k: [] for k in ("t", "q", "qd", "e", "tau", "tau_cmd")}
-    status = "ok"
-    for k in range(samples):
-        t = k * T
-        angle = q[:3].copy()
-        if sensors.encoder_quantum > 0:
-            angle = np.round(angle / sensors.encoder_quantum) * sensors.encoder_quantum
-        angle += sensors.encoder_noise * rng.standard_normal(3)
-        rate_m = qd[:3] + sensors.rate_noise * rng.standard_normal(3)
-        kappa = curv @ q[3:] + sensors.gauge_noise * rng.standard_normal(curv.shape[0])
-        ref = None if reference is None else reference(t)
-        try:
-            cmd = ctl.step_sensors(t, angle, rate_m, kappa, T, ref)
-        except ValueError:
-            status = "controller_failed"
-            break
-        pending.append(np.asarray(cmd, float))
-        want = pending.pop(0)
-        applied = np.clip(np.clip(want, applied - rate, applied + rate), -limit, limit)
-        r = plant.rollout(q, qd, applied, steps=steps, dt=dt, integrator=integrator)
-        th_d = traj.evaluate(t)[0] if reference is None else np.asarray(ref[0], float)
-        rec["t"].append(t)
-        rec["q"].append(q.copy())
-        rec["qd"].append(qd.copy())
-        rec["e"].append(q[:3] - th_d)
-        rec["tau"].append(applied.copy())
-        rec["tau_cmd"].append(np.asarray(cmd, float))
-        if not r.ok:
-            status = "non_finite"
-            break
-        q, qd = r.q[-1], r.qd[-1]
-        if not (np.all(np.isfinite(q)) and np.abs(q[:3]).max() < 1e3):
-            status = "diverged"
-            break
-    out = {k: np.asarray(v) for k, v in rec.items()}
-    out["status"] = status
-    out["limit"] = limit
-    return out
 
 
 def bench_figures(rec: dict, t_settle: float = 4.0, t_late: float = 7.0) -> dict:
@@ -523,17 +430,15 @@ class UncertaintySet:
     def corners(self, plant: PlantParams) -> list[tuple[str, PlantParams]]:
         import itertools
 
-        has_tip = hasattr(plant, "tip_mass")
-        masses = sorted(set(self.tip_mass)) if has_tip else [None]
+        masses = sorted(set(self.tip_mass))
         out = []
         for signs in itertools.product((-1, 1), repeat=3):
             f = [1.0 + s * self.relative for s in signs]
             for mt in masses:
                 changes = {"m1": plant.m1 * f[0], "EI": plant.EI * f[1], "rho": plant.rho * f[2]}
                 label = f"m1 x{f[0]:g}, EI x{f[1]:g}, rho x{f[2]:g}"
-                if mt is not None:
-                    changes["tip_mass"] = float(mt)
-                    label += f", tip mass {mt:g} kg"
+                changes["tip_mass"] = float(mt)
+                label += f", tip mass {mt:g} kg"
                 out.append((label, plant.replace(**changes)))
         return out
 

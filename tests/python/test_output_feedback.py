@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.linalg
-
 from flexspace import _core
 from flexspace import output_feedback as of
 from flexspace.flight_config import controller_config_text
@@ -116,9 +114,7 @@ Q0 = np.array([0.1, 1.5, -0.5])
 
 
 def _realistic(n: int, zeta: float = 0.005, rotor: tuple = (1e-5, 2e-6), **kw) -> PlantParams:
-    return PlantParams(
-        n_modes=n, damping_ratio=(zeta,) * n, rotor_inertia=rotor, gear_ratio=(100.0, 100.0), **kw
-    )
+    return PlantParams(n_modes=n, damping_ratio=(zeta,) * n, rotor_inertia=rotor, gear_ratio=(100.0, 100.0), **kw)
 
 
 def _design(model: PlantParams, plant: PlantParams, period: float = T, **kw):
