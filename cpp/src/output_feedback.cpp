@@ -34,6 +34,7 @@ void Controller::setup_output_feedback() {
   of_curvature_.resize(G, n);
   for (int j = 0; j < G; ++j)
     for (int i = 0; i < n; ++i) of_curvature_(j, i) = shape_function(p.shapes, i + 1, p.l2, o.gauges[j], 2);
+  of_compliance_ = nominal_.model().stiffness().inverse();
   of_q_ = VectorX::Zero(nd);
   of_qd_ = VectorX::Zero(nd);
   of_qdd_ = VectorX::Zero(nd);
@@ -125,11 +126,20 @@ Status Controller::step_output_feedback_fixed(const Measurement& m, const Trajec
     x.noalias() += of_L_.topLeftCorner(NX, ny) * nu.head(ny);
   }
 
-  // Integral LQR on torque with the delay in its model; the disturbance estimate cancelled.
+  // Integral LQR on torque with the delay in its model; the disturbance estimate cancelled. The
+  // modal error is taken from the beam's quasi-static bending under the reference (K^-1 g, and its
+  // rate over the period): fighting the bending the manoeuvre needs would cost joint 2 its tracking.
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> g_now(s.g_flight.data());
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> compliance(of_compliance_.data());
+  Eigen::Matrix<double, NS, 1> z_lqr = x.template head<NS>();
+  z_lqr.template segment<N>(kNumRigid).noalias() -= compliance * g_now;
+  if (s.samples > 0) {  // before the first sample there is no forcing in flight to differentiate
+    z_lqr.template segment<N>(ND + kNumRigid).noalias() -= compliance * ((g_next - g_now) / T);
+  }
   const Eigen::Map<const Eigen::Matrix<double, kNumRigid, NS + 2 * kNumRigid>> K(of_K_.data());
   Vector3 u = -x.template tail<kNumRigid>();
   u.noalias() -= K.template leftCols<kNumRigid>() * s.xi;
-  u.noalias() -= K.template middleCols<NS>(kNumRigid) * x.template head<NS>();
+  u.noalias() -= K.template middleCols<NS>(kNumRigid) * z_lqr;
   u.noalias() -= K.template rightCols<kNumRigid>() * s.p_flight;
 
   // The actuator limits the design was made for; what the filter is told is what was commanded.
@@ -152,7 +162,7 @@ Status Controller::step_output_feedback_fixed(const Measurement& m, const Trajec
   const Eigen::Map<const Eigen::Matrix<double, NS, NS>> Ad(of_Ad_.data());
   const Eigen::Map<const Eigen::Matrix<double, NS, kNumRigid>> Bd(of_Bd_.data());
   const Eigen::Map<const Eigen::Matrix<double, NS, N>> Bf(of_Bf_.data());
-  const Eigen::Map<const Eigen::Matrix<double, N, 1>> g_flight(s.g_flight.data());
+  const auto& g_flight = g_now;
   Eigen::Matrix<double, NS, 1> z_next;
   z_next.noalias() = Ad * x.template head<NS>();
   z_next.noalias() += Bd * (s.p_flight + x.template tail<kNumRigid>());

@@ -547,7 +547,7 @@ void expose_control(py::module_& m) {
 
   py::class_<OutputFeedbackCheckRecord>(m, "OutputFeedbackCheckRecord",
                                         "What an output-feedback design was checked against (recorded in the file).")
-      .def(py::init<>())
+      .def(py::init<>(), "Nothing checked yet (plant_n_modes = 0).")
       .def_readwrite("plant_n_modes", &OutputFeedbackCheckRecord::plant_n_modes, "modes of the truth model (0 = none)")
       .def_readwrite("cases", &OutputFeedbackCheckRecord::cases, "plants checked (nominal + uncertainty corners)")
       .def_readwrite("worst_radius", &OutputFeedbackCheckRecord::worst_radius, "largest one-period spectral radius")
@@ -572,7 +572,7 @@ void expose_control(py::module_& m) {
   auto of = py::class_<OutputFeedbackConfig>(m, "OutputFeedbackConfig",
                                              "Output-feedback flight structure: Kalman filter + integral LQR on torque "
                                              "+ inverse-dynamics feed-forward (see output_feedback.hpp).");
-  of.def(py::init<>())
+  of.def(py::init<>(), "T = 1 ms, no gauges, no design matrices yet (fill them from flexspace.output_feedback).")
       .def_readwrite("period", &OutputFeedbackConfig::period, "[s] control period of the design")
       .def_readwrite("gauges", &OutputFeedbackConfig::gauges, "[m from joint 2] strain-gauge stations")
       .def_property(

@@ -71,8 +71,14 @@ TEST(OutputFeedback, StepFollowsTheWrittenOutUpdateRule) {
       Eigen::VectorXd y(6 + G);
       y << m.angle - r.position, m.rate - r.velocity, m.curvature;
       const Eigen::VectorXd x = x_pred + L * (y - Cy * x_pred);
+      // the modal error from the quasi-static bending K^-1 g of the interval in flight
+      const Eigen::MatrixXd Kinv = model.stiffness().inverse();
+      const Eigen::VectorXd g_next = -h.tail(n);
+      Eigen::VectorXd z = x.head(ns);
+      z.segment(3, n) -= Kinv * g;
+      if (k > 0) z.segment(nd + 3, n) -= Kinv * (g_next - g) / T;
       Eigen::VectorXd s(ns + 6);
-      s << xi, x.head(ns), p;
+      s << xi, z, p;
       const Eigen::Vector3d u = -K * s - x.tail(3);
       const Eigen::Vector3d tau = h.head(3) + u;
       EXPECT_NEAR((out.tau - tau).norm(), 0.0, 1e-9 * (1 + tau.norm())) << "n = " << n << ", k = " << k;

@@ -50,9 +50,9 @@ def test_zoh_map_matches_a_fine_integration_of_the_linear_model():
     assert np.allclose(flow(s0, u), Ad @ s0 + Bg @ u, rtol=0, atol=1e-12)
 
 
-def test_kalman_gain_is_the_steady_state_of_the_riccati_recursion(design_n2):
-    # The filter-form gain L = P C^T (C P C^T + R)^-1 with P the fixed point of the prediction
-    # Riccati recursion: iterate it from a large P and compare.
+def test_filter_error_dynamics_are_stable_and_see_the_disturbance(design_n2):
+    # The estimation error of the filter form evolves by (I - L C) A: stable, and the disturbance
+    # rows of L are non-zero (the random-walk input is observable through the encoders).
     _, d, _ = design_n2
     ns = d.Ad.shape[0]
     Af = np.block([[d.Ad, d.Bd], [np.zeros((3, ns)), np.eye(3)]])
@@ -60,6 +60,7 @@ def test_kalman_gain_is_the_steady_state_of_the_riccati_recursion(design_n2):
     assert d.L.shape == (ns + 3, d.Cy.shape[0])
     # the innovation filter is stable: (I - L C) A has its eigenvalues inside the unit circle
     assert np.max(np.abs(np.linalg.eigvals((np.eye(ns + 3) - d.L @ Cf) @ Af))) < 1.0
+    assert np.all(np.abs(d.L[ns:, :3]).max(axis=1) > 0)
 
 
 def test_cpp_step_is_the_update_rule_the_design_assumes(design_n2):

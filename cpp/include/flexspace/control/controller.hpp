@@ -216,6 +216,7 @@ class Controller {
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFilterState, kMaxFilterOutputs> of_L_;
   Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxOutputFeedbackLqrState> of_K_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStrainGauges, kMaxOutputFeedbackModes> of_curvature_;
+  ModalMatrix of_compliance_;  //!< K^-1 of the model's modes: the beam's quasi-static bending per force
   Data of_data_;
   VectorX of_q_, of_qd_, of_qdd_;
 };

@@ -9,13 +9,15 @@
 // was not applied and nothing winds up. Per sample k, with x = (z, z', d) the filter's state:
 //
 //   x_k|k     = x_k|k-1 + L (y_k - Cy x_k|k-1),   y = (th - r, th' - r', u''(x_j))
-//   u_k       = -K (xi_k, z_k|k, z'_k|k, p_k) - d_k|k
+//   u_k       = -K (xi_k, z_k|k - z_qs, z'_k|k - z'_qs, p_k) - d_k|k
 //   tau_k     = clip(tau_ff + u_k)               tau_ff from the inverse dynamics at t_k + 3T/2
 //   xi_{k+1}  = xi_k + T (th_k - r_k)             (frozen on a joint whose torque was clipped)
 //   x_{k+1|k} = Af x_k|k + Bp p_k + Bg g_k,       p_{k+1} = tau_k - tau_ff
 //
 // with Af = [[Ad, Bd], [0, I]], Bp = [Bd; 0], Bg = [Bf; 0] and g_k the flexible rows of the
-// inverse dynamics of the reference over the interval in flight. Nothing inverts D_req.
+// inverse dynamics of the reference over the interval in flight. z_qs = (0, K^-1 g_k) is the
+// beam's quasi-static bending under the reference (z'_qs its change over the period), which the
+// LQR leaves alone. Nothing inverts D_req.
 #pragma once
 
 #include <limits>
