@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/LU>
+
 #include "flexspace/control/controller.hpp"
 #include "flexspace/dynamics/mode_shapes.hpp"
 
