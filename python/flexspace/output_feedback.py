@@ -373,7 +373,17 @@ def cpp_linear_map(config):
     n = config.nominal.params.n_modes
     G = len(config.output_feedback.gauges)
     T = config.output_feedback.period
-    probe = _core.Controller(config, n)
+    # The step is linear away from its limits: probe it without them, with unit steps.
+    o = config.output_feedback
+    limits = (o.torque_limit.copy(), o.torque_rate_limit.copy())
+    o.torque_limit = np.full(3, np.inf)
+    o.torque_rate_limit = np.full(3, np.inf)
+    config.output_feedback = o
+    try:
+        probe = _core.Controller(config, n)
+    finally:
+        o.torque_limit, o.torque_rate_limit = limits
+        config.output_feedback = o
     size = probe.packed_state.size
     ns = 2 * (3 + n)
     nx = ns + 3
@@ -394,7 +404,7 @@ def cpp_linear_map(config):
         return probe.packed_state[index], np.asarray(tau)
 
     nc = index.size
-    h = 1e-6
+    h = 1.0
     c0, u0 = step(np.zeros(nc), np.zeros(ny))
     Ac, Cu = np.zeros((nc, nc)), np.zeros((3, nc))
     By, Du = np.zeros((nc, ny)), np.zeros((3, ny))
