@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'NominalModelConfig', 'ObserverLqrConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
+__all__: list[str] = ['ActuatorConfig', 'ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'MAX_STRAIN_GAUGES', 'Measurement', 'NominalModelConfig', 'ObserverLqrConfig', 'OutputFeedbackCheckRecord', 'OutputFeedbackConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SensorConfig', 'Sensors', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
 class ShapeFamily:
     """
     Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).
@@ -206,10 +206,10 @@ class PlantCore:
         """
         ValueError naming the field when params is invalid.
         """
-    def _rollout(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], steps: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4') -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], int, str]:
+    def _rollout(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], steps: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4', rho_inf: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], int, str]:
         """
         (q (N+1, n_dof), qd (N+1, n_dof), steps_completed, status) of `steps` steps of dt [s] from (q0, qd0);
-        tau (3,) held or (steps, 3) per step [N m]. Use flexspace.Plant.rollout.
+        tau (3,) held or (steps, 3) per step [N m]; rho_inf for generalized_alpha. Use flexspace.Plant.rollout.
         """
     def angular_momentum(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
         """
@@ -243,6 +243,11 @@ class PlantCore:
         q'' (n_dof,) [rad/s^2, m/s^2] from D q'' + h = [tau; 0].
         q: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,); tau: (3,) [N m].
         """
+    def inverse_dynamics(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qdd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Generalized force D(q) q'' + h(q, q'), (n_dof,) [N m, N], without forming D: [tau; 0] when
+        qdd is the free motion under tau. q, qd, qdd: (n_dof,).
+        """
     def kinetic_energy(self, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
         """
         Kinetic energy T [J] (exact, base translation eliminated). q, qd: (n_dof,).
@@ -266,11 +271,12 @@ class PlantCore:
         (D_req (3, 3) [kg m^2], C_req (3,) [N m]) with D_req th'' + C_req = tau exactly
         (the flexible rows eliminated). q, qd: (n_dof,).
         """
-    def step(self, q: typing.Any, qd: typing.Any, tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4') -> None:
+    def step(self, q: typing.Any, qd: typing.Any, tau: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, integrator: str = 'rk4', rho_inf: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
         """
         Advance q, qd ((n_dof,) float64 arrays, modified in place) by dt [s] with tau (3,) [N m] held;
-        integrator 'rk4' or 'semi_implicit_euler'. RuntimeError with the status when the state would become
-        non-finite (q, qd unchanged).
+        integrator 'rk4', 'semi_implicit_euler' or 'generalized_alpha' (rho_inf: its spectral radius at
+        infinite frequency in [0, 1], 1 = no numerical dissipation). RuntimeError with the status when the
+        state would become non-finite or the implicit iteration does not converge (q, qd unchanged).
         """
     @property
     def damping(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
@@ -676,6 +682,174 @@ class ObserverLqrConfig:
         """
         [rad] gain-schedule axis of th2 (empty: none)
         """
+class OutputFeedbackCheckRecord:
+    """
+    What an output-feedback design was checked against (recorded in the file).
+    """
+    def __init__(self) -> None:
+        """
+        Nothing checked yet (plant_n_modes = 0).
+        """
+    @property
+    def cases(self) -> int:
+        """
+        plants checked (nominal + uncertainty corners)
+        """
+    @cases.setter
+    def cases(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def delay(self) -> float:
+        """
+        [s] torque delay of the check
+        """
+    @delay.setter
+    def delay(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def plant_n_modes(self) -> int:
+        """
+        modes of the truth model (0 = none)
+        """
+    @plant_n_modes.setter
+    def plant_n_modes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def relative_uncertainty(self) -> float:
+        """
+        m1, EI, rho each +- this fraction
+        """
+    @relative_uncertainty.setter
+    def relative_uncertainty(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tip_mass_max(self) -> float:
+        """
+        [kg]
+        """
+    @tip_mass_max.setter
+    def tip_mass_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tip_mass_min(self) -> float:
+        """
+        [kg]
+        """
+    @tip_mass_min.setter
+    def tip_mass_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def worst_late_error(self) -> float:
+        """
+        [rad] of the nonlinear runs
+        """
+    @worst_late_error.setter
+    def worst_late_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def worst_radius(self) -> float:
+        """
+        largest one-period spectral radius
+        """
+    @worst_radius.setter
+    def worst_radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class OutputFeedbackConfig:
+    """
+    Output-feedback flight structure: Kalman filter + integral LQR on torque + inverse-dynamics feed-forward (see output_feedback.hpp).
+    """
+    def __init__(self) -> None:
+        """
+        T = 1 ms, no gauges, no design matrices yet (fill them from flexspace.output_feedback).
+        """
+    @property
+    def Ad(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        design matrix (flat as one row when read; set from its 2-D array, row-major)
+        """
+    @Ad.setter
+    def Ad(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def Bd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        design matrix (flat as one row when read; set from its 2-D array, row-major)
+        """
+    @Bd.setter
+    def Bd(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def Bf(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        design matrix (flat as one row when read; set from its 2-D array, row-major)
+        """
+    @Bf.setter
+    def Bf(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def K(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        design matrix (flat as one row when read; set from its 2-D array, row-major)
+        """
+    @K.setter
+    def K(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def L(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        design matrix (flat as one row when read; set from its 2-D array, row-major)
+        """
+    @L.setter
+    def L(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def check(self) -> OutputFeedbackCheckRecord:
+        """
+        OutputFeedbackCheckRecord
+        """
+    @check.setter
+    def check(self, arg0: OutputFeedbackCheckRecord) -> None:
+        ...
+    @property
+    def gauges(self) -> list[float]:
+        """
+        [m from joint 2] strain-gauge stations
+        """
+    @gauges.setter
+    def gauges(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def period(self) -> float:
+        """
+        [s] control period of the design
+        """
+    @period.setter
+    def period(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def region(self) -> tuple[float, float, float, float]:
+        """
+        (th1_min, th1_max, th2_min, th2_max) [rad]: where the gains were checked
+        """
+    @region.setter
+    def region(self, arg1: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"]) -> None:
+        ...
+    @property
+    def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [N m] the limits the step clips to (inf = none)
+        """
+    @torque_limit.setter
+    def torque_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def torque_rate_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [N m/s] (inf = none)
+        """
+    @torque_rate_limit.setter
+    def torque_rate_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
 class ControllerConfig:
     """
     Computed torque + optional RBF compensation + optional hybrid.
@@ -725,6 +899,14 @@ class ControllerConfig:
     def observer_lqr(self, arg0: ObserverLqrConfig) -> None:
         ...
     @property
+    def output_feedback(self) -> OutputFeedbackConfig:
+        """
+        OutputFeedbackConfig (structure 'output_feedback')
+        """
+    @output_feedback.setter
+    def output_feedback(self, arg0: OutputFeedbackConfig) -> None:
+        ...
+    @property
     def rbf(self) -> RbfConfig:
         """
         RbfConfig
@@ -743,7 +925,7 @@ class ControllerConfig:
     @property
     def structure(self) -> str:
         """
-        'paper' (computed torque [+ RBF] [+ hybrid]) or 'observer_lqr' (sampled-data flight structure)
+        'paper' (computed torque [+ RBF] [+ hybrid]), 'observer_lqr' (sampled-data flight structure) or 'output_feedback' (Kalman filter on sensor outputs + integral LQR on torque)
         """
     @structure.setter
     def structure(self, arg1: str) -> None:
@@ -788,6 +970,14 @@ class Controller:
         """
         As step, writing tau into tau_out (writable float64 (3,)) without allocating outputs.
         """
+    def step_measurement(self, measurement: ..., dt: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        The flight entry on sensor outputs: q = (angle, eta), q' = (rate, eta') with the first n_modes entries of the measurement's modal oracle, zeros without it; th'' for the RBF by the backward difference of the measured rates. Returns tau.
+        """
+    def step_sensors(self, t: typing.SupportsFloat | typing.SupportsIndex, angle: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], rate: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], curvature: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], dt: typing.SupportsFloat | typing.SupportsIndex, reference: typing.Any = None) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        The flight step from sensor outputs (angles, rates, gauge curvatures at t); with reference = (r, r', r'') at t the caller's reference replaces the file's trajectory. Returns the torque to apply from the next sample on.
+        """
     @property
     def eh(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
@@ -804,6 +994,11 @@ class Controller:
     @ehd.setter
     def ehd(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
+    @property
+    def last_output(self) -> dict:
+        """
+        Signals of the last step: tau, e, er, th_d, th_ref, f_hat.
+        """
     @property
     def n_dof(self) -> int:
         """
@@ -835,6 +1030,210 @@ class Controller:
     @weights.setter
     def weights(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
+class Measurement:
+    """
+    What a flight controller is given at one sample (measurement.hpp).
+    """
+    has_tip_acceleration: bool
+    def __init__(self) -> None:
+        ...
+    @property
+    def angle(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [rad] th0, th1, th2
+        """
+    @angle.setter
+    def angle(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def curvature(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        (gauges,) [1/m] u'' at the strain gauges
+        """
+    @curvature.setter
+    def curvature(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def eta(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        [m] the modal oracle (empty: none)
+        """
+    @eta.setter
+    def eta(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def eta_rate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        [m/s] the modal oracle's rates (empty: none)
+        """
+    @eta_rate.setter
+    def eta_rate(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def rate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [rad/s]
+        """
+    @rate.setter
+    def rate(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def t(self) -> float:
+        """
+        [s] sample instant
+        """
+    @t.setter
+    def t(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tip_acceleration(self) -> float:
+        """
+        [m/s^2] along n(phi2)
+        """
+    @tip_acceleration.setter
+    def tip_acceleration(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class SensorConfig:
+    """
+    The sensor model of the sampled closed loop (sensors.hpp).
+    """
+    tip_accelerometer: bool
+    def __init__(self) -> None:
+        """
+        Ideal sensors: the plant's state as it is, with the modal oracle.
+        """
+    def ideal(self) -> bool:
+        """
+        True when the controller gets the plant state as it is
+        """
+    @property
+    def angle_noise_std(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [rad]
+        """
+    @angle_noise_std.setter
+    def angle_noise_std(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def encoder_quantum(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [rad] encoder resolution per axis (0 = none)
+        """
+    @encoder_quantum.setter
+    def encoder_quantum(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def modal_oracle(self) -> bool:
+        """
+        hand the plant's eta, eta' over (idealised)
+        """
+    @modal_oracle.setter
+    def modal_oracle(self, arg0: bool) -> None:
+        ...
+    @property
+    def rate_noise_std(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [rad/s] gyro noise
+        """
+    @rate_noise_std.setter
+    def rate_noise_std(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def rate_source(self) -> str:
+        """
+        'gyro' (true rate + noise) or 'encoder_difference' (backward difference of the quantised angles)
+        """
+    @rate_source.setter
+    def rate_source(self, arg1: str) -> None:
+        ...
+    @property
+    def seed(self) -> int:
+        """
+        seed of the sensor noise
+        """
+    @seed.setter
+    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def strain_gauges(self) -> list[float]:
+        """
+        [m from joint 2] gauge stations
+        """
+    @strain_gauges.setter
+    def strain_gauges(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def strain_noise_std(self) -> float:
+        """
+        [1/m]
+        """
+    @strain_noise_std.setter
+    def strain_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tip_acceleration_noise_std(self) -> float:
+        """
+        [m/s^2]
+        """
+    @tip_acceleration_noise_std.setter
+    def tip_acceleration_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class Sensors:
+    """
+    The sensor model on its own, for tests and studies (sensors.hpp).
+    """
+    def __init__(self, plant_params: PlantParamsCpp, config: SensorConfig, period: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        ValueError naming the field when the config is invalid.
+        """
+    def reset(self) -> None:
+        """
+        Back to the seed, no previous sample.
+        """
+    def sample(self, t: typing.SupportsFloat | typing.SupportsIndex, q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qdd: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> Measurement:
+        """
+        One sample of the plant state: a Measurement.
+        """
+class ActuatorConfig:
+    """
+    The joint drives of the sampled closed loop (closed_loop.hpp).
+    """
+    def __init__(self) -> None:
+        """
+        Pass-through: no limit, no lag, no delay.
+        """
+    @property
+    def bandwidth(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [rad/s] first-order lag (inf = none)
+        """
+    @bandwidth.setter
+    def bandwidth(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def delay(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [s] from the sample to the torque acting, a multiple of dt
+        """
+    @delay.setter
+    def delay(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [N m] (inf = none)
+        """
+    @torque_limit.setter
+    def torque_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def torque_rate_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) [N m/s] (inf = none)
+        """
+    @torque_rate_limit.setter
+    def torque_rate_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
 class SimulationConfig:
     """
     Closed-loop run settings (see closed_loop.hpp).
@@ -850,6 +1249,14 @@ class SimulationConfig:
         """
     @acceleration_source.setter
     def acceleration_source(self, arg1: str) -> None:
+        ...
+    @property
+    def actuators(self) -> ActuatorConfig:
+        """
+        ActuatorConfig (sampled mode)
+        """
+    @actuators.setter
+    def actuators(self, arg0: ActuatorConfig) -> None:
         ...
     @property
     def control_period(self) -> float:
@@ -878,7 +1285,7 @@ class SimulationConfig:
     @property
     def integrator(self) -> str:
         """
-        'rk4' or 'semi_implicit_euler'
+        'rk4', 'semi_implicit_euler' or 'generalized_alpha'
         """
     @integrator.setter
     def integrator(self, arg1: str) -> None:
@@ -980,6 +1387,22 @@ class SimulationConfig:
     def record_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def rho_inf(self) -> float:
+        """
+        generalized_alpha: spectral radius at infinite frequency in [0, 1] (1: no dissipation)
+        """
+    @rho_inf.setter
+    def rho_inf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def sensors(self) -> SensorConfig:
+        """
+        SensorConfig (sampled mode)
+        """
+    @sensors.setter
+    def sensors(self, arg0: SensorConfig) -> None:
+        ...
+    @property
     def torque_saturation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
         [N m] per-axis limit (inf = none).
@@ -1005,16 +1428,31 @@ class ClosedLoop:
         """
     def run(self, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict:
         """
-        Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop. On failure the rows up to it are kept.
+        Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.
         """
     def step(self) -> None:
         """
         One plant step of dt; RuntimeError with the status text on failure.
         """
     @property
+    def measurement(self) -> Measurement:
+        """
+        the last Measurement the controller was given (sampled mode)
+        """
+    @property
+    def model_modes(self) -> int:
+        """
+        modal coordinates of the controller's model
+        """
+    @property
     def n_dof(self) -> int:
         """
         3 + n
+        """
+    @property
+    def plant_modes(self) -> int:
+        """
+        modal coordinates of the plant
         """
     @property
     def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -1025,6 +1463,11 @@ class ClosedLoop:
     def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
         (n_dof,) current q'
+        """
+    @property
+    def saturated_steps(self) -> int:
+        """
+        plant steps with a limit active
         """
     @property
     def status(self) -> str:
@@ -1090,5 +1533,6 @@ def validation_error(arg0: PlantParamsCpp) -> str:
     validation_error(params) -> str: empty if the PlantParamsCpp is valid, else a message naming the field.
     """
 MAX_MODES: int = 6
+MAX_STRAIN_GAUGES: int = 8
 eigen_source: str = 'system /usr/include/eigen3'
 eigen_version: str = '3.4.0'
