@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "flexspace/dynamics/mode_shapes.hpp"
 #include "flexspace/dynamics/dynamics.hpp"
 #include "flexspace/integrators/integrators.hpp"
 #include "flexspace/sim/closed_loop.hpp"

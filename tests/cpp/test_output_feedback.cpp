@@ -133,7 +133,9 @@ TEST(OutputFeedback, RateLimitHoldsBetweenSamples) {
   fs::Vector3 prev = fs::Vector3::Zero();
   for (int k = 0; k < 6; ++k) {
     ASSERT_EQ(ctl.step(sample(k * T, G, 30.0), T, out), fs::Status::kOk);
-    if (k > 0) EXPECT_LE((out.tau - prev).cwiseAbs().maxCoeff(), 0.1 + 1e-12);
+    if (k > 0) {
+      EXPECT_LE((out.tau - prev).cwiseAbs().maxCoeff(), 0.1 + 1e-12);
+    }
     prev = out.tau;
   }
 }
