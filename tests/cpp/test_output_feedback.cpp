@@ -6,6 +6,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <Eigen/LU>
+
 #include "flexspace/control/config_io.hpp"
 #include "flexspace/control/controller.hpp"
 #include "flexspace/dynamics/dynamics.hpp"
