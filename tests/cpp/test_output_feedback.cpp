@@ -155,7 +155,10 @@ TEST(OutputFeedback, RunTimeReferenceReplacesTheTrajectory) {
   ASSERT_EQ(a.step(sample(t, G, 1.0), T, oa), fs::Status::kOk);
   ASSERT_EQ(b.step(sample(t, G, 1.0), r, T, ob), fs::Status::kOk);
   EXPECT_EQ(oa.er, ob.er);
-  EXPECT_LT((oa.tau - ob.tau).norm(), 1e-4 * (1 + oa.tau.norm()));
+  // The only difference is the reference extrapolated over 3T/2: an acceleration off by about
+  // jerk * 3T/2 = (pi/3)^3 * 1.5e-3 = 1.7e-3 rad/s^2, against |r''| of about 1 rad/s^2.
+  EXPECT_LT((oa.tau - ob.tau).norm(), 2e-3 * (1 + oa.tau.norm()));
+  EXPECT_GT((oa.tau - ob.tau).norm(), 0.0);  // the two paths do differ: the caller's sample is used
   // A different reference moves the error by exactly the difference.
   fs::TrajectorySample shifted = r;
   shifted.position += fs::Vector3(0.01, -0.02, 0.03);
