@@ -313,7 +313,9 @@ TEST_P(ClosedLoopAllocations, OutputFeedbackStepAllocatesNothing) {
     AllocationScope scope;
     [[maybe_unused]] EigenNoMalloc guard;
     for (int k = 0; k < kSteps && status == fs::Status::kOk; ++k) {
-      m.t = k * 1e-3;
+      // The test config's matrices are arbitrary (not a design): restart before its state grows.
+      if (k % 50 == 0) controller.reset();
+      m.t = (k % 50) * 1e-3;
       status = k % 2 ? controller.step(m, 1e-3, out) : controller.step(m, reference, 1e-3, out);
     }
     allocations = scope.total();
