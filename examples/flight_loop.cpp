@@ -24,6 +24,13 @@
 // The rate defaults to the file's own control period (observer_lqr.period); another --rate is
 // refused for that structure.
 //
+// An output-feedback file (structure output_feedback) runs on the bench it was designed for:
+// the plant is the file's model with --plant-modes modes (default 6; the extra modes get the
+// model's last damping ratio), the controller sees only the Sensors' Measurement (encoders of
+// 6e-6 rad, gyro 1e-4 rad/s, the file's gauges with 2e-4 1/m, seed --seed), and the torque it
+// computes at t_k acts from t_{k+1} (one period in flight), clipped and rate-limited to the file's
+// limits. Its late error is measured on the plant's state, never on what the controller believes.
+//
 // Without --config the controller is computed torque on the paper's nominal model; pass a file
 // written by flexspace.flight_config.write_controller_config (or save_controller_config), e.g.
 // examples/flight_n2.cfg (the flight design of `flexspace design bundled:flight`) or
@@ -45,6 +52,7 @@
 #include "flexspace/control/controller.hpp"
 #include "flexspace/dynamics/mode_shapes.hpp"
 #include "flexspace/sim/plant.hpp"
+#include "flexspace/sim/sensors.hpp"
 
 namespace {
 
@@ -62,6 +70,8 @@ struct Options {
   int substeps = 1;       //!< plant integration steps per control period
   int cpu = -1;           //!< pin to this CPU (sched_setaffinity); -1 = no pinning
   bool sleep = true;      //!< false: run back to back (no pacing, no misses counted)
+  int plant_modes = 6;    //!< output-feedback files: modes of the simulated plant
+  unsigned seed = 1;      //!< output-feedback files: sensor-noise seed
 };
 
 void usage(const char* argv0) {
@@ -78,6 +88,8 @@ void usage(const char* argv0) {
       "  --max-late-error RAD  status tracking_lost (exit 1) above this late error (default 1e-3)\n"
       "  --max-torque NM       status torque_absurd (exit 1) above this |tau| (default 1e3)\n"
       "  --max-tip-deflection M  status deflection_absurd (exit 1) above this |u(l2)| (default 0.5)\n"
+      "  --plant-modes N  output-feedback files: modes of the simulated plant (default 6)\n"
+      "  --seed N       output-feedback files: sensor-noise seed (default 1)\n"
       "exit 0 ok, 1 failure, 2 usage or configuration error, 3 unverified (no late window reached)\n",
       argv0);
 }
@@ -129,6 +141,10 @@ bool parse(int argc, char** argv, Options& o) {
       o.max_torque = number("--max-torque");
     } else if (a == "--max-tip-deflection") {
       o.max_tip_deflection = number("--max-tip-deflection");
+    } else if (a == "--plant-modes") {
+      o.plant_modes = static_cast<int>(number("--plant-modes"));
+    } else if (a == "--seed") {
+      o.seed = static_cast<unsigned>(number("--seed"));
     } else if (a == "--no-sleep") {
       o.sleep = false;
     } else if (a == "--help" || a == "-h") {
@@ -202,8 +218,20 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int n = config.nominal.params.n_modes;
+  const bool output_feedback = config.structure == ControlStructure::kOutputFeedback;
   PlantParams plant_params = PlantParams::paper();  // the "true" plant: the paper's arm
   plant_params.n_modes = n;
+  if (output_feedback) {  // the arm as built: the model's parameters, more modes
+    if (opt.plant_modes < n || opt.plant_modes > kMaxModes) {
+      std::fprintf(stderr, "--plant-modes %d must be in %d..%d (the model's n to the largest)\n", opt.plant_modes, n,
+                   kMaxModes);
+      return 2;
+    }
+    plant_params = config.nominal.params;
+    plant_params.n_modes = opt.plant_modes;
+    for (int i = n; i < opt.plant_modes; ++i) plant_params.damping_ratio[i] = plant_params.damping_ratio[n - 1];
+    opt.rate = 1.0 / config.output_feedback.period;
+  }
   Plant plant(plant_params);  // the simulated plant (the environment): model, workspaces, state
   std::optional<Controller> made;
   if (Controller::create(config, n, made, message, sizeof message) != Status::kOk) {
@@ -213,11 +241,22 @@ int main(int argc, char** argv) {
   Controller& controller = *made;
   controller.reset();
   std::array<double, kMaxModes> tip_shape{};  // phi_i(l2): u(l2) = sum phi_i(l2) eta_i
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < plant_params.n_modes; ++i) {
     tip_shape[static_cast<std::size_t>(i)] = shape_function(plant_params.shapes, i + 1, plant_params.l2, plant_params.l2);
   }
 
   const int nd = plant.n_dof();
+  SensorConfig sensor_config;
+  sensor_config.encoder_quantum = Vector3::Constant(6e-6);
+  sensor_config.rate_noise_std = Vector3::Constant(1e-4);
+  sensor_config.strain_gauges = config.output_feedback.gauges;
+  sensor_config.strain_noise_std = 2e-4;
+  sensor_config.modal_oracle = false;
+  sensor_config.seed = opt.seed;
+  Sensors sensors(plant.model(), sensor_config, 1.0 / opt.rate);
+  Measurement measurement;
+  Vector3 tau_in_flight = Vector3::Zero(), tau_applied = Vector3::Zero();
+  const VectorX no_acceleration = VectorX::Zero(nd);
   VectorX q0 = VectorX::Zero(nd);
   q0.head<3>() << 0.1, 1.5, -0.5;  // the paper's initial attitude/joints, at rest
   plant.set_state(q0, VectorX::Zero(nd));
@@ -244,35 +283,52 @@ int main(int argc, char** argv) {
     const std::int64_t t0 = now_ns();
     const double t = k * period;
 
-    // sense
-    q_meas = plant.q();
-    qd_meas = plant.qd();
-    if (k > 0) qdd_est = (qd_meas.head<3>() - thd_prev) / period;
-    thd_prev = qd_meas.head<3>();
+    if (output_feedback) {
+      // sense: what the hardware gives (encoders, gyros, strain gauges), never the modal state
+      status = sensors.sample(t, plant.q(), plant.qd(), no_acceleration, measurement);
+      if (status == Status::kOk) status = controller.step(measurement, period, out);
+      if (status != Status::kOk) {
+        failed_in = "control";
+        break;
+      }
+      // actuate one period late: the torque computed from the samples of t_k acts from t_{k+1}
+      tau_applied = tau_in_flight;
+      tau_in_flight = out.tau;
+    } else {
+      // sense
+      q_meas = plant.q();
+      qd_meas = plant.qd();
+      if (k > 0) qdd_est = (qd_meas.head<3>() - thd_prev) / period;
+      thd_prev = qd_meas.head<3>();
 
-    // control
-    status = controller.step(t, q_meas, qd_meas, qdd_est, period, out);
-    if (status != Status::kOk) {
-      failed_in = "control";
-      break;
+      // control
+      status = controller.step(t, q_meas, qd_meas, qdd_est, period, out);
+      if (status != Status::kOk) {
+        failed_in = "control";
+        break;
+      }
+      tau_applied = out.tau;
     }
+
+    // the error of the arm itself at t_k, not of what the controller believes
+    const Vector3 e_true = plant.q().head<3>() - out.desired.position;
 
     // actuate (the simulated plant stands in for the actuators and the dynamics)
     for (int i = 0; i < opt.substeps && status == Status::kOk; ++i) {
-      status = plant.step(out.tau, plant_dt);
+      status = plant.step(tau_applied, plant_dt);
     }
     if (status != Status::kOk) {
       failed_in = "plant";
       break;
     }
-    peak_torque = std::max(peak_torque, out.tau.cwiseAbs().maxCoeff());
+    peak_torque = std::max(peak_torque, tau_applied.cwiseAbs().maxCoeff());
     double tip = 0.0;
-    for (int i = 0; i < n; ++i) tip += tip_shape[static_cast<std::size_t>(i)] * plant.q()(kNumRigid + i);
+    for (int i = 0; i < plant_params.n_modes; ++i) tip += tip_shape[static_cast<std::size_t>(i)] * plant.q()(kNumRigid + i);
     peak_tip = std::max(peak_tip, std::abs(tip));
-    max_abs_e = std::max(max_abs_e, out.e.cwiseAbs().maxCoeff());
+    max_abs_e = std::max(max_abs_e, e_true.cwiseAbs().maxCoeff());
     if (t >= opt.late_from) {
       late_window = true;
-      late_max_abs_e = std::max(late_max_abs_e, out.e.cwiseAbs().maxCoeff());
+      late_max_abs_e = std::max(late_max_abs_e, e_true.cwiseAbs().maxCoeff());
     }
 
     const std::int64_t t1 = now_ns();

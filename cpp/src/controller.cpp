@@ -130,6 +130,65 @@ GainSchedule<Gain> make_schedule(const std::vector<double>& ax1, const std::vect
   return GainSchedule<Gain>(ax1, ax2, std::move(gains));
 }
 
+// The design's matrices sized for the model's n and its gauges, finite; limits positive.
+std::string output_feedback_error(const OutputFeedbackConfig& o, int n_modes, double l2) {
+  if (n_modes > kMaxOutputFeedbackModes) {
+    return "OutputFeedbackConfig: the model's n_modes = " + std::to_string(n_modes) +
+                                " exceeds the output-feedback step's " + std::to_string(kMaxOutputFeedbackModes);
+  }
+  if (!(o.period >= kMinControlPeriod && o.period <= kMaxControlPeriod)) {
+    return "OutputFeedbackConfig.period = " + detail::format_number(o.period) + " must be in " +
+           detail::format_number(kMinControlPeriod) + ".." + detail::format_number(kMaxControlPeriod) + " s";
+  }
+  if (o.gauges.size() > static_cast<std::size_t>(kMaxStrainGauges)) {
+    return "OutputFeedbackConfig.gauges has " + std::to_string(o.gauges.size()) +
+                                " stations, at most " + std::to_string(kMaxStrainGauges);
+  }
+  for (std::size_t j = 0; j < o.gauges.size(); ++j) {
+    const double x = o.gauges[j];
+    if (!(x >= 0.0 && x <= l2) || (j > 0 && !(x > o.gauges[j - 1]))) {
+      return "OutputFeedbackConfig.gauges[" + std::to_string(j) + "] = " + detail::format_number(x) +
+             " m: the stations must lie on the flexible link, in [0, l2 = " + detail::format_number(l2) +
+             " m], strictly increasing";
+    }
+  }
+  const std::size_t nd = kNumRigid + static_cast<std::size_t>(n_modes), ns = 2 * nd, G = o.gauges.size();
+  const struct {
+    const char* name;
+    const std::vector<double>& v;
+    std::size_t rows, cols;
+  } blocks[] = {{"Ad", o.Ad, ns, ns},
+                {"Bd", o.Bd, ns, kNumRigid},
+                {"Bf", o.Bf, ns, static_cast<std::size_t>(n_modes)},
+                {"L", o.L, ns + kNumRigid, 2 * kNumRigid + G},
+                {"K", o.K, kNumRigid, ns + 2 * kNumRigid}};
+  for (const auto& b : blocks) {
+    if (b.v.size() != b.rows * b.cols) {
+      return std::string("OutputFeedbackConfig.") + b.name + " has " + std::to_string(b.v.size()) +
+                                  " entries, expected " + std::to_string(b.rows) + " x " + std::to_string(b.cols) +
+                                  " (n = " + std::to_string(n_modes) + ", " + std::to_string(G) + " gauges)";
+    }
+    for (std::size_t i = 0; i < b.v.size(); ++i) {
+      if (!std::isfinite(b.v[i])) {
+        return std::string("OutputFeedbackConfig.") + b.name + "[" + std::to_string(i / b.cols) +
+                                    "][" + std::to_string(i % b.cols) + "] = " + detail::format_number(b.v[i]) +
+                                    " is not finite";
+      }
+    }
+  }
+  for (int i = 0; i < kNumRigid; ++i) {
+    if (!(o.torque_limit(i) > 0.0)) {
+      return "OutputFeedbackConfig.torque_limit[" + std::to_string(i) +
+                                  "] = " + detail::format_number(o.torque_limit(i)) + " must be positive";
+    }
+    if (!(o.torque_rate_limit(i) > 0.0)) {
+      return "OutputFeedbackConfig.torque_rate_limit[" + std::to_string(i) +
+                                  "] = " + detail::format_number(o.torque_rate_limit(i)) + " must be positive";
+    }
+  }
+  return {};
+}
+
 const ControllerConfig& validated(const ControllerConfig& c, int n_modes) {
   if (std::string e = validation_error(c, n_modes); !e.empty()) detail::refuse(e);
   return c;
@@ -151,15 +210,17 @@ std::string validation_error(const ControllerConfig& c, int n_modes) {
            " must equal the plant's (measured) n_modes = " + std::to_string(n_modes);
   }
   const bool observer = c.structure == ControlStructure::kObserverLqr;
-  if (!observer && c.structure != ControlStructure::kPaper) {
+  const bool output_feedback = c.structure == ControlStructure::kOutputFeedback;
+  if (!observer && !output_feedback && c.structure != ControlStructure::kPaper) {
     return "ControllerConfig.structure = " + std::to_string(static_cast<int>(c.structure)) + " is unknown";
   }
   if (std::string e = positive_error(c.kp, "ControllerConfig.kp"); !e.empty()) return e;
   if (std::string e = positive_error(c.kv, "ControllerConfig.kv"); !e.empty()) return e;
   if (c.use_rbf) {
-    if (observer) {
-      return "ControllerConfig.use_rbf = true with structure = observer_lqr: the flight structure has no RBF "
-             "compensation (use_rbf = false)";
+    if (observer || output_feedback) {
+      return std::string("ControllerConfig.use_rbf = true with structure = ") +
+             (observer ? "observer_lqr" : "output_feedback") +
+             ": the flight structures have no RBF compensation (use_rbf = false)";
     }
     if (std::string e = RbfNetwork::validation_error(c.rbf, n_modes); !e.empty()) return "ControllerConfig.rbf: " + e;
   }
@@ -175,6 +236,9 @@ std::string validation_error(const ControllerConfig& c, int n_modes) {
   }
   if (observer) {
     if (std::string e = observer_lqr_error(c.observer_lqr, n_modes); !e.empty()) return e;
+  }
+  if (output_feedback) {
+    if (std::string e = output_feedback_error(c.output_feedback, n_modes, c.nominal.params.l2); !e.empty()) return e;
   }
   if (!(c.start_blend.time >= 0.0) || !std::isfinite(c.start_blend.time)) {
     return "StartBlendConfig.time = " + detail::format_number(c.start_blend.time) + " must be finite and >= 0 s";
@@ -192,7 +256,8 @@ Controller::Controller(const ControllerConfig& config, int n_modes)
     : Controller(Prevalidated{}, validated(config, n_modes), n_modes) {}
 
 Controller::Controller(Prevalidated, const ControllerConfig& config, int n_modes)
-    : config_(config), n_modes_(n_modes), nominal_(config_.nominal), rbf_(make_rbf(config_, n_modes)) {
+    : config_(config), n_modes_(n_modes), nominal_(config_.nominal), rbf_(make_rbf(config_, n_modes)),
+      of_data_(nominal_.model()) {
   const int m = 2 * n_modes_ + 2 * kNumRigid;
   K_F_ = LqrGain::Zero(kNumRigid, m);
   if (config_.hybrid.enabled) {
@@ -223,6 +288,10 @@ Controller::Controller(Prevalidated, const ControllerConfig& config, int n_modes
   measured_qd_ = VectorX::Zero(n_dof());
   evaluate_kernel_ = kEvaluate[n_modes_ - 1];
   observer_lqr_kernel_ = observer_lqr_kernel_for(n_modes_);
+  if (config_.structure == ControlStructure::kOutputFeedback) {
+    setup_output_feedback();
+    output_feedback_kernel_ = output_feedback_kernel_for(n_modes_);
+  }
   state_ = initial_state();
   scratch_derivative_ = initial_state();
   scratch_derivative_.W.setZero();
@@ -261,6 +330,10 @@ ControllerState Controller::initial_state() const noexcept {
   }
   s.eh.setZero();
   s.ehd.setZero();
+  if (config_.structure == ControlStructure::kOutputFeedback) {
+    s.x_pred = FilterVector::Zero(2 * (kNumRigid + n_modes_) + kNumRigid);
+    s.g_flight = ModalVector::Zero(n_modes_);
+  }
   return s;
 }
 
@@ -477,6 +550,7 @@ Status Controller::step_paper(double t, const ConstVectorRef& q, const ConstVect
 }
 
 Status Controller::step(const Measurement& m, double dt, ControllerOutput& out) noexcept {
+  if (config_.structure == ControlStructure::kOutputFeedback) return (this->*output_feedback_kernel_)(m, nullptr, dt, out);
   Vector3 estimate = Vector3::Zero();
   if (state_.samples > 0 && dt > 0.0) estimate = (m.rate - state_.rate_prev) / dt;
   return step(m, estimate, dt, out);
@@ -484,6 +558,7 @@ Status Controller::step(const Measurement& m, double dt, ControllerOutput& out) 
 
 Status Controller::step(const Measurement& m, const Vector3& qdd_rigid_estimate, double dt,
                         ControllerOutput& out) noexcept {
+  if (config_.structure == ControlStructure::kOutputFeedback) return (this->*output_feedback_kernel_)(m, nullptr, dt, out);
   const int n = n_modes_;
   const auto modal_size_ok = [n](const ModalVector& v) { return v.size() == 0 || v.size() >= n; };
   if (!modal_size_ok(m.eta) || !modal_size_ok(m.eta_rate)) {

@@ -211,7 +211,10 @@ Controller::ObserverLqrKernel Controller::observer_lqr_kernel_for(int n_modes) n
 }
 
 int Controller::packed_state_size() const noexcept {
-  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 4;
+  const int output_feedback = config_.structure == ControlStructure::kOutputFeedback
+                                  ? static_cast<int>(state_.x_pred.size() + state_.g_flight.size()) + kNumRigid
+                                  : 0;
+  return static_cast<int>(state_.W.size()) + 9 * kNumRigid + 4 + output_feedback;
 }
 
 void Controller::pack_state(double* out) const noexcept {
@@ -225,7 +228,11 @@ void Controller::pack_state(double* out) const noexcept {
   out[k++] = static_cast<double>(s.samples);
   out[k++] = s.t_first;
   out[k++] = s.t_next;
-  out[k] = static_cast<double>(static_cast<int>(s.monitor));
+  out[k++] = static_cast<double>(static_cast<int>(s.monitor));
+  if (config_.structure != ControlStructure::kOutputFeedback) return;
+  for (int i = 0; i < s.x_pred.size(); ++i) out[k++] = s.x_pred(i);
+  for (int i = 0; i < kNumRigid; ++i) out[k++] = s.p_flight(i);
+  for (int i = 0; i < s.g_flight.size(); ++i) out[k++] = s.g_flight(i);
 }
 
 void Controller::unpack_state(const double* in) noexcept {
@@ -240,10 +247,14 @@ void Controller::unpack_state(const double* in) noexcept {
   s.t_first = in[k++];
   s.t_next = in[k++];
   // Only the monitor's own verdicts are states; anything else reads as none.
-  const double m = in[k];
+  const double m = in[k++];
   s.monitor = m == static_cast<int>(Status::kTrackingLost) ? Status::kTrackingLost
               : m == static_cast<int>(Status::kDiverged)   ? Status::kDiverged
                                                            : Status::kOk;
+  if (config_.structure != ControlStructure::kOutputFeedback) return;
+  for (int i = 0; i < s.x_pred.size(); ++i) s.x_pred(i) = in[k++];
+  for (int i = 0; i < kNumRigid; ++i) s.p_flight(i) = in[k++];
+  for (int i = 0; i < s.g_flight.size(); ++i) s.g_flight(i) = in[k++];
 }
 
 }  // namespace flexspace

@@ -17,6 +17,7 @@
 #include "flexspace/control/measurement.hpp"
 #include "flexspace/control/nominal_model.hpp"
 #include "flexspace/control/observer_lqr.hpp"
+#include "flexspace/control/output_feedback.hpp"
 #include "flexspace/control/rbf_network.hpp"
 #include "flexspace/control/safety.hpp"
 #include "flexspace/control/trajectory.hpp"
@@ -49,6 +50,7 @@ struct ControllerConfig {
   RbfConfig rbf;
   HybridConfig hybrid;
   ObserverLqrConfig observer_lqr;  //!< structure == kObserverLqr only
+  OutputFeedbackConfig output_feedback;  //!< structure == kOutputFeedback only
   StartBlendConfig start_blend;    //!< applied by step() (the sampled-data entry) only
   SafetyConfig safety;             //!< what step() checks around every structure's law (safety.hpp)
 };
@@ -74,6 +76,12 @@ struct ControllerState {
   // time the next sample is due, and the monitor's latched verdict (kOk, kTrackingLost, kDiverged).
   double t_first = 0.0, t_next = 0.0;
   Status monitor = Status::kOk;
+  // Output feedback (structure kOutputFeedback; empty otherwise): the filter's prediction
+  // x_{k|k-1} = (z, z', d), the torque deviation in flight and the reference's flexible forcing
+  // over the interval in flight. xi and tau_prev above are shared with the observer-LQR.
+  FilterVector x_pred;
+  Vector3 p_flight = Vector3::Zero();
+  ModalVector g_flight;
 };
 
 //! Everything a run records about one evaluation.
@@ -158,9 +166,18 @@ class Controller {
   //! state then gets none, as on flight hardware. The th'' fed to the RBF is the backward
   //! difference of m.rate over dt (zero at the first step after reset()). Returns kBadSize when
   //! m.eta or m.eta_rate holds fewer than n_modes() entries but not 0, else as the step above.
+  //! Structure kOutputFeedback: the law of output_feedback.hpp at m.t on the file's trajectory
+  //! (plus the start blend); it needs no modal coordinates. dt must equal output_feedback.period
+  //! (else kBadPeriod); m.curvature must have one entry per design gauge (else kBadSize). The
+  //! returned out.tau (already clipped to the design's limits) is the torque to apply from the next
+  //! sample on. On failure the state is unchanged.
   Status step(const Measurement& m, double dt, ControllerOutput& out) noexcept;
-  //! The same with the th'' fed to the RBF given by the caller.
+  //! The same with the th'' fed to the RBF given by the caller (unused by kOutputFeedback).
   Status step(const Measurement& m, const Vector3& qdd_rigid_estimate, double dt, ControllerOutput& out) noexcept;
+  //! Structure kOutputFeedback with the reference sample (r, r', r'') at m.t given by the caller
+  //! (guidance at run time); the feed-forward extrapolates it to the instant the torque acts.
+  //! Other structures: kBadSize.
+  Status step(const Measurement& m, const TrajectorySample& reference, double dt, ControllerOutput& out) noexcept;
 
   const NominalModel& nominal() const noexcept { return nominal_; }
   const RbfNetwork& rbf() const noexcept { return rbf_; }  //!< default (0 nodes) without RBF
@@ -168,8 +185,8 @@ class Controller {
   const ObserverLqrGain& observer_lqr_gain() const noexcept { return K_obs_; }  //!< last used
 
   //! The internal state as a flat vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev,
-  //! tau_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor) and back: for linearizing the
-  //! sampled closed loop from Python.
+  //! tau_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor; then for output feedback
+  //! x_pred, p_flight, g_flight) and back: for linearizing the sampled closed loop from Python.
   int packed_state_size() const noexcept;
   void pack_state(double* out) const noexcept;
   void unpack_state(const double* in) noexcept;
@@ -216,10 +233,17 @@ class Controller {
   using ObserverLqrKernel = Status (Controller::*)(double, const ConstVectorRef&, const ConstVectorRef&, double,
                                                    ControllerOutput&) noexcept;
   static ObserverLqrKernel observer_lqr_kernel_for(int n_modes) noexcept;
+  template <int N>
+  Status step_output_feedback_fixed(const Measurement& m, const TrajectorySample* reference, double dt,
+                                    ControllerOutput& out) noexcept;
+  using OutputFeedbackKernel = Status (Controller::*)(const Measurement&, const TrajectorySample*, double,
+                                                      ControllerOutput&) noexcept;
+  static OutputFeedbackKernel output_feedback_kernel_for(int n_modes) noexcept;
 
  private:
   EvaluateKernel evaluate_kernel_ = nullptr;
   ObserverLqrKernel observer_lqr_kernel_ = nullptr;
+  OutputFeedbackKernel output_feedback_kernel_ = nullptr;
   double desired_time_ = std::numeric_limits<double>::quiet_NaN();
   TrajectorySample desired_cache_;
 
@@ -238,6 +262,18 @@ class Controller {
   RbfInput features_;
   VectorX measured_q_, measured_qd_;  // the law's (q, q') built from a Measurement
   bool torque_limited_ = false;  //!< this step's law already called limit_torque
+  void setup_output_feedback();
+  // The output-feedback design as fixed-maximum-size matrices (built at construction), and the
+  // buffers of the feed-forward's inverse dynamics.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 2 * kMaxOutputFeedbackDof, 2 * kMaxOutputFeedbackDof> of_Ad_;
+  Eigen::Matrix<double, Eigen::Dynamic, kNumRigid, 0, 2 * kMaxOutputFeedbackDof, kNumRigid> of_Bd_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 2 * kMaxOutputFeedbackDof, kMaxOutputFeedbackModes> of_Bf_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFilterState, kMaxFilterOutputs> of_L_;
+  Eigen::Matrix<double, kNumRigid, Eigen::Dynamic, 0, kNumRigid, kMaxOutputFeedbackLqrState> of_K_;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStrainGauges, kMaxOutputFeedbackModes> of_curvature_;
+  ModalMatrix of_compliance_;  //!< K^-1 of the model's modes: the beam's quasi-static bending per force
+  Data of_data_;
+  VectorX of_q_, of_qd_, of_qdd_;
 };
 
 }  // namespace flexspace

@@ -23,6 +23,7 @@ namespace flexspace {
 enum class ControlStructure : int {
   kPaper = 0,        //!< computed torque [+ RBF] [+ hybrid], continuous-time law (the paper's)
   kObserverLqr = 1,  //!< disturbance observer + discrete integral LQR at a fixed period
+  kOutputFeedback = 2,  //!< Kalman filter on sensor outputs + integral LQR on torque (output_feedback.hpp)
 };
 
 //! [s] The control periods a configuration may state (a sampled-data design below 1 us or above

@@ -1,0 +1,206 @@
+"""The output-feedback flight structure: the design's matrices, the C++ step's update rule, the
+controller file, and the one-period closed loop on a plant with more modes than the model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from flexspace import _core
+from flexspace import output_feedback as of
+from flexspace.flight_config import controller_config_text
+from flexspace.params import PlantParams
+
+T = 1e-3
+
+
+def _params(n: int, zeta: float = 0.005, **kw) -> PlantParams:
+    return PlantParams(n_modes=n, damping_ratio=(zeta,) * n, **kw)
+
+
+@pytest.fixture(scope="module")
+def design_n2():
+    model = _params(2)
+    d = of.design_output_feedback(model, T, (0.0, 1.0, -1.0))
+    cfg = of.controller_config(d, model, _core.DesiredTrajectory.paper(), of.Actuators(), region=(0, 2.1, -2.1, 0))
+    return model, d, cfg
+
+
+def test_zoh_map_matches_a_fine_integration_of_the_linear_model():
+    # One period of M z'' + C z' + K z = f with f held, integrated finely by RK4 against expm.
+    M, K, C = of.linear_model(_params(2), np.array([0.0, 1.0, -1.0, 0.0, 0.0]))
+    Ad, Bg = of.zoh(M, K, C, T)
+    nd = M.shape[0]
+    Minv = np.linalg.inv(M)
+
+    def f(s, u):
+        return np.concatenate([s[nd:], Minv @ (u - K @ s[:nd] - C @ s[nd:])])
+
+    def flow(s, u, steps=20000):
+        h = T / steps
+        for _ in range(steps):
+            k1 = f(s, u)
+            k2 = f(s + 0.5 * h * k1, u)
+            k3 = f(s + 0.5 * h * k2, u)
+            k4 = f(s + h * k3, u)
+            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return s
+
+    rng = np.random.default_rng(1)
+    s0, u = rng.standard_normal(2 * nd) * 1e-3, rng.standard_normal(nd)
+    assert np.allclose(flow(s0, u), Ad @ s0 + Bg @ u, rtol=0, atol=1e-12)
+
+
+def test_filter_error_dynamics_are_stable_and_see_the_disturbance(design_n2):
+    # The estimation error of the filter form evolves by (I - L C) A: stable, and the disturbance
+    # rows of L are non-zero (the random-walk input is observable through the encoders).
+    _, d, _ = design_n2
+    ns = d.Ad.shape[0]
+    Af = np.block([[d.Ad, d.Bd], [np.zeros((3, ns)), np.eye(3)]])
+    Cf = np.hstack([d.Cy, np.zeros((d.Cy.shape[0], 3))])
+    assert d.L.shape == (ns + 3, d.Cy.shape[0])
+    # the innovation filter is stable: (I - L C) A has its eigenvalues inside the unit circle
+    assert np.max(np.abs(np.linalg.eigvals((np.eye(ns + 3) - d.L @ Cf) @ Af))) < 1.0
+    assert np.all(np.abs(d.L[ns:, :3]).max(axis=1) > 0)
+
+
+def test_cpp_step_is_the_update_rule_the_design_assumes(design_n2):
+    # The C++ step's Jacobian (by differences through the binding) equals the matrices the
+    # design's own twin builds: the check runs the controller that flies.
+    _, d, cfg = design_n2
+    cpp = of.cpp_linear_map(cfg)
+    twin = of.controller_linear_map(d)
+    for a, b in zip(cpp, twin):
+        assert np.allclose(a, b, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(b).max()))
+
+
+def test_controller_file_round_trips_through_the_cpp_reader(design_n2, tmp_path):
+    _, d, cfg = design_n2
+    rec = _core.OutputFeedbackCheckRecord()
+    rec.plant_n_modes, rec.cases, rec.worst_radius, rec.delay = 6, 17, 0.9965, T
+    rec.relative_uncertainty, rec.tip_mass_min, rec.tip_mass_max = 0.1, 0.0, 0.5
+    cfg.output_feedback.check = rec
+    text = controller_config_text(cfg)
+    back = _core.parse_controller_config(text)
+    assert back.structure == "output_feedback"
+    o, b = cfg.output_feedback, back.output_feedback
+    for key in ("Ad", "Bd", "Bf", "L", "K"):
+        assert np.array_equal(getattr(o, key), getattr(b, key)), key
+    assert b.region == (0.0, 2.1, -2.1, 0.0)
+    assert b.check.plant_n_modes == 6 and b.check.cases == 17 and b.check.worst_radius == 0.9965
+    assert b.check.tip_mass_max == 0.5 and b.check.delay == T
+    # and the C++ writer's file reads back to the same design and record
+    path = tmp_path / "c.cfg"
+    _core.save_controller_config(back, str(path))
+    again = _core.load_controller_config(str(path)).output_feedback
+    for key in ("Ad", "Bd", "Bf", "L", "K"):
+        assert np.array_equal(getattr(o, key), getattr(again, key)), key
+    assert again.check.worst_radius == 0.9965 and again.region == b.region
+
+
+def test_a_wrong_gain_size_is_refused_naming_the_matrix(design_n2):
+    model, d, _ = design_n2
+    bad = of.controller_config(
+        of.OutputFeedbackDesign(**{**d.__dict__, "K": d.K[:, :-1]}), model, _core.DesiredTrajectory.paper()
+    )
+    with pytest.raises(ValueError, match="OutputFeedbackConfig.K has"):
+        _core.Controller(bad, 2)
+
+
+# ---------------------------------------------------------------------------------------------
+# The arm as built: rotors, 0.5 % damping, a plant with more modes than the model, the bench's
+# sensors and drives (encoders 6e-6 rad, gyro 1e-4 rad/s, three gauges, |tau| <= 30 N m,
+# 1e4 N m/s, one period in flight)
+
+Q0 = np.array([0.1, 1.5, -0.5])
+
+
+def _realistic(n: int, zeta: float = 0.005, rotor: tuple = (1e-5, 2e-6), **kw) -> PlantParams:
+    return PlantParams(n_modes=n, damping_ratio=(zeta,) * n, rotor_inertia=rotor, gear_ratio=(100.0, 100.0), **kw)
+
+
+def _design(model: PlantParams, plant: PlantParams, period: float = T, **kw):
+    return of.design_and_check(
+        model, plant, period, _core.DesiredTrajectory.paper(), Q0, np.zeros(3), uncertainty=None, nonlinear=False, **kw
+    )
+
+
+def _bench(cfg, plant: PlantParams, period: float = T, seed: int = 0, duration: float = 8.0) -> dict:
+    sim = of.bench_simulation(of.SensorSet(), of.Actuators(), period, period / 4, duration, seed=seed)
+    q = np.zeros(3 + plant.n_modes)
+    q[:3] = Q0
+    return of.bench_figures(of.run_bench(plant, cfg, q, np.zeros_like(q), sim))
+
+
+@pytest.fixture(scope="module")
+def realistic_design():
+    return _design(_realistic(2), _realistic(6))
+
+
+def _assert_targets(fig: dict, error: float = 1e-4) -> None:
+    assert fig["status"] == "ok", fig
+    assert np.all(fig["late_error"] <= error), fig["late_error"]
+    assert fig["vibration_eta1"] <= 5e-5, fig["vibration_eta1"]
+    assert fig["peak_torque"] <= 30.0 + 1e-9 and fig["saturated_fraction"] < 0.01, fig
+
+
+def test_design_on_two_modes_holds_a_six_mode_plant(realistic_design):
+    assert realistic_design.check.worst_radius < 1.0
+    _assert_targets(_bench(realistic_design.config, _realistic(6)))
+
+
+def test_no_joint_rotor_is_refused_naming_it():
+    with pytest.raises(of.OutputFeedbackRefused, match="joint-2 rotor inertia 0 kg m\\^2: the unmodelled modes"):
+        _design(_realistic(2, rotor=(1e-5, 0.0)), _realistic(6, rotor=(1e-5, 0.0)))
+
+
+def test_no_structural_damping_is_refused_naming_it():
+    with pytest.raises(of.OutputFeedbackRefused, match="modal damping 0"):
+        _design(_realistic(2, zeta=0.0), _realistic(6, zeta=0.0))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the plant has at most 6 modes (PlantParams refuses 10)")
+def test_the_same_design_holds_a_ten_mode_plant(realistic_design):
+    _assert_targets(_bench(realistic_design.config, _realistic(10)))
+
+
+@pytest.mark.slow
+def test_a_four_mode_model_on_a_six_mode_plant():
+    d = _design(_realistic(4), _realistic(6))
+    _assert_targets(_bench(d.config, _realistic(6)))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the plant has at most 6 modes (PlantParams refuses 10)")
+def test_a_four_mode_model_on_a_ten_mode_plant():
+    d = _design(_realistic(4), _realistic(10))
+    _assert_targets(_bench(d.config, _realistic(10)))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="at 2 ms the 1 ms weights are refused by the check (radius 1.001)")
+def test_two_millisecond_period():
+    d = _design(_realistic(2), _realistic(6), period=2e-3)
+    _assert_targets(_bench(d.config, _realistic(6), period=2e-3), error=2e-4)
+
+
+@pytest.mark.slow
+def test_a_sensor_noise_seed_moves_the_late_error_by_less_than_two(realistic_design):
+    a = np.max(_bench(realistic_design.config, _realistic(6), seed=0)["late_error"])
+    b = np.max(_bench(realistic_design.config, _realistic(6), seed=12345)["late_error"])
+    assert 0.5 < a / b < 2.0, (a, b)
+
+
+@pytest.mark.slow
+def test_one_hundred_plants_drawn_once_all_hold(realistic_design):
+    # m1, EI, rho each uniform in +-10 %, tip mass uniform in 0-0.5 kg; designed once, on nominal.
+    rng = np.random.default_rng(2026)
+    worst = 0.0
+    for _ in range(100):
+        f = rng.uniform(0.9, 1.1, 3)
+        plant = _realistic(6, m1=2.0 * f[0], EI=40.0 * f[1], rho=1.0 * f[2], tip_mass=rng.uniform(0.0, 0.5))
+        fig = _bench(realistic_design.config, plant)
+        assert fig["status"] == "ok", (plant, fig)
+        worst = max(worst, float(np.max(fig["late_error"])))
+    assert worst <= 1e-3
+    print(f"worst late error over 100 plants: {worst:.3g} rad")
