@@ -15,7 +15,7 @@ file(GLOB FLEXSPACE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 # simulator, batch runner, integrators or stop flag; builds with -fno-exceptions -fno-rtti (its
 # error-code entry points never throw). flexspace::core is the rest on top of it.
 set(FLEXSPACE_CONTROL_SOURCE_NAMES params data mode_shapes model dynamics trajectory nominal_model rbf_network
-    controller observer_lqr config_io)
+    controller observer_lqr output_feedback config_io)
 set(FLEXSPACE_CONTROL_SOURCES "")
 foreach(name ${FLEXSPACE_CONTROL_SOURCE_NAMES})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}.cpp)

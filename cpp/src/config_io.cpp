@@ -140,7 +140,6 @@ constexpr Range kAngleBound{1e-6, 1e3, false, false, "rad"};
 constexpr Range kRateBound{1e-6, 1e4, false, false, "rad/s"};
 constexpr Range kModalBound{1e-12, 1e3, false, false, "m"};
 constexpr Range kModalRateBound{1e-12, 1e6, false, false, "m/s"};
-constexpr Range kTorqueLimit{1e-6, 1e9, false, false, "N m"};
 constexpr Range kErrorBound{1e-12, 1e3, false, false, "rad"};
 constexpr Range kSettleTime{1e-300, 1e7, false, true, "s"};
 

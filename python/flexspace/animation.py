@@ -3,6 +3,7 @@ origin, where momentum conservation keeps it), the flexible link's deflection ma
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -120,6 +121,13 @@ def animate(
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(out, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    # Written beside the target and renamed over it, so an interrupted or full-disk save never
+    # leaves a torn GIF under the real name; the temporary keeps the suffix Pillow reads the format by.
+    tmp = out.with_name(f".{out.stem}.tmp{os.getpid()}{out.suffix}")
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
     return out

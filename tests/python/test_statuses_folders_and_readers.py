@@ -600,3 +600,23 @@ def test_sensor_settings_that_measure_nothing_are_refused():
 def test_run_batch_refuses_metric_windows_that_are_not_times(window):
     with pytest.raises(ValueError, match=r"must be a finite time >= 0"):
         _core.run_batch([], **window)
+
+
+def test_an_animation_that_fails_while_saving_keeps_the_previous_gif(tmp_path, monkeypatch):
+    import matplotlib.animation
+    from flexspace.animation import animate
+
+    signals = {"t": np.linspace(0, 0.2, 5), "q": np.zeros((5, 5))}
+    out = tmp_path / "arm.gif"
+    animate(signals, {}, out, fps=10)
+    before = out.read_bytes()
+    assert before[:6] in (b"GIF87a", b"GIF89a")
+
+    def broken_finish(self):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.animation.PillowWriter, "finish", broken_finish)
+    with pytest.raises(OSError):
+        animate(signals, {}, out, fps=10)
+    assert out.read_bytes() == before  # the old GIF, whole
+    assert [p.name for p in tmp_path.iterdir()] == ["arm.gif"]  # no temporary left behind
