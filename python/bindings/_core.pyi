@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ActuatorConfig', 'ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'MAX_STRAIN_GAUGES', 'Measurement', 'NominalModelConfig', 'ObserverLqrConfig', 'OutputFeedbackCheckRecord', 'OutputFeedbackConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SensorConfig', 'Sensors', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
+__all__: list[str] = ['ActuatorConfig', 'ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'MAX_STRAIN_GAUGES', 'Measurement', 'NominalModelConfig', 'ObserverLqrConfig', 'OutputFeedbackCheckRecord', 'OutputFeedbackConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SafetyConfig', 'SensorConfig', 'Sensors', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
 class ShapeFamily:
     """
     Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).
@@ -316,7 +316,7 @@ class PlantCore:
     @property
     def total_mass(self) -> float:
         """
-        [kg] m0 + m1 + rho l2
+        [kg] m0 + m1 + rho l2 + tip_mass
         """
     @property
     def wavenumbers(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -472,7 +472,7 @@ class RbfConfig:
     @property
     def input_indices(self) -> list[int]:
         """
-        Indices into X = (th, th', th'', eta, eta') (length 9 + 2n), in order.
+        Indices into X = (th, th', th'', eta, eta', e_r, e_r') (length 15 + 2n), in order.
         """
     @input_indices.setter
     def input_indices(self, arg0: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex]) -> None:
@@ -543,15 +543,15 @@ class RbfNetwork:
         """
     def activations(self, X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        alpha(X), (n_nodes,), for the full feature vector X (9 + 2n,).
+        alpha(X), (n_nodes,), for the full feature vector X (15 + 2n,).
         """
     def output(self, W: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
-        f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (9 + 2n,).
+        f_hat = W^T alpha(X), (3,) [rad/s^2]; W: (n_nodes, 3), X: (15 + 2n,).
         """
     def weight_derivative(self, x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], W: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
-        W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (9 + 2n,).
+        W' (n_nodes, 3) [1/s] for x = (e_r, e_r') (6,) [rad, rad/s], W (n_nodes, 3), X (15 + 2n,).
         """
     @property
     def initial_weights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
@@ -561,7 +561,7 @@ class RbfNetwork:
     @property
     def n_features(self) -> int:
         """
-        length of X = 9 + 2n
+        length of X = 15 + 2n
         """
     @property
     def n_inputs(self) -> int:
@@ -627,6 +627,94 @@ class HybridConfig:
         """
         [rad] gain-schedule axis of th2 (empty: none)
         """
+class SafetyConfig:
+    """
+    What Controller.step checks around every structure's law: sample time, plausibility bounds, torque clip, tracking monitor (inf = no bound).
+    """
+    def __init__(self) -> None:
+        """
+        No bounds; time tolerance 0.25 periods.
+        """
+    @property
+    def angle_bound(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @angle_bound.setter
+    def angle_bound(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def diverged_error(self) -> float:
+        """
+        [rad] diverged above (any time)
+        """
+    @diverged_error.setter
+    def diverged_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def diverged_torque(self) -> float:
+        """
+        [N m] diverged when the demand exceeds it
+        """
+    @diverged_torque.setter
+    def diverged_torque(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def modal_bound(self) -> float:
+        """
+        [m] |eta_j| above: implausible measurement
+        """
+    @modal_bound.setter
+    def modal_bound(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def modal_rate_bound(self) -> float:
+        """
+        [m/s] |eta_j'| above: implausible
+        """
+    @modal_rate_bound.setter
+    def modal_rate_bound(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rate_bound(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @rate_bound.setter
+    def rate_bound(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def t_settle(self) -> float:
+        """
+        [s] from the first sample
+        """
+    @t_settle.setter
+    def t_settle(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def time_tolerance(self) -> float:
+        """
+        [periods] in (0, 0.5]
+        """
+    @time_tolerance.setter
+    def time_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def torque_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        (3,) per axis th0, th1, th2 (angle [rad], rate [rad/s], torque limit [N m])
+        """
+    @torque_limit.setter
+    def torque_limit(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    @property
+    def tracking_error(self) -> float:
+        """
+        [rad] tracking lost above, after t_settle
+        """
+    @tracking_error.setter
+    def tracking_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class ObserverLqrConfig:
     """
     Sampled-data flight structure: disturbance observer + discrete integral LQR at a fixed period (see observer_lqr.hpp).
@@ -915,6 +1003,14 @@ class ControllerConfig:
     def rbf(self, arg0: RbfConfig) -> None:
         ...
     @property
+    def safety(self) -> SafetyConfig:
+        """
+        SafetyConfig: what step() checks around the law
+        """
+    @safety.setter
+    def safety(self, arg0: SafetyConfig) -> None:
+        ...
+    @property
     def start_blend_time(self) -> float:
         """
         [s] smooth start (quintic blend from the first measured state to th_d); 0 = off; step() only
@@ -1012,7 +1108,7 @@ class Controller:
     @property
     def packed_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples): for linearizing the sampled closed loop.
+        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor): for linearizing the sampled closed loop.
         """
     @packed_state.setter
     def packed_state(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
@@ -1034,9 +1130,10 @@ class Measurement:
     """
     What a flight controller is given at one sample (measurement.hpp).
     """
-    has_tip_acceleration: bool
     def __init__(self) -> None:
-        ...
+        """
+        An empty sample: zero angles and rates, no gauge, no accelerometer, no modal oracle.
+        """
     @property
     def angle(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
@@ -1070,6 +1167,14 @@ class Measurement:
     def eta_rate(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
     @property
+    def has_tip_acceleration(self) -> bool:
+        """
+        whether tip_acceleration was measured
+        """
+    @has_tip_acceleration.setter
+    def has_tip_acceleration(self, arg0: bool) -> None:
+        ...
+    @property
     def rate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
         (3,) [rad/s]
@@ -1097,7 +1202,6 @@ class SensorConfig:
     """
     The sensor model of the sampled closed loop (sensors.hpp).
     """
-    tip_accelerometer: bool
     def __init__(self) -> None:
         """
         Ideal sensors: the plant's state as it is, with the modal oracle.
@@ -1177,6 +1281,14 @@ class SensorConfig:
         """
     @tip_acceleration_noise_std.setter
     def tip_acceleration_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tip_accelerometer(self) -> bool:
+        """
+        measure the tip's inertial acceleration along the link normal n(phi2)
+        """
+    @tip_accelerometer.setter
+    def tip_accelerometer(self, arg0: bool) -> None:
         ...
 class Sensors:
     """
