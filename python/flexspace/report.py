@@ -97,7 +97,7 @@ def choices_table(s: Scenario, scheme: str | None = None, design: Mapping[str, A
     ]
     if "flight" in uses:
         rows += [("flight", a, b) for a, b in _flight_choices(s, (design or {}).get("flight"))]
-    rows += bench_rows(s)
+    rows += [("", a, b) for a, b in bench_rows(s)]
     out = ["| choice | value |", "|---|---|"]
     out += [f"| {cell(a)} | {cell(b)} |" for tag, a, b in rows if not tag or tag in uses]
     return "\n".join(out)
