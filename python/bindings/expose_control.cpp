@@ -808,16 +808,18 @@ void expose_control(py::module_& m) {
           },
           [](ControllerHandle& h, const Array& v) {
             const auto x = checked_vector(v, "packed_state", h.ctl.packed_state_size());
-            // The last entry is the sample counter: a whole number a long holds exactly.
-            const double samples = x(x.size() - 1);
+            // The sample counter follows W and the nine 3-vectors: a whole number a long holds exactly.
+            const Eigen::Index at = h.ctl.state().W.size() + 9 * kNumRigid;
+            const double samples = x(at);
             if (!(samples >= 0.0 && samples <= 9007199254740992.0 && samples == std::floor(samples))) {
-              throw py::value_error("packed_state[" + std::to_string(x.size() - 1) + "] = " + num(samples) +
+              throw py::value_error("packed_state[" + std::to_string(at) + "] = " + num(samples) +
                                     " (the sample counter) must be a whole number from 0 to 2**53");
             }
             h.ctl.unpack_state(x.data());
           },
           "Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, "
-          "blend_e0, blend_ed0, samples, t_first, t_next, monitor): for linearizing the sampled closed loop.")
+          "tau_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor; then output feedback's x_pred, "
+          "p_flight, g_flight): for linearizing the sampled closed loop.")
       .def_property(
           "weights", [](const ControllerHandle& h) { return RowMatrix(h.ctl.state().W); },
           [](ControllerHandle& h, const Array& W) {

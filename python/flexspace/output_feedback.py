@@ -390,7 +390,7 @@ def cpp_linear_map(config):
     base = size - (nx + 3 + n)  # the output-feedback part follows the shared states
     xi = 6  # packed: e_h, e_h', then xi (this structure has no RBF weights)
     index = np.concatenate([np.arange(xi, xi + 3), np.arange(base, base + nx + 3)])
-    samples_at = base - 1
+    samples_at = base - 4  # the counter, then the safety layer's t_first, t_next, monitor
     zero = np.zeros(3)
     ref = (zero, zero, zero)
     ny = 6 + G

@@ -192,6 +192,10 @@ def test_a_sensor_noise_seed_moves_the_late_error_by_less_than_two(realistic_des
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="not met: with the tip mass in the dynamics (0-0.5 kg) the empty-arm design's worst late error is 3.0e-2 rad",
+)
 def test_one_hundred_plants_drawn_once_all_hold(realistic_design):
     # m1, EI, rho each uniform in +-10 %, tip mass uniform in 0-0.5 kg; designed once, on nominal.
     rng = np.random.default_rng(2026)

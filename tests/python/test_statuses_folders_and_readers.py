@@ -521,13 +521,14 @@ def test_controller_step_into_refuses_a_list_and_keeps_its_state():
 def test_packed_sample_counter_must_be_a_whole_number():
     ctl = _core.Controller(_core.ControllerConfig(), 2)
     v = ctl.packed_state.copy()
+    at = 27  # after e_h, e_h', xi, d_hat, rate_prev, acc_prev, tau_prev, blend_e0, blend_ed0 (no RBF)
     for bad in (1e300, -1.0, 2.5):
-        v[-1] = bad
+        v[at] = bad
         with pytest.raises(ValueError, match=r"the sample counter\) must be a whole number"):
             ctl.packed_state = v
-    v[-1] = 7.0
+    v[at] = 7.0
     ctl.packed_state = v
-    assert ctl.packed_state[-1] == 7.0
+    assert ctl.packed_state[at] == 7.0
 
 
 def test_one_closed_loop_is_refused_to_a_second_thread():
