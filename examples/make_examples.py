@@ -40,6 +40,8 @@ AS_BUILT = [
     "--set",
     "plant.n_modes=6",
     "--set",
+    "model.n_modes=2",
+    "--set",
     "plant.damping_ratio=[0.005, 0.005, 0.005, 0.005, 0.005, 0.005]",
 ]
 

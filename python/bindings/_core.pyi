@@ -1108,7 +1108,7 @@ class Controller:
     @property
     def packed_state(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor): for linearizing the sampled closed loop.
+        Every internal state as one vector (W row-major, e_h, e_h', xi, d_hat, rate_prev, acc_prev, tau_prev, blend_e0, blend_ed0, samples, t_first, t_next, monitor; then output feedback's x_pred, p_flight, g_flight): for linearizing the sampled closed loop.
         """
     @packed_state.setter
     def packed_state(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
