@@ -228,18 +228,10 @@ int main(int argc, char** argv) {
     restart_if_done();  // untimed (reset() may allocate)
   }
 
-  double mean = 0.0;
-  for (const auto v : ns) mean += static_cast<double>(v);
-  mean /= static_cast<double>(ns.size());
-  std::sort(ns.begin(), ns.end());
-  const double median = quantile(ns, 0.5), p90 = quantile(ns, 0.9), p99 = quantile(ns, 0.99),
-               p999 = quantile(ns, 0.999), mx = static_cast<double>(ns.back());
   std::printf("flexspace_latency: steps=%lld n_modes=%d rbf_nodes=%d config=%s cpu=%s clock_overhead_ns=%lld\n",
               opt.steps, n, cfg.use_rbf ? cfg.rbf.n_nodes : 0, opt.config.empty() ? "builtin" : opt.config.c_str(),
               opt.cpu >= 0 ? std::to_string(opt.cpu).c_str() : "any", static_cast<long long>(overhead));
-  std::printf("latency_ns: min=%.0f median=%.0f p90=%.0f p99=%.0f p99.9=%.0f max=%.0f mean=%.1f\n",
-              static_cast<double>(ns.front()), median, p90, p99, p999, mx, mean);
-  std::printf("ratios: p99/median=%.3f max/median=%.3f\n", p99 / median, mx / median);
+  print_order_statistics(ns);
   std::printf("allocations_in_timed_steps=%lld\n", static_cast<long long>(allocations));
   return allocations == 0 ? 0 : 1;
 }
