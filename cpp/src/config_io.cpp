@@ -30,6 +30,9 @@
 #include <utility>
 #include <vector>
 
+#include "flexspace/dynamics/data.hpp"
+#include "flexspace/dynamics/dynamics.hpp"
+#include "flexspace/dynamics/mode_shapes.hpp"
 #include "refuse.hpp"
 
 namespace flexspace {
@@ -652,6 +655,95 @@ std::string rigid_loop_error(const ControllerConfig& c) {
   return {};
 }
 
+//! Spectral radius of a square matrix (0 for an empty one).
+double spectral_radius(const Eigen::MatrixXd& A) {
+  if (A.rows() == 0) return 0.0;
+  return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues().cwiseAbs().maxCoeff();
+}
+
+//! Empty, or why the output-feedback design in the file is not a design for the file's own plant
+//! model, or holds not even that model. Three checks, each exact for a file the design tool wrote:
+//! - the one-period map is the zero-order hold of the nominal plant linearized at the recorded
+//!   design point: with Ac, Bc its continuous-time matrices, exp(Ac T) = Ad and the input integral
+//!   Bgen = int_0^T exp(Ac s) ds Bc satisfy Ac Bgen = (Ad - I) Bc and Ac Ad = Ad Ac (an edited
+//!   mass, stiffness or rotor moves the residual from ~1e-15 to ~1e-5 per per cent);
+//! - the LQR loop on (xi, z, z', p) under u = -K s, with the file's Ad, Bd and the torque in
+//!   flight, has spectral radius below 1 (a negated or mis-scaled K does not);
+//! - the filter's error map (I - L Cy) Af has spectral radius below 1 (a negated L does not).
+std::string output_feedback_error(const Controller& controller, const ControllerConfig& c) {
+  if (c.structure != ControlStructure::kOutputFeedback) return {};
+  using Matrix = Eigen::MatrixXd;
+  const OutputFeedbackConfig& o = c.output_feedback;
+  const int n = c.nominal.params.n_modes, nd = kNumRigid + n, ns = 2 * nd, G = static_cast<int>(o.gauges.size());
+  const double T = o.period;
+  const auto rows = [](const std::vector<double>& v, int r, int cols) {
+    Matrix M(r, cols);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < cols; ++j) M(i, j) = v[static_cast<std::size_t>(i) * cols + j];
+    return M;
+  };
+  const Matrix Ad = rows(o.Ad, ns, ns), Bd = rows(o.Bd, ns, kNumRigid), Bf = rows(o.Bf, ns, n);
+  const Matrix L = rows(o.L, ns + kNumRigid, 2 * kNumRigid + G), K = rows(o.K, kNumRigid, ns + 2 * kNumRigid);
+
+  if (std::isfinite(o.design_point[0]) && std::isfinite(o.design_point[1])) {
+    const Model& model = controller.nominal().model();
+    Data data(model);
+    VectorX q = VectorX::Zero(nd);
+    q(1) = o.design_point[0];
+    q(2) = o.design_point[1];
+    const Matrix M = mass_matrix(model, data, q);
+    const Matrix Minv = M.inverse();
+    Matrix Ac = Matrix::Zero(ns, ns), Bc = Matrix::Zero(ns, nd), Bgen(ns, nd);
+    Ac.block(0, nd, nd, nd).setIdentity();
+    Ac.block(nd, kNumRigid, nd, n) = -Minv.rightCols(n) * Matrix(model.stiffness());
+    Ac.block(nd, nd + kNumRigid, nd, n) = -Minv.rightCols(n) * Matrix(model.damping());
+    Bc.bottomRows(nd) = Minv;
+    Bgen << Bd, Bf;
+    const Matrix lhs = Ac * Bgen, rhs = (Ad - Matrix::Identity(ns, ns)) * Bc;
+    const double input_residual = (lhs - rhs).norm() / std::max(rhs.norm(), 1e-300);
+    const double commute_residual = (Ac * Ad - Ad * Ac).norm() / std::max((Ac * Ad).norm(), 1e-300);
+    constexpr double kModelTolerance = 1e-8;  // exact designs: ~1e-15; a 1 % edit of m1: ~4e-5
+    if (!(input_residual <= kModelTolerance && commute_residual <= kModelTolerance)) {
+      return "output_feedback.Ad/Bd/Bf are not the one-period map of the file's nominal plant (m1 = " +
+             fmt(c.nominal.params.m1) + " kg, EI = " + fmt(c.nominal.params.EI) + " N m^2, rho = " +
+             fmt(c.nominal.params.rho) + " kg/m, tip mass " + fmt(c.nominal.params.tip_mass) +
+             " kg) linearized at the design point (th1, th2) = (" + fmt(o.design_point[0]) + ", " +
+             fmt(o.design_point[1]) + ") rad: relative residual " + fmt(std::max(input_residual, commute_residual)) +
+             " > " + fmt(kModelTolerance) +
+             " (the plant or the matrices were edited after the design: the recorded check no longer applies)";
+    }
+  }
+
+  const int m = ns + 2 * kNumRigid;
+  Matrix As = Matrix::Zero(m, m), Bs = Matrix::Zero(m, kNumRigid);
+  As.topLeftCorner(kNumRigid, kNumRigid).setIdentity();
+  As.block(0, kNumRigid, kNumRigid, kNumRigid).diagonal().setConstant(T);
+  As.block(kNumRigid, kNumRigid, ns, ns) = Ad;
+  As.block(kNumRigid, kNumRigid + ns, ns, kNumRigid) = Bd;
+  Bs.bottomRows(kNumRigid).setIdentity();
+  const double lqr_radius = spectral_radius(As - Bs * K);
+  if (!(lqr_radius < 1.0)) {
+    return "output_feedback.K: the LQR loop (xi, z, z', p) on the file's own model under u = -K s at T = " + fmt(T) +
+           " s has spectral radius " + fmt(lqr_radius) +
+           " >= 1: these gains do not hold even the model they were designed on (a sign or unit error, or an edit)";
+  }
+  const int nx = ns + kNumRigid, ny = 2 * kNumRigid + G;
+  Matrix Af = Matrix::Identity(nx, nx), Cf = Matrix::Zero(ny, nx);
+  Af.topLeftCorner(ns, ns) = Ad;
+  Af.topRightCorner(ns, kNumRigid) = Bd;
+  Cf.block(0, 0, kNumRigid, kNumRigid).setIdentity();
+  Cf.block(kNumRigid, nd, kNumRigid, kNumRigid).setIdentity();
+  const PlantParams& p = c.nominal.params;
+  for (int j = 0; j < G; ++j)
+    for (int i = 0; i < n; ++i) Cf(2 * kNumRigid + j, kNumRigid + i) = shape_function(p.shapes, i + 1, p.l2, o.gauges[j], 2);
+  const double filter_radius = spectral_radius((Matrix::Identity(nx, nx) - L * Cf) * Af);
+  if (!(filter_radius < 1.0)) {
+    return "output_feedback.L: the filter's error map (I - L Cy) Af on the file's own model has spectral radius " +
+           fmt(filter_radius) + " >= 1: the estimate diverges even on the model it was designed on";
+  }
+  return {};
+}
+
 //! Empty, or where the nominal model needs more torque than safety.torque_limit to follow the
 //! trajectory at zero error (D0 th_d'' + C0 along it): a nominal plant or trajectory other than
 //! the one the limits were designed for (an edited mass, a faster manoeuvre).
@@ -931,6 +1023,12 @@ ControllerConfig parse_text(std::string_view text, const Reader& rd) {
        [&](const Entry& e) { e_region[0] = &e; }},
       {"output_feedback.region_theta2", with_output_feedback, &kScheduleAngle,
        [&](const Entry& e) { e_region[1] = &e; }},
+      {"output_feedback.design_point", kOptional, &kScheduleAngle,
+       [&](const Entry& e) {
+         rd.count(e, 2);
+         of.design_point[0] = rd.number(e, 0);
+         of.design_point[1] = rd.number(e, 1);
+       }},
       {"output_feedback.check.plant_n_modes", kOptional, nullptr,
        [&](const Entry& e) { of.check.plant_n_modes = rd.integer(e); }},
       {"output_feedback.check.cases", kOptional, nullptr, [&](const Entry& e) { of.check.cases = rd.integer(e); }},
@@ -1090,6 +1188,10 @@ ControllerConfig parse_text(std::string_view text, const Reader& rd) {
   }
   // Sense, beyond integrity: what the gains and the limits say about the arm they act on.
   if (std::string e = rigid_loop_error(c); !e.empty()) {
+    rd.fail_file(e);
+    return c;
+  }
+  if (std::string e = output_feedback_error(*check, c); !e.empty()) {
     rd.fail_file(e);
     return c;
   }
@@ -1328,6 +1430,10 @@ void write_controller_config(const ControllerConfig& c, std::ostream& out) {
     os << "# the workspace region (th1, th2) [rad] the fixed gains were checked over\n";
     put(os, "output_feedback.region_theta1", fmt(of.region_theta1[0]) + " " + fmt(of.region_theta1[1]));
     put(os, "output_feedback.region_theta2", fmt(of.region_theta2[0]) + " " + fmt(of.region_theta2[1]));
+    if (std::isfinite(of.design_point[0]) && std::isfinite(of.design_point[1])) {
+      os << "# (th1, th2) [rad] where the model was linearized for Ad, Bd, Bf\n";
+      put(os, "output_feedback.design_point", fmt(of.design_point[0]) + " " + fmt(of.design_point[1]));
+    }
     put_rows(os, "output_feedback.Ad", of.Ad, ns);
     put_rows(os, "output_feedback.Bd", of.Bd, kNumRigid);
     put_rows(os, "output_feedback.Bf", of.Bf, static_cast<std::size_t>(c.nominal.params.n_modes));

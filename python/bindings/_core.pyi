@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ActuatorConfig', 'ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'MAX_STRAIN_GAUGES', 'Measurement', 'NominalModelConfig', 'ObserverLqrConfig', 'OutputFeedbackCheckRecord', 'OutputFeedbackConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SafetyConfig', 'SensorConfig', 'Sensors', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
+__all__: list[str] = ['ActuatorConfig', 'ClosedLoop', 'Controller', 'ControllerConfig', 'DesiredTrajectory', 'HybridConfig', 'MAX_MODES', 'MAX_STRAIN_GAUGES', 'Measurement', 'NominalModelConfig', 'ObserverLqrConfig', 'OutputFeedbackCheckRecord', 'OutputFeedbackConfig', 'PlantCore', 'PlantParamsCpp', 'RbfConfig', 'RbfNetwork', 'SafetyConfig', 'SensorConfig', 'Sensors', 'ShapeFamily', 'SimulationConfig', 'cantilever_root', 'eigen_source', 'eigen_version', 'load_controller_config', 'parse_controller_config', 'read_controller_config', 'run_batch', 'save_controller_config', 'shape_function', 'validation_error']
 class ShapeFamily:
     """
     Assumed-mode shape family: cantilever eigenfunctions or polynomials (x/l2)^(i+1).
@@ -899,6 +899,14 @@ class OutputFeedbackConfig:
     def check(self, arg0: OutputFeedbackCheckRecord) -> None:
         ...
     @property
+    def design_point(self) -> tuple[float, float]:
+        """
+        (th1, th2) [rad] where Ad, Bd, Bf were linearized (nan = not recorded; the reader then cannot compare them with the nominal plant)
+        """
+    @design_point.setter
+    def design_point(self, arg1: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"]) -> None:
+        ...
+    @property
     def gauges(self) -> list[float]:
         """
         [m from joint 2] strain-gauge stations
@@ -1622,6 +1630,10 @@ def load_controller_config(path: str) -> ControllerConfig:
 def parse_controller_config(text: str, source: str = '<string>') -> ControllerConfig:
     """
     As load_controller_config, from the file's text.
+    """
+def read_controller_config(path: str) -> tuple[str, str, typing.Any]:
+    """
+    The no-exceptions entry point a flight build calls: (status, message, config or None); status is 'ok' or the C++ status text, message the reader's refusal.
     """
 def run_batch(items: list, threads: typing.SupportsInt | typing.SupportsIndex = 1, t_settle: typing.SupportsFloat | typing.SupportsIndex = 4.0, t_late: typing.SupportsFloat | typing.SupportsIndex = 7.0) -> dict:
     """

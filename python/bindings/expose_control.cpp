@@ -625,6 +625,15 @@ void expose_control(py::module_& m) {
             c.region_theta2[1] = r[3];
           },
           "(th1_min, th1_max, th2_min, th2_max) [rad]: where the gains were checked")
+      .def_property(
+          "design_point",
+          [](const OutputFeedbackConfig& c) { return py::make_tuple(c.design_point[0], c.design_point[1]); },
+          [](OutputFeedbackConfig& c, const std::array<double, 2>& q) {
+            c.design_point[0] = q[0];
+            c.design_point[1] = q[1];
+          },
+          "(th1, th2) [rad] where Ad, Bd, Bf were linearized (nan = not recorded; the reader then cannot "
+          "compare them with the nominal plant)")
       .def_readwrite("check", &OutputFeedbackConfig::check, "OutputFeedbackCheckRecord");
   for (const auto& [name, field] : {std::pair{"Ad", &OutputFeedbackConfig::Ad}, std::pair{"Bd", &OutputFeedbackConfig::Bd},
                                     std::pair{"Bf", &OutputFeedbackConfig::Bf}, std::pair{"L", &OutputFeedbackConfig::L},
@@ -994,6 +1003,18 @@ void expose_control(py::module_& m) {
       "parse_controller_config",
       [](const std::string& text, const std::string& source) { return parse_controller_config_text(text, source); },
       py::arg("text"), py::arg("source") = "<string>", "As load_controller_config, from the file's text.");
+  m.def(
+      "read_controller_config",
+      [](const std::string& path) {
+        ControllerConfig config;
+        char message[1024];
+        const Status status = read_controller_config(path, config, message, sizeof message);
+        return py::make_tuple(status == Status::kOk ? std::string("ok") : std::string(to_string(status)),
+                              std::string(message), status == Status::kOk ? py::cast(config) : py::none());
+      },
+      py::arg("path"),
+      "The no-exceptions entry point a flight build calls: (status, message, config or None); status is "
+      "'ok' or the C++ status text, message the reader's refusal.");
   m.def("save_controller_config", &save_controller_config, py::arg("config"), py::arg("path"),
         "Write the file with the C++ writer (atomic: temporary file, then rename).");
 

@@ -342,6 +342,10 @@ def _output_feedback_text(o: Any, n: int) -> str:
     region = o.region
     out += _line("output_feedback.region_theta1", _nums(region[:2]))
     out += _line("output_feedback.region_theta2", _nums(region[2:]))
+    point = tuple(o.design_point)
+    if all(math.isfinite(x) for x in point):
+        out += "# (th1, th2) [rad] where the model was linearized for Ad, Bd, Bf\n"
+        out += _line("output_feedback.design_point", _nums(point))
     G = len(o.gauges)
     for key, cols in (("Ad", ns), ("Bd", 3), ("Bf", n), ("L", 6 + G), ("K", ns + 6)):
         out += _rows(f"output_feedback.{key}", np.asarray(getattr(o, key), dtype=float), cols)

@@ -55,11 +55,23 @@ class OutputFeedbackWeights:
     integral: float = 10.0  # factor on (J w^3)^2
     rate: float = 1.0  # factor on (J w)^2
     modal: float = 1e6
-    modal_rate: float = 1e3
+    # 3e4 rather than 1e3, measured on the arm as built (model n = 2, plant n = 6, 1 ms): late
+    # eta_1 vibration 1.2-1.6e-5 m over noise seeds instead of 4.1-5.2e-5, and a worst late error
+    # over the payload corners of 3.4e-4 rad instead of 4.6e-4.
+    modal_rate: float = 3e4
     in_flight: float = 0.0  # on the torque in flight [1/(N m)^2]
+    # On the change of the command from one sample to the next, (u_k - p_k)^2, relative to the
+    # control weight: rolls the loop's gain off above the bandwidth, where the unmodelled modes are.
+    torque_step: float = 0.0
     # Kalman process noise, per period: disturbance random walk [N m], model accelerations
     disturbance: float = 0.05  # [N m] per sqrt(period)
     acceleration: float = 0.1  # [rad/s^2 or m/s^2] white, on every coordinate's acceleration
+    # Measurement noise the filter assumes, as factors on the sensors' own: above 1 the filter
+    # trusts a channel less than its noise alone would say (the channel also carries the
+    # unmodelled modes, which the model cannot predict).
+    angle_trust: float = 1.0
+    rate_trust: float = 1.0
+    gauge_trust: float = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -180,9 +192,9 @@ def design_output_feedback(
     Rv = np.diag(
         np.concatenate(
             [
-                np.full(3, sensors.angle_std() ** 2),
-                np.full(3, sensors.rate_noise**2),
-                np.full(len(sensors.gauges), sensors.gauge_noise**2),
+                np.full(3, (w.angle_trust * sensors.angle_std()) ** 2),
+                np.full(3, (w.rate_trust * sensors.rate_noise) ** 2),
+                np.full(len(sensors.gauges), (w.gauge_trust * sensors.gauge_noise) ** 2),
             ]
         )
     )
@@ -212,8 +224,18 @@ def design_output_feedback(
     )
     Q = np.diag(q) * period
     R = np.eye(3) * period
-    Ps = scipy.linalg.solve_discrete_are(As, Bs, Q, R)
-    Kl = np.linalg.solve(R + Bs.T @ Ps @ Bs, Bs.T @ Ps @ As)
+    if w.torque_step > 0.0:
+        # (u - p)^T W (u - p): W on p p, on u u, and -W across them
+        W = w.torque_step * period * np.eye(3)
+        Q[3 + ns :, 3 + ns :] += W
+        S = np.zeros((m, 3))
+        S[3 + ns :, :] = -W
+        R = R + W
+        Ps = scipy.linalg.solve_discrete_are(As, Bs, Q, R, s=S)
+        Kl = np.linalg.solve(R + Bs.T @ Ps @ Bs, Bs.T @ Ps @ As + S.T)
+    else:
+        Ps = scipy.linalg.solve_discrete_are(As, Bs, Q, R)
+        Kl = np.linalg.solve(R + Bs.T @ Ps @ Bs, Bs.T @ Ps @ As)
     radius = float(np.max(np.abs(np.linalg.eigvals(As - Bs @ Kl))))
     return OutputFeedbackDesign(
         period, n, np.asarray(q_design, float), Ad, Bd, Bf, Cy, L, Kl, tuple(sensors.gauges), radius
@@ -358,6 +380,7 @@ def controller_config(
         o.torque_limit = np.asarray(actuators.torque_limit, float)
         o.torque_rate_limit = np.asarray(actuators.torque_rate_limit, float)
     o.region = tuple(float(x) for x in region)
+    o.design_point = (float(design.q_design[1]), float(design.q_design[2]))
     if check is not None:
         o.check = check
     c.output_feedback = o
@@ -435,10 +458,14 @@ class UncertaintySet:
     scaled by 1 +- `relative`, crossed with the ends of the tip-mass range [kg]."""
 
     relative: float = 0.1
-    # [kg] No payload by default: with the tip mass in the dynamics a design made on the empty arm
-    # does not hold 0.5 kg (radius 1.005 at a corner, late error up to 3e-2 rad); give the range a
-    # design must hold explicitly, and the check refuses a design that does not.
-    tip_mass: tuple[float, float] = (0.0, 0.0)
+    # [kg] The payload the arm may carry. design_and_check designs on the middle of this range (a
+    # design on the empty arm does not hold 0.5 kg: radius 1.005 at a corner, late error up to
+    # 3e-2 rad) and checks both ends; (0, 0) is the empty arm alone.
+    tip_mass: tuple[float, float] = (0.0, 0.5)
+
+    def design_tip_mass(self) -> float:
+        """[kg] The payload a design for this set is made on: the middle of the range."""
+        return 0.5 * (float(self.tip_mass[0]) + float(self.tip_mass[1]))
 
     def corners(self, plant: PlantParams) -> list[tuple[str, PlantParams]]:
         import itertools
@@ -605,14 +632,25 @@ def design_and_check(
     late_error_limit: float = 1e-3,
     nonlinear: bool = True,
     seed: int = 0,
+    design_tip_mass: float | None = None,
 ) -> FlightOutputFeedback:
     """Design on `model`, check on `plant` (all its modes) and on the corners of `uncertainty`:
     the one-period loop's spectral radius over the workspace region, then the nonlinear run on
-    each. Raises OutputFeedbackRefused naming the cause when any of them does not hold."""
+    each. Raises OutputFeedbackRefused naming the cause when any of them does not hold.
+
+    The design is made on `model` carrying `design_tip_mass` [kg] (default: the middle of the
+    set's tip-mass range when it has one, else the model's own); the file's nominal model, and so
+    the feed-forward, carry it too."""
     from . import _core
 
     sensors = sensors or SensorSet()
     actuators = actuators or Actuators()
+    if design_tip_mass is None and uncertainty is not None and uncertainty.tip_mass[1] > uncertainty.tip_mass[0]:
+        design_tip_mass = uncertainty.design_tip_mass()
+    if design_tip_mass is not None:
+        if not (math.isfinite(design_tip_mass) and design_tip_mass >= 0.0):
+            raise ValueError(f"design_tip_mass = {design_tip_mass!r} must be a finite mass >= 0 kg")
+        model = model.replace(tip_mass=float(design_tip_mass))
     region = workspace_region(trajectory, duration, q0)
     centre = (float(np.asarray(q0, float)[0]), 0.5 * (region[0] + region[1]), 0.5 * (region[2] + region[3]))
     try:

@@ -142,10 +142,48 @@ void refuses_bad_configurations_without_throwing() {
 
 }  // namespace
 
+// The output-feedback file of the arm as built, edited by hand and resealed: integrity holds, and
+// the reader compares the design with the file's own plant and refuses.
+void refuses_an_output_feedback_file_with_an_absurd_plant_or_negated_gains() {
+  const std::string text = slurp(std::string(FLEXSPACE_EXAMPLES_DIR) + "/flight_realistic_n2.cfg");
+  char message[1024];
+  fs::ControllerConfig config;
+  CHECK(fs::read_controller_config_text(text, "intact", config, message, sizeof message) == fs::Status::kOk);
+  CHECK(std::isfinite(config.output_feedback.design_point[0]));
+  const std::string heavy = resealed(text, [](std::string& line) {
+    if (line.rfind("nominal.m1 =", 0) == 0) line = "nominal.m1 = 2300.0";
+    return true;
+  });
+  CHECK(fs::read_controller_config_text(heavy, "heavy", config, message, sizeof message) == fs::Status::kBadConfig);
+  CHECK(has(message, "not the one-period map of the file's nominal plant (m1 = 2300 kg"));
+  const std::string negated = resealed(text, [](std::string& line) {
+    static bool in_gain = false;
+    const bool first = line.rfind("output_feedback.K =", 0) == 0;
+    if (!first && !(in_gain && line.rfind("                    ", 0) == 0)) {
+      in_gain = false;
+      return true;
+    }
+    in_gain = true;
+    std::istringstream in(first ? line.substr(19) : line);
+    std::string out = first ? "output_feedback.K =" : "                   ", token;
+    while (in >> token) {
+      if (token != "\\") token = token[0] == '-' ? token.substr(1) : "-" + token;
+      out += " " + token;
+    }
+    line = out;
+    return true;
+  });
+  CHECK(negated != text);
+  CHECK(fs::read_controller_config_text(negated, "negated", config, message, sizeof message) ==
+        fs::Status::kBadConfig);
+  CHECK(has(message, "output_feedback.K: the LQR loop"));
+}
+
 int main() {
   reads_the_flight_file_and_steps_it();
   refuses_bad_files_with_a_message();
   refuses_bad_configurations_without_throwing();
+  refuses_an_output_feedback_file_with_an_absurd_plant_or_negated_gains();
   if (failures == 0) std::printf("flexspace_test_control_embedded: all checks passed\n");
   return failures == 0 ? 0 : 1;
 }

@@ -199,7 +199,8 @@ TEST(OutputFeedback, ConstructionNamesAWrongMatrixSize) {
 }
 
 TEST(OutputFeedback, FileRoundTripsExactlyWithItsCheckRecord) {
-  fs::ControllerConfig c = fs::testing::output_feedback_config(2, 3);
+  // A real design (the reader refuses matrices that are not one: see the test below).
+  fs::ControllerConfig c = fs::load_controller_config(std::string(FLEXSPACE_EXAMPLES_DIR) + "/flight_realistic_n2.cfg");
   c.output_feedback.check.plant_n_modes = 6;
   c.output_feedback.check.cases = 17;
   c.output_feedback.check.worst_radius = 0.9971;
@@ -220,13 +221,51 @@ TEST(OutputFeedback, FileRoundTripsExactlyWithItsCheckRecord) {
   EXPECT_EQ(a.gauges, b.gauges);
   EXPECT_EQ(a.torque_limit, b.torque_limit);
   EXPECT_EQ(a.torque_rate_limit, b.torque_rate_limit);
-  EXPECT_EQ(b.region_theta1[1], 2.0);
-  EXPECT_EQ(b.region_theta2[0], -2.0);
+  EXPECT_EQ(b.region_theta1[1], a.region_theta1[1]);
+  EXPECT_EQ(b.region_theta2[0], a.region_theta2[0]);
+  EXPECT_EQ(b.design_point[0], a.design_point[0]);
+  EXPECT_EQ(b.design_point[1], a.design_point[1]);
   EXPECT_EQ(b.check.plant_n_modes, 6);
   EXPECT_EQ(b.check.cases, 17);
   EXPECT_EQ(b.check.worst_radius, 0.9971);
   EXPECT_EQ(b.check.worst_late_error, 4.2e-5);
   EXPECT_EQ(b.check.tip_mass_max, 0.5);
+}
+
+// The file's design compared with the file's own plant: an edited mass or a model linearized
+// elsewhere is refused, and so are gains and a filter that do not hold even that model.
+TEST(OutputFeedback, ReaderRefusesADesignThatIsNotForTheFilesPlant) {
+  const fs::ControllerConfig good =
+      fs::load_controller_config(std::string(FLEXSPACE_EXAMPLES_DIR) + "/flight_realistic_n2.cfg");
+  const auto refusal = [](const fs::ControllerConfig& c) {
+    std::ostringstream os;
+    fs::write_controller_config(c, os);
+    fs::ControllerConfig out;
+    char message[1024];
+    const fs::Status st = fs::read_controller_config_text(os.str(), "<edited>", out, message, sizeof message);
+    return st == fs::Status::kOk ? std::string() : std::string(message);
+  };
+  EXPECT_EQ(refusal(good), "");
+  fs::ControllerConfig c = good;
+  c.nominal.params.m1 = 2300.0;
+  EXPECT_NE(refusal(c).find("not the one-period map of the file's nominal plant (m1 = 2300 kg"), std::string::npos)
+      << refusal(c);
+  c = good;
+  c.nominal.params.EI *= 1.01;
+  EXPECT_NE(refusal(c).find("not the one-period map"), std::string::npos) << refusal(c);
+  c = good;
+  c.output_feedback.design_point[1] += 0.2;  // linearized elsewhere than recorded
+  EXPECT_NE(refusal(c).find("not the one-period map"), std::string::npos) << refusal(c);
+  c = good;
+  c.output_feedback.design_point[0] = c.output_feedback.design_point[1] = std::nan("");  // not recorded: not compared
+  c.nominal.params.m1 = 2.2;
+  EXPECT_EQ(refusal(c), "");
+  c = good;
+  for (double& k : c.output_feedback.K) k = -k;
+  EXPECT_NE(refusal(c).find("output_feedback.K: the LQR loop"), std::string::npos) << refusal(c);
+  c = good;
+  for (double& l : c.output_feedback.L) l = -l;
+  EXPECT_NE(refusal(c).find("output_feedback.L: the filter's error map"), std::string::npos) << refusal(c);
 }
 
 }  // namespace

@@ -119,8 +119,9 @@ def _realistic(n: int, zeta: float = 0.005, rotor: tuple = (1e-5, 2e-6), **kw) -
 
 
 def _design(model: PlantParams, plant: PlantParams, period: float = T, **kw):
+    kw.setdefault("uncertainty", None)
     return of.design_and_check(
-        model, plant, period, _core.DesiredTrajectory.paper(), Q0, np.zeros(3), uncertainty=None, nonlinear=False, **kw
+        model, plant, period, _core.DesiredTrajectory.paper(), Q0, np.zeros(3), nonlinear=False, **kw
     )
 
 
@@ -133,7 +134,9 @@ def _bench(cfg, plant: PlantParams, period: float = T, seed: int = 0, duration: 
 
 @pytest.fixture(scope="module")
 def realistic_design():
-    return _design(_realistic(2), _realistic(6))
+    # The design tool's default: designed on the middle of the payload range, checked on the
+    # plant and on the 16 corners of m1, EI, rho +-10 % x tip mass 0 / 0.5 kg.
+    return _design(_realistic(2), _realistic(6), uncertainty=of.UncertaintySet())
 
 
 def _assert_targets(fig: dict, error: float = 1e-4) -> None:
@@ -145,7 +148,27 @@ def _assert_targets(fig: dict, error: float = 1e-4) -> None:
 
 def test_design_on_two_modes_holds_a_six_mode_plant(realistic_design):
     assert realistic_design.check.worst_radius < 1.0
+    assert realistic_design.check.cases == 17
+    assert realistic_design.config.nominal.params.tip_mass == 0.25  # the middle of 0-0.5 kg
     _assert_targets(_bench(realistic_design.config, _realistic(6)))
+
+
+def test_the_check_refuses_a_design_that_fails_a_payload_corner():
+    # The empty-arm design (no payload range) holds the empty arm, but the same design asked to
+    # hold 0-0.5 kg while made on the empty arm fails a corner of that set: the check names it.
+    with pytest.raises(of.OutputFeedbackRefused, match="tip mass 0.5 kg"):
+        _design(
+            _realistic(2),
+            _realistic(6),
+            uncertainty=of.UncertaintySet(),
+            design_tip_mass=0.0,
+            weights=of.OutputFeedbackWeights(modal_rate=1e3),
+        )
+
+
+def test_a_bad_design_tip_mass_is_refused_naming_it():
+    with pytest.raises(ValueError, match="design_tip_mass = -0.1"):
+        _design(_realistic(2), _realistic(6), design_tip_mass=-0.1)
 
 
 def test_no_joint_rotor_is_refused_naming_it():
@@ -177,10 +200,31 @@ def test_a_four_mode_model_on_a_ten_mode_plant():
     _assert_targets(_bench(d.config, _realistic(10)))
 
 
+# At 2 ms: a penalty on the command's change per sample (roll-off above the bandwidth, where mode
+# 5 sits at omega T ~ 2.5) and a slower disturbance estimate (the 1 ms one destabilizes mode 1).
+WEIGHTS_2MS = of.OutputFeedbackWeights(torque_step=100.0, disturbance=0.01)
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="at 2 ms the 1 ms weights are refused by the check (radius 1.001)")
 def test_two_millisecond_period():
-    d = _design(_realistic(2), _realistic(6), period=2e-3)
+    d = _design(_realistic(2), _realistic(6), period=2e-3, weights=WEIGHTS_2MS)
+    _assert_targets(_bench(d.config, _realistic(6), period=2e-3), error=2e-4)
+
+
+@pytest.mark.slow
+def test_two_millisecond_period_with_the_one_millisecond_weights_is_refused():
+    with pytest.raises(of.OutputFeedbackRefused, match="unstable at radius 1.00"):
+        _design(_realistic(2), _realistic(6), period=2e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="not met: at 2 ms the m1, EI, rho corners are refused (radius 1.001 at 870 rad/s, mode 4 with EI x1.1, "
+    "rho x0.9); a tuning that passes the 17 plants (torque_step 400) ends at 2.5-3.0e-4 rad on the nominal plant",
+)
+def test_two_millisecond_period_over_the_uncertainty_set():
+    d = _design(_realistic(2), _realistic(6), period=2e-3, weights=WEIGHTS_2MS, uncertainty=of.UncertaintySet())
     _assert_targets(_bench(d.config, _realistic(6), period=2e-3), error=2e-4)
 
 
@@ -192,10 +236,18 @@ def test_a_sensor_noise_seed_moves_the_late_error_by_less_than_two(realistic_des
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="not met: with the tip mass in the dynamics (0-0.5 kg) the empty-arm design's worst late error is 3.0e-2 rad",
-)
+def test_late_vibration_and_error_hold_over_noise_seeds(realistic_design):
+    # Every seed meets the targets, and the spread over seeds stays within 2x.
+    figs = [_bench(realistic_design.config, _realistic(6), seed=s) for s in (0, 1, 2, 7)]
+    for fig in figs:
+        _assert_targets(fig)
+    late = [float(np.max(f["late_error"])) for f in figs]
+    vib = [f["vibration_eta1"] for f in figs]
+    assert max(late) < 2.0 * min(late), late
+    assert max(vib) < 2.0 * min(vib), vib
+
+
+@pytest.mark.slow
 def test_one_hundred_plants_drawn_once_all_hold(realistic_design):
     # m1, EI, rho each uniform in +-10 %, tip mass uniform in 0-0.5 kg; designed once, on nominal.
     rng = np.random.default_rng(2026)
@@ -208,3 +260,57 @@ def test_one_hundred_plants_drawn_once_all_hold(realistic_design):
         worst = max(worst, float(np.max(fig["late_error"])))
     assert worst <= 1e-3
     print(f"worst late error over 100 plants: {worst:.3g} rad")
+
+
+# ---------------------------------------------------------------------------------------------
+# A file edited by hand and resealed: the reader compares the design with the file's own plant
+
+
+def _resealed(text: str, old: str, new: str) -> str:
+    from flexspace.flight_config import seal
+
+    assert text.count(old) == 1, old
+    return seal(text.replace(old, new))
+
+
+def test_a_resealed_file_with_an_absurd_plant_is_refused(realistic_design):
+    text = controller_config_text(realistic_design.config)
+    assert _core.parse_controller_config(text).structure == "output_feedback"  # the intact file reads
+    edited = _resealed(text, "nominal.m1 = 2.0\n", "nominal.m1 = 2300.0\n")
+    with pytest.raises(ValueError, match="not the one-period map of the file's nominal plant \\(m1 = 2300 kg"):
+        _core.parse_controller_config(edited)
+    # a 1 % edit is caught as well: the residual of an exact design is ~1e-15
+    with pytest.raises(ValueError, match="not the one-period map"):
+        _core.parse_controller_config(_resealed(text, "nominal.m1 = 2.0\n", "nominal.m1 = 2.02\n"))
+
+
+def test_a_resealed_file_with_negated_gains_is_refused(realistic_design):
+    def copy():  # through the file: the binding's objects do not deep-copy
+        return _core.parse_controller_config(controller_config_text(realistic_design.config))
+
+    cfg = copy()
+    o = cfg.output_feedback
+    K = np.asarray(o.K).reshape(3, -1)
+    o.K = np.ascontiguousarray(-K)
+    cfg.output_feedback = o
+    with pytest.raises(ValueError, match="output_feedback.K: the LQR loop .* spectral radius"):
+        _core.parse_controller_config(controller_config_text(cfg))
+    cfg = copy()
+    o = cfg.output_feedback
+    o.L = np.ascontiguousarray(-np.asarray(o.L).reshape(-1, 6 + len(o.gauges)))
+    cfg.output_feedback = o
+    with pytest.raises(ValueError, match="output_feedback.L: the filter's error map"):
+        _core.parse_controller_config(controller_config_text(cfg))
+
+
+def test_the_no_exceptions_reader_returns_an_error_code_for_the_absurd_plant(realistic_design, tmp_path):
+    text = controller_config_text(realistic_design.config)
+    path = tmp_path / "edited.cfg"
+    path.write_text(_resealed(text, "nominal.m1 = 2.0\n", "nominal.m1 = 2300.0\n"))
+    status, message, back = _core.read_controller_config(str(path))
+    assert status == "controller configuration refused" and back is None
+    assert "not the one-period map of the file's nominal plant" in message
+    path.write_text(text)
+    status, message, back = _core.read_controller_config(str(path))
+    assert status == "ok" and message == "", message
+    assert back.output_feedback.design_point == realistic_design.config.output_feedback.design_point

@@ -61,6 +61,10 @@ struct OutputFeedbackConfig {
   Vector3 torque_rate_limit = Vector3::Constant(std::numeric_limits<double>::infinity());  //!< [N m/s]
   //! The workspace region (th1, th2) [rad] the fixed gains were checked over: {min, max} each.
   double region_theta1[2] = {0.0, 0.0}, region_theta2[2] = {0.0, 0.0};
+  //! (th1, th2) [rad] where the model was linearized for Ad, Bd, Bf (NaN = not recorded). When
+  //! recorded, the reader recomputes the model's continuous-time matrices there from the file's
+  //! nominal plant and refuses a file whose one-period map is not that plant's.
+  double design_point[2] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   OutputFeedbackCheckRecord check;
 };
 
