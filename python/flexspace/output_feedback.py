@@ -55,9 +55,9 @@ class OutputFeedbackWeights:
     integral: float = 10.0  # factor on (J w^3)^2
     rate: float = 1.0  # factor on (J w)^2
     modal: float = 1e6
-    # 3e4 rather than 1e3, measured on the arm as built (model n = 2, plant n = 6, 1 ms): late
-    # eta_1 vibration 1.2-1.6e-5 m over noise seeds instead of 4.1-5.2e-5, and a worst late error
-    # over the payload corners of 3.4e-4 rad instead of 4.6e-4.
+    # 3e4 rather than 1e3, measured on the arm as built (model n = 2 with 0.25 kg, plant n = 6,
+    # 1 ms): late eta_1 vibration 1.2-1.6e-5 m over noise seeds 0, 1, 2, 7 instead of 2.8-4.1e-5,
+    # and a worst late error over the payload corners of 3.4e-4 rad instead of 4.6e-4.
     modal_rate: float = 3e4
     in_flight: float = 0.0  # on the torque in flight [1/(N m)^2]
     # On the change of the command from one sample to the next, (u_k - p_k)^2, relative to the

@@ -63,6 +63,26 @@ def test_filter_error_dynamics_are_stable_and_see_the_disturbance(design_n2):
     assert np.all(np.abs(d.L[ns:, :3]).max(axis=1) > 0)
 
 
+def test_a_command_step_weight_slows_the_command_and_distrust_lowers_a_channels_gain():
+    # (u - p)^T W (u - p) in the LQR: the command's change per sample, u - p = -(K s + p), has a
+    # smaller gain the larger W; a channel assumed noisier gets a smaller filter gain.
+    model = _params(2)
+
+    def design(**kw):
+        return of.design_output_feedback(model, T, (0.0, 1.0, -1.0), weights=of.OutputFeedbackWeights(**kw))
+
+    def step_gain(d):
+        K = d.K.copy()
+        K[:, -3:] += np.eye(3)
+        return np.linalg.norm(K)
+
+    gains = [step_gain(design(torque_step=w)) for w in (0.0, 10.0, 100.0)]
+    assert gains[0] > gains[1] > gains[2], gains
+    for channel, cols in (("rate_trust", slice(3, 6)), ("gauge_trust", slice(6, 9)), ("angle_trust", slice(0, 3))):
+        base, distrusted = design().L[:, cols], design(**{channel: 10.0}).L[:, cols]
+        assert np.linalg.norm(distrusted) < 0.5 * np.linalg.norm(base), channel
+
+
 def test_cpp_step_is_the_update_rule_the_design_assumes(design_n2):
     # The C++ step's Jacobian (by differences through the binding) equals the matrices the
     # design's own twin builds: the check runs the controller that flies.
