@@ -10,7 +10,21 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(flight_loop PRIVATE -Wall -Wextra)
 endif()
 
+# A controller of your own (pd_feedforward.hpp) on the test bench: ClosedLoop::run(law), run_batch.
+add_executable(own_controller own_controller.cpp)
+target_link_libraries(own_controller PRIVATE flexspace::core)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(own_controller PRIVATE -Wall -Wextra)
+endif()
+
 if(FLEXSPACE_BUILD_TESTS)
+  # The whole 8 s trajectory on the bench; the status line says how the law did (not a tuned design).
+  add_test(NAME example.own_controller COMMAND own_controller)
+  set_tests_properties(example.own_controller PROPERTIES LABELS example TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "own_controller: status=[a-z_]+ wn=20 .*samples=8001 .*\nown_controller: batch wn=10 status=completed")
+  add_test(NAME example.own_controller_short_unverified COMMAND own_controller --duration 0.5)
+  set_tests_properties(example.own_controller_short_unverified PROPERTIES LABELS example TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "own_controller: status=unverified")
   # A short paced run of the shipped flight configuration, as a smoke test (CI also runs the
   # whole 8 s trajectory unpaced and checks the late tracking error: see .ci/run).
   # It ends before the late window, so the control is not verified: status unverified, not ok.

@@ -224,7 +224,9 @@ ClosedLoop::ClosedLoop(const PlantParams& plant, const ControllerConfig& control
   ws_.set_generalized_alpha(ga);
 }
 
-void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
+void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) { reset(q0, qd0, controller_); }
+
+void ClosedLoop::prepare(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
   const int nd = plant_.n_dof();
   const auto check = [nd](const ConstVectorRef& v, const char* name) {
     if (v.size() != nd) {
@@ -270,10 +272,6 @@ void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0) {
     v->assign(cap * 3, 0.0);
   }
   record_.weight_norm.assign(cap, 0.0);
-
-  status_ = sample_controller();
-  actuate();
-  record_row();
 }
 
 Vector3 ClosedLoop::saturate(const Vector3& tau) const noexcept {
@@ -284,28 +282,37 @@ Status ClosedLoop::check_torque(const Vector3& tau) const noexcept {
   return tau.cwiseAbs().maxCoeff() > sim_.max_abs_torque ? Status::kDiverged : Status::kOk;
 }
 
-Status ClosedLoop::sample_controller() noexcept {
-  Status st;
-  if (sim_.mode == ControlMode::kContinuous) {
-    if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
-      qdd_prev_ = steps_ == 0 ? Vector3::Zero() : Vector3((measured_qd(qd_).head<kNumRigid>() - thd_prev_) / sim_.dt);
-      thd_prev_ = measured_qd(qd_).head<kNumRigid>();
-    }
-    st = controller_.evaluate(t_, model_part(measured_q(q_)), model_part(measured_qd(qd_)), qdd_prev_,
-                              controller_.state(), out_, ds_[0]);
-  } else {
-    if (steps_ % steps_per_control_ != 0) return Status::kOk;  // torque held
-    st = take_measurement();
-    if (st != Status::kOk) return st;
-    Vector3 estimate = qdd_prev_;
-    if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
-      estimate = steps_ == 0 ? Vector3::Zero() : Vector3((measurement_.rate - thd_prev_) / sim_.control_period);
-      thd_prev_ = measurement_.rate;
-    }
-    st = controller_.step(measurement_, estimate, sim_.control_period, out_);
+Status ClosedLoop::evaluate_continuous() noexcept {
+  if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
+    qdd_prev_ = steps_ == 0 ? Vector3::Zero() : Vector3((measured_qd(qd_).head<kNumRigid>() - thd_prev_) / sim_.dt);
+    thd_prev_ = measured_qd(qd_).head<kNumRigid>();
   }
-  if (st != Status::kOk) return st;
-  st = check_torque(out_.tau);
+  return controller_.evaluate(t_, model_part(measured_q(q_)), model_part(measured_qd(qd_)), qdd_prev_,
+                              controller_.state(), out_, ds_[0]);
+}
+
+Vector3 ClosedLoop::acceleration_estimate() noexcept {
+  Vector3 estimate = qdd_prev_;
+  if (sim_.acceleration_source == AccelerationSource::kFiniteDifference) {
+    estimate = steps_ == 0 ? Vector3::Zero() : Vector3((measurement_.rate - thd_prev_) / sim_.control_period);
+    thd_prev_ = measurement_.rate;
+  }
+  return estimate;
+}
+
+void ClosedLoop::preset_output() noexcept {
+  // A law of the caller's own need not know the trajectory: the record's th_h and the batch's
+  // tracking metric read out_, so it starts as what the built-in law reports without hybrid or RBF.
+  const TrajectorySample& desired = controller_.desired_at(t_);
+  out_ = ControllerOutput();
+  out_.desired = desired;
+  out_.reference = desired;
+  out_.e = out_.er = measurement_.angle - desired.position;
+  out_.ed = out_.erd = measurement_.rate - desired.velocity;
+}
+
+Status ClosedLoop::hold_command() noexcept {
+  const Status st = check_torque(out_.tau);
   tau_held_ = saturate(out_.tau);
   command_clipped_ = (out_.tau.cwiseAbs().array() > sim_.torque_saturation.array()).any();
   return st;
@@ -516,7 +523,7 @@ Status ClosedLoop::sampled_step() noexcept {
   return Status::kOk;
 }
 
-Status ClosedLoop::after_step() noexcept {
+Status ClosedLoop::advance() noexcept {
   ++steps_;
   t_ = steps_ * sim_.dt;
   Status st = Status::kOk;
@@ -526,31 +533,29 @@ Status ClosedLoop::after_step() noexcept {
     st = Status::kDiverged;
   }
   draw_sensor_noise();
-  const Status sample = sample_controller();  // outputs for this row = next step's first stage
+  return st;
+}
+
+Status ClosedLoop::finish_step(Status guards, Status sampled) noexcept {
   actuate();
-  if (st == Status::kOk) st = sample;
+  Status st = guards;
+  if (st == Status::kOk) st = sampled;
   if (st != Status::kOk || steps_ % sim_.record_every == 0 || steps_ == total_steps_) record_row();
   return st;
 }
 
-Status ClosedLoop::step() noexcept {
-  if (status_ != Status::kOk) return status_;
-  if (saturated_now_) ++saturated_steps_;  // a limit acts over this step
-  Status st = sim_.mode == ControlMode::kContinuous ? continuous_step() : sampled_step();
-  if (st == Status::kOk) st = after_step();
-  status_ = st;
-  return st;
+Status ClosedLoop::step() noexcept { return step(controller_); }
+
+RunResult ClosedLoop::run() noexcept { return run(controller_); }
+
+void ClosedLoop::poll_stop() noexcept {
+  if (status_ == Status::kOk && steps_ < total_steps_ && stop_requested()) {
+    status_ = Status::kInterrupted;
+    if (steps_ % sim_.record_every != 0) record_row();  // the state reached is kept
+  }
 }
 
-RunResult ClosedLoop::run() noexcept {
-  const auto start = std::chrono::steady_clock::now();
-  while (status_ == Status::kOk && steps_ < total_steps_) {
-    step();
-    if (steps_ % kStopPollSteps == 0 && status_ == Status::kOk && steps_ < total_steps_ && stop_requested()) {
-      status_ = Status::kInterrupted;
-      if (steps_ % sim_.record_every != 0) record_row();  // the state reached is kept
-    }
-  }
+RunResult ClosedLoop::run_result(std::chrono::steady_clock::time_point start) const noexcept {
   RunResult r;
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.status = status_;

@@ -27,6 +27,7 @@ const char* to_string(Status status) noexcept {
     case Status::kImplausibleMeasurement: return "a measurement is outside the configuration's plausibility bounds";
     case Status::kTrackingLost: return "tracking lost (error above the configured limit after settling)";
     case Status::kBadConfig: return "controller configuration refused";
+    case Status::kControllerError: return "controller error (the controller's step failed or commanded a non-finite torque)";
   }
   return "unknown status";
 }

@@ -8,6 +8,7 @@
 
 #include "common.hpp"
 #include "flexspace/control/config_io.hpp"
+#include "python_controller.hpp"
 #include "stop_on_sigint.hpp"
 #include "flexspace/control/controller.hpp"
 #include "flexspace/sim/closed_loop.hpp"
@@ -255,6 +256,23 @@ py::dict record_dict(const ClosedLoop& cl) {
   d["t_stop"] = cl.time();
   d["saturated_steps"] = cl.saturated_steps();
   return d;
+}
+
+// Reset to (q0, qd0), the whole run under `law` with the GIL released (Ctrl-C stops it), the record.
+template <class Law>
+py::dict run_loop(ClosedLoop& c, const Array& q0, const Array& qd0, Law& law) {
+  const InUse one_thread(&c, "ClosedLoop.run");
+  const py::ssize_t nd = c.plant().n_dof();
+  c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd), law);
+  RunResult r;
+  {
+    const StopOnSigint ctrl_c;  // Ctrl-C ends the run with status 'interrupted ...'
+    py::gil_scoped_release release;
+    r = c.run(law);
+  }
+  py::dict out = record_dict(c);
+  out["wall_time_s"] = r.wall_time_s;  // measured in C++ around the stepping loop
+  return out;
 }
 
 }  // namespace
@@ -1011,24 +1029,26 @@ void expose_control(py::module_& m) {
                              "the last Measurement the controller was given (sampled mode)")
       .def(
           "run",
-          [](ClosedLoop& c, const Array& q0, const Array& qd0) {
-            const InUse one_thread(&c, "ClosedLoop.run");  // runs with the GIL released
-            const py::ssize_t nd = c.plant().n_dof();
-            c.reset(checked_vector(q0, "q0", nd), checked_vector(qd0, "qd0", nd));
-            RunResult r;
-            {
-              const StopOnSigint ctrl_c;  // Ctrl-C ends the run with status 'interrupted ...'
-              py::gil_scoped_release release;
-              r = c.run();
-            }
-            py::dict out = record_dict(c);
-            out["wall_time_s"] = r.wall_time_s;  // measured in C++ around the stepping loop
-            return out;
-          },
+          [](ClosedLoop& c, const Array& q0, const Array& qd0) { return run_loop(c, q0, qd0, c.controller()); },
           py::arg("q0"), py::arg("qd0"),
           "Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of "
           "arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status "
           "('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.")
+      .def(
+          "run_with",
+          [](ClosedLoop& c, py::object step, py::object reset, const std::string& name, const Array& q0,
+             const Array& qd0) {
+            PythonController law(std::move(step), std::move(reset), name);
+            py::dict out = run_loop(c, q0, qd0, law);
+            out["controller_error"] = law.error();
+            out["controller_exception"] = law.exception();
+            return out;
+          },
+          py::arg("step"), py::arg("reset"), py::arg("name"), py::arg("q0"), py::arg("qd0"),
+          "As run, sampled mode, with a Python controller in the built-in one's place: step(t, measurement) -> (3,) "
+          "torques, called once per control period with the GIL taken for the call only (measurement: a copy of "
+          "the Measurement), reset() (or None) first. The dict adds controller_error (why the controller stopped the "
+          "run, '' if it did not) and controller_exception (what it raised, or None).")
       .def(
           "reset",
           [](ClosedLoop& c, const Array& q0, const Array& qd0) {

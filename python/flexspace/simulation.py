@@ -2,6 +2,8 @@
 
 ``run(scenario)`` is the one-call entry point: it designs the controller (P, LQR), runs the whole
 closed loop in C++ with the GIL released and returns a :class:`Result` with every signal.
+``run(scenario, controller=obj)`` runs a controller of your own in that loop instead
+(flexspace.own_controller).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from . import _core
 from .config import Scenario, check_record_interval
 from .outputs import atomic_path
+from .own_controller import own_controller, scenario_for
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
 from .status import ControlLimits, control_status, is_ok
 from .step_choice import StepBoundWarning, bound_report, resolve_step, step_bounds, step_warning
@@ -40,6 +43,8 @@ class Result:
     saturated_fraction: float = 0.0  # of the plant steps, with a torque or rate limit active
     modal_oracle: bool = False  # the controller was handed the plant's modal coordinates
     step_bound: str = ""  # the integrator's accuracy bound and its value for this plant and step
+    controller: str = ""  # a controller of the user's own that ran instead of a scheme ("PD.step"), or ""
+    exception: BaseException | None = None  # what that controller raised, when it stopped the run
 
     @property
     def ok(self) -> bool:
@@ -54,7 +59,8 @@ class Result:
     def __repr__(self) -> str:
         t = self.signals.get("t", ())
         return (
-            f"<Result {self.scenario.name!r}/{self.scenario.controller.scheme}: {self.status.split(':', 1)[0] or 'ok'}, "
+            f"<Result {self.scenario.name!r}/{self.controller or self.scenario.controller.scheme}: "
+            f"{self.status.split(':', 1)[0] or 'ok'}, "
             f"t = 0..{self.t_stop:g} s, {len(t)} samples, {self.n_modes} modes, signals {', '.join(self.signals)}>"
         )
 
@@ -82,7 +88,8 @@ class Result:
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = {
             "scenario": self.scenario.name,
-            "scheme": self.scenario.controller.scheme,
+            "scheme": "" if self.controller else self.scenario.controller.scheme,
+            "controller": self.controller,
             "status": self.status,
             "numerics_status": self.numerics_status,
             "t_stop": self.t_stop,
@@ -243,11 +250,23 @@ def check_recording_size(scenario: Scenario) -> None:
         )
 
 
-def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
+def run(scenario: Scenario, scheme: str | None = None, spec=None, controller: Any = None) -> Result:
     """Design and run one scenario (optionally with another scheme) in the C++ closed loop.
 
     `spec` reuses a design made before (flexspace.specs.controller_spec) instead of designing
-    again. Result.status is flexspace.status.control_status of the run."""
+    again. `controller` runs a controller of your own instead of the scenario's scheme: an object
+    with step(t, measurement) -> tau or a callable (t, measurement) -> tau, called once per
+    control period by the sampled-data loop on the scenario's sensors and actuators
+    (flexspace.own_controller says what it is given and what it may have). Result.status is
+    flexspace.status.control_status of the run."""
+    own = None
+    if controller is not None:
+        if scheme is not None or spec is not None:
+            raise ValueError("run: give either controller= (your own) or scheme= / spec= (a built-in one), not both")
+        own = own_controller(controller)
+        # The built-in configuration the loop still needs carries only the trajectory th_d (for the
+        # record's e and the metrics): computed torque, whose design is nothing but its gains.
+        scenario = scenario_for(scenario.with_scheme("computed_torque"), own)
     if scheme is not None:
         scenario = scenario.with_scheme(scheme)
     scenario, dt_rule = resolve_step(scenario)
@@ -261,10 +280,15 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         spec = controller_spec(scenario)
     loop = _core.ClosedLoop(scenario.plant.to_cpp(), core_controller_config(spec), core_simulation_config(scenario))
     q0, qd0 = initial_state(scenario)
-    out = loop.run(q0, qd0)
+    if own is None:
+        out = loop.run(q0, qd0)
+    else:
+        out = loop.run_with(own.step, own.reset, own.name, q0, qd0)
     signals = {k: np.asarray(out[k]) for k in SIGNALS}
     design: dict[str, Any] = {"P": spec.rbf.P.tolist(), "rbf_nodes": spec.rbf.n_nodes}
-    if spec.hybrid_design is not None:
+    if own is not None:
+        design = {"controller": own.name}
+    elif spec.hybrid_design is not None:
         h = spec.hybrid_design
         design |= {
             "mu": h.mu,
@@ -277,6 +301,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
     if spec.sampled_check is not None:
         design["sampled_check_max_radius"] = spec.sampled_check.max_radius
     numerics = str(out["status"])
+    if own is not None and out["controller_error"]:
+        numerics = f"controller error: {out['controller_error']}"
     if numerics.startswith("diverged"):
         numerics += divergence_detail(signals, scenario)
     steps = int(out["steps_completed"])
@@ -299,6 +325,8 @@ def run(scenario: Scenario, scheme: str | None = None, spec=None) -> Result:
         saturated_fraction=saturated,
         modal_oracle=scenario.uses_modal_oracle,
         step_bound=bound_report(scenario, bounds),
+        controller=own.name if own is not None else "",
+        exception=out["controller_exception"] if own is not None else None,
     )
 
 

@@ -6,6 +6,8 @@ trajectory: late tracking error, peak torque and tip deflection within the scena
 
 - ``interrupted``: stopped by the user (Ctrl-C); what was computed is kept.
 - ``non_finite: ...`` / ``diverged: ...``: the numerics or a divergence guard stopped the run.
+- ``controller_error: ...``: a controller of the user's own (``run(scenario, controller=obj)``)
+  raised, or returned something other than 3 finite torques; the message names it.
 - ``torque_absurd: ...``: a torque beyond the limit (no actuator of this arm gives it). With an
   actuator torque limit set ([actuators].torque_limit), the applied torque cannot pass it, so the
   controller's *command* is judged instead: beyond ABSURD_OVER_LIMIT times the drive's limit (or
@@ -38,6 +40,7 @@ FAILURE_KINDS = (
     "interrupted",
     "non_finite",
     "diverged",
+    "controller_error",
     "torque_absurd",
     "deflection_absurd",
     "tracking_lost",
@@ -96,6 +99,8 @@ def _status(numerics_status: str, metrics: Mapping[str, Any], limits: ControlLim
             return "interrupted"
         if text.startswith("tracking lost"):  # the C++ controller's own monitor (kTrackingLost)
             return f"tracking_lost: {text}"
+        if text.startswith("controller error"):  # a controller of the user's own failed
+            return f"controller_error: {text.removeprefix('controller error').lstrip(': ')}"
         kind = "non_finite" if ("finite" in text or "nan" in text.lower()) else "diverged"
         return f"{kind}: {text}"
     drive = np.asarray(limits.actuator_torque_limit, dtype=float)

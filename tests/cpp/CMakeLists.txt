@@ -42,12 +42,14 @@ if(FLEXSPACE_HAVE_CONTROLLER)  # the umbrella header includes the controller lay
 endif()
 # The allocation test replaces the global allocation functions: its own executable.
 flexspace_add_gtest(flexspace_test_allocations test_allocations.cpp ${FLEXSPACE_ALLOC_COUNTER})
+target_include_directories(flexspace_test_allocations PRIVATE ${PROJECT_SOURCE_DIR}/examples)  # the example's law
 
 if(FLEXSPACE_HAVE_CONTROLLER)
   flexspace_add_gtest(flexspace_test_closed_loop test_determinism.cpp test_config_io.cpp
-    test_controller_contract.cpp test_observer_lqr.cpp test_output_feedback.cpp test_stop_request.cpp test_bench.cpp test_safety.cpp)
+    test_controller_contract.cpp test_observer_lqr.cpp test_output_feedback.cpp test_stop_request.cpp test_bench.cpp test_safety.cpp test_own_controller.cpp)
   target_compile_definitions(flexspace_test_closed_loop PRIVATE
     FLEXSPACE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+  target_include_directories(flexspace_test_closed_loop PRIVATE ${PROJECT_SOURCE_DIR}/examples)  # the example's law
   # Loads a controller configuration file and prints a summary (used by the Python
   # writer's test, tests/python/test_flight_config.py, through FLEXSPACE_CONFIG_CHECK).
   add_executable(flexspace_config_check flexspace_config_check.cpp)

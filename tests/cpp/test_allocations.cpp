@@ -17,6 +17,7 @@
 #include "support/alloc_counter.hpp"
 #ifdef FLEXSPACE_HAVE_CONTROLLER
 #include "flexspace/sim/closed_loop.hpp"
+#include "pd_feedforward.hpp"
 #include "support/scenarios.hpp"
 #endif
 
@@ -415,6 +416,39 @@ TEST_P(ClosedLoopAllocations, TestBenchSensorsAndDrivesAllocateNothing) {
   }
   EXPECT_EQ(status, fs::Status::kOk);
   EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " Sensors::sample, n_modes = " << n;
+}
+
+TEST_P(ClosedLoopAllocations, OwnControllerOnTheBenchAllocatesNothing) {
+  // The templated loop under a law of the caller's own (the example's PD + feed-forward) on the
+  // bench of the test above: every sensor and drive effect.
+  const int n = GetParam();
+  fs::SimulationConfig sim = fs::testing::short_simulation(kSteps, 2.5e-4);
+  sim.mode = fs::ControlMode::kSampled;
+  sim.control_period = 1e-3;
+  sim.sensors.encoder_quantum = fs::Vector3::Constant(6e-6);
+  sim.sensors.strain_gauges = {0.05, 0.35, 0.65};
+  sim.sensors.tip_accelerometer = true;
+  sim.sensors.modal_oracle = false;
+  sim.actuators.torque_limit = fs::Vector3::Constant(30.0);
+  sim.actuators.torque_rate_limit = fs::Vector3::Constant(1e4);
+  sim.actuators.bandwidth = fs::Vector3::Constant(500.0);
+  sim.actuators.delay = fs::Vector3(1e-3, 5e-4, 0.0);
+  const fs::PlantParams plant = fs::testing::plant_params(n);
+  fs::ClosedLoop loop(plant, fs::testing::computed_torque_config(std::min(n, 2)), sim);
+  auto law = flexspace_example::PdFeedForward::critically_damped(
+      fs::DesiredTrajectory::paper(), flexspace_example::reduced_inertia(plant, fs::Vector3(0.1, 1.5, -0.5)), 20.0);
+  loop.reset(fs::testing::initial_q(n), fs::VectorX::Zero(fs::kNumRigid + n), law);  // may allocate
+  int steps = 0;
+  std::int64_t allocations = 0;
+  {
+    AllocationScope scope;
+    [[maybe_unused]] EigenNoMalloc guard;
+    for (; steps < kSteps && loop.status() == fs::Status::kOk; ++steps) loop.step(law);
+    allocations = scope.total();
+  }
+  EXPECT_EQ(steps, kSteps) << fs::to_string(loop.status());
+  EXPECT_EQ(allocations, 0) << "heap allocations in " << kSteps << " steps of an own controller, n_modes = " << n;
+  EXPECT_EQ(law.samples(), kSteps / 4 + 1);
 }
 
 TEST_P(ClosedLoopAllocations, SafetyLayerAllocatesNothing) {

@@ -43,6 +43,7 @@ enum class Status : int {
   kImplausibleMeasurement = 10,  // a measured value outside the configuration's plausibility bounds
   kTrackingLost = 11,            // |th - th_d| above safety.tracking_error after safety.t_settle
   kBadConfig = 12,               // a controller configuration was refused (the message names the field)
+  kControllerError = 13,         // a controller of the caller's own failed, or commanded a non-finite torque
 };
 
 //! The monitor's verdicts (kTrackingLost, kDiverged from Controller::step): the step ran, its

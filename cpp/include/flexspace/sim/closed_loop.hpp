@@ -45,15 +45,54 @@
 // status without doing anything until reset().
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <limits>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "flexspace/control/controller.hpp"
 #include "flexspace/integrators/integrators.hpp"
 #include "flexspace/sim/sensors.hpp"
+#include "flexspace/sim/stop.hpp"
 
 namespace flexspace {
+
+//! A controller of the caller's own for the sampled-data loop (ClosedLoop::reset/step/run(law),
+//! run_batch with a factory): any type with the step of the built-in Controller on sensor outputs,
+//!   Status step(const Measurement& m, const Vector3& qdd_estimate, double period, ControllerOutput& out) noexcept
+//! called at every sample t_k = k period with the bench's Measurement (m.t = t_k), the loop's th''
+//! estimate (SimulationConfig::acceleration_source) and the period; it writes the torque for
+//! [t_k, t_k+1) into out.tau and returns kOk, or any other status to stop the run with it. The loop
+//! has filled `out` before the call with the trajectory sample at t_k (out.desired = out.reference)
+//! and the measured errors (out.e = out.er = m.angle - th_d, out.ed = out.erd = m.rate - th_d'), the
+//! rest zero; what the law leaves there is recorded as the built-in controller's (th_h, f_hat, F,
+//! weight_norm). Optionally `void reset()`, called by ClosedLoop::reset. Statically dispatched: the
+//! law's step is inlined into the loop, no virtual call.
+template <class Law, class = void>
+struct is_sampled_law : std::false_type {};
+template <class Law>
+struct is_sampled_law<Law, std::void_t<decltype(std::declval<Law&>().step(
+                               std::declval<const Measurement&>(), std::declval<const Vector3&>(),
+                               std::declval<double>(), std::declval<ControllerOutput&>()))>>
+    : std::bool_constant<std::is_same_v<decltype(std::declval<Law&>().step(
+                                            std::declval<const Measurement&>(), std::declval<const Vector3&>(),
+                                            std::declval<double>(), std::declval<ControllerOutput&>())),
+                                        Status> &&
+                         noexcept(std::declval<Law&>().step(std::declval<const Measurement&>(),
+                                                            std::declval<const Vector3&>(), std::declval<double>(),
+                                                            std::declval<ControllerOutput&>()))> {};
+template <class Law>
+inline constexpr bool is_sampled_law_v = is_sampled_law<Law>::value;
+
+namespace detail {
+template <class Law, class = void>
+struct has_reset : std::false_type {};
+template <class Law>
+struct has_reset<Law, std::void_t<decltype(std::declval<Law&>().reset())>> : std::true_type {};
+}  // namespace detail
 
 enum class ControlMode : int { kContinuous = 0, kSampled = 1 };
 
@@ -154,6 +193,19 @@ class ClosedLoop {
   void reset(const ConstVectorRef& q0, const ConstVectorRef& qd0);
   //! One plant step of dt. noexcept, allocation-free.
   Status step() noexcept;
+
+  //! The same loop under a controller of the caller's own (is_sampled_law), sampled mode only: it
+  //! takes the built-in controller's place at every sample, with the same sensors, actuators,
+  //! limits, guards and record; the built-in controller only gives the trajectory th_d that the
+  //! record's e is measured against. reset() also calls law.reset() when the law has one, and
+  //! throws std::invalid_argument in continuous mode. Then step(law) / run(law) with the same law
+  //! (no allocation of the loop's own; whatever the law's step does is its own).
+  template <class Law>
+  void reset(const ConstVectorRef& q0, const ConstVectorRef& qd0, Law& law);
+  template <class Law>
+  Status step(Law& law) noexcept;
+  template <class Law>
+  RunResult run(Law& law) noexcept;
   Status status() const noexcept { return status_; }  //!< kOk until a failure
   int steps() const noexcept { return steps_; }
   int steps_per_control() const noexcept { return steps_per_control_; }
@@ -222,7 +274,18 @@ class ClosedLoop {
 
   Rk4StagesKernel rk4_stages_ = nullptr;  // rk4_stages_fixed<n>, chosen at construction
 
-  Status sample_controller() noexcept;  // evaluate (continuous) / step (sampled) at t_, sets tau_held_
+  // The loop's steps around the law's call (the templates below):
+  void prepare(const ConstVectorRef& q0, const ConstVectorRef& qd0);  // reset() up to the first sample
+  template <class Law>
+  Status sample(Law& law) noexcept;  // evaluate (continuous) / step (sampled) at t_, sets tau_held_
+  Status evaluate_continuous() noexcept;  // the built-in law at t_ (continuous mode)
+  Vector3 acceleration_estimate() noexcept;  // th''_est for the sample at t_ (sampled mode)
+  void preset_output() noexcept;             // out_ before a law of the caller's own writes it
+  Status hold_command() noexcept;            // out_.tau checked, clipped and held
+  Status advance() noexcept;                 // time, guards and noise after a plant step
+  Status finish_step(Status guards, Status sampled) noexcept;  // actuators, record
+  void poll_stop() noexcept;
+  RunResult run_result(std::chrono::steady_clock::time_point start) const noexcept;
   Status continuous_step() noexcept;
   Status plant_acceleration(const VectorX& q, const VectorX& qd, const Vector3& tau) noexcept;
   // The sensor model: what the controller is given in place of the true (q, qd).
@@ -230,7 +293,6 @@ class ClosedLoop {
   const VectorX& measured_qd(const VectorX& qd) noexcept;
   void draw_sensor_noise() noexcept;
   Status sampled_step() noexcept;
-  Status after_step() noexcept;  // guards, next sample, recording
   void record_row() noexcept;
   Status check_torque(const Vector3& tau) const noexcept;
   Status take_measurement() noexcept;  // measurement_ at t_ (sampled mode)
@@ -239,5 +301,78 @@ class ClosedLoop {
   auto model_part(const VectorX& v) const noexcept { return v.head(controller_.n_dof()); }
   Vector3 saturate(const Vector3& tau) const noexcept;
 };
+
+// The loop's templates: the built-in controller's step() and run() are these with Law = Controller,
+// so a law of the caller's own runs the same sequence of operations.
+
+template <class Law>
+Status ClosedLoop::sample(Law& law) noexcept {
+  constexpr bool builtin = std::is_same_v<Law, Controller>;
+  Status st;
+  if (sim_.mode == ControlMode::kContinuous) {
+    st = evaluate_continuous();  // the built-in law only: reset(q0, qd0, law) refuses the others here
+  } else {
+    if (steps_ % steps_per_control_ != 0) return Status::kOk;  // torque held
+    st = take_measurement();
+    if (st != Status::kOk) return st;
+    const Vector3 estimate = acceleration_estimate();
+    if constexpr (!builtin) preset_output();
+    st = law.step(measurement_, estimate, sim_.control_period, out_);
+    if constexpr (!builtin) {
+      if (st == Status::kOk && !out_.tau.allFinite()) st = Status::kControllerError;
+    }
+  }
+  if (st != Status::kOk) return st;
+  return hold_command();
+}
+
+template <class Law>
+void ClosedLoop::reset(const ConstVectorRef& q0, const ConstVectorRef& qd0, Law& law) {
+  static_assert(is_sampled_law_v<Law>,
+                "flexspace::ClosedLoop: a controller type needs the member "
+                "`Status step(const Measurement&, const Vector3& qdd_estimate, double period, ControllerOutput& out) "
+                "noexcept` (see is_sampled_law in closed_loop.hpp)");
+  const bool own = static_cast<const void*>(&law) == static_cast<const void*>(&controller_);
+  if (!own && sim_.mode != ControlMode::kSampled) {
+    throw std::invalid_argument(
+        "SimulationConfig.mode = continuous: a controller of your own runs in the sampled-data loop (mode = sampled, "
+        "one step per control_period)");
+  }
+  prepare(q0, qd0);
+  if constexpr (detail::has_reset<Law>::value) {
+    if (!own) law.reset();
+  }
+  status_ = sample(law);
+  actuate();
+  record_row();
+}
+
+template <class Law>
+Status ClosedLoop::step(Law& law) noexcept {
+  static_assert(is_sampled_law_v<Law>, "flexspace::ClosedLoop::step: see is_sampled_law in closed_loop.hpp");
+  if (status_ != Status::kOk) return status_;
+  if constexpr (!std::is_same_v<Law, Controller>) {
+    if (sim_.mode != ControlMode::kSampled) return status_ = Status::kBadConfig;  // reset(q0, qd0, law) says why
+  }
+  if (saturated_now_) ++saturated_steps_;  // a limit acts over this step
+  Status st = sim_.mode == ControlMode::kContinuous ? continuous_step() : sampled_step();
+  if (st == Status::kOk) {
+    st = advance();
+    const Status sampled = sample(law);  // outputs for this row = next step's first stage
+    st = finish_step(st, sampled);
+  }
+  status_ = st;
+  return st;
+}
+
+template <class Law>
+RunResult ClosedLoop::run(Law& law) noexcept {
+  const auto start = std::chrono::steady_clock::now();
+  while (status_ == Status::kOk && steps_ < total_steps_) {
+    step(law);
+    if (steps_ % kStopPollSteps == 0) poll_stop();
+  }
+  return run_result(start);
+}
 
 }  // namespace flexspace
