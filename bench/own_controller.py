@@ -37,12 +37,13 @@ class PdFeedForward:
     def __init__(self, scenario, wn=20.0):
         self.reference = trajectory(scenario)
         q0 = np.concatenate([scenario.initial.theta, np.zeros(scenario.plant.n_modes)])
-        self.inertia = Plant(scenario.plant).reduced_dynamics(q0, np.zeros_like(q0))[0]
+        self.inertia = Plant(scenario.plant).mass_matrix(q0)[:3, :3]
         self.kp, self.kd = wn**2, 2.0 * wn
 
     def step(self, t, m):
         position, velocity, acceleration = self.reference.evaluate(t)
-        return self.inertia @ (acceleration + self.kd * (velocity - m.rate) + self.kp * (position - m.angle))
+        tau = self.inertia @ (acceleration + self.kd * (velocity - m.rate) + self.kp * (position - m.angle))
+        return np.clip(tau, -30.0, 30.0)
 
 
 def main() -> None:

@@ -95,14 +95,14 @@ int main(int argc, char** argv) {
   }
   const fs::PlantParams plant = arm_as_built();
   const fs::Vector3 theta0(0.1, 1.5, -0.5);
-  const fs::Matrix3 inertia = flexspace_example::reduced_inertia(plant, theta0);
+  const fs::Matrix3 inertia = flexspace_example::rigid_inertia(plant, theta0);
   const fs::DesiredTrajectory trajectory = fs::DesiredTrajectory::paper();
   fs::VectorX q0 = fs::VectorX::Zero(fs::kNumRigid + plant.n_modes), qd0 = q0;
   q0.head<3>() = theta0;
 
   // One run: ClosedLoop with the law passed to reset and run (the loop never copies it).
   fs::ClosedLoop loop(plant, reference(plant), bench(duration));
-  PdFeedForward law = PdFeedForward::critically_damped(trajectory, inertia, wn);
+  PdFeedForward law = PdFeedForward::critically_damped(trajectory, inertia, wn, 30.0);
   loop.reset(q0, qd0, law);
   const fs::RunResult r = loop.run(law);
   const fs::SimulationRecord& rec = loop.record();
@@ -146,7 +146,7 @@ int main(int argc, char** argv) {
   options.t_settle = kLateFrom;
   const auto results = fs::run_batch(items, options, [&](const fs::BatchItem& item) {
     const std::size_t i = static_cast<std::size_t>(&item - items.data());
-    return PdFeedForward::critically_damped(trajectory, inertia, bandwidths[i]);
+    return PdFeedForward::critically_damped(trajectory, inertia, bandwidths[i], 30.0);
   });
   for (std::size_t i = 0; i < results.size(); ++i) {
     const fs::BatchMetrics& m = results[i];

@@ -1,10 +1,13 @@
 // A controller of your own in the flexspace sampled-data loop: PD on the measured joint angles and
 // rates plus the feed-forward of the desired acceleration, through one constant inertia matrix.
 //
-//   tau = M (th_d'' + kd (th_d' - rate) + kp (th_d - angle))
+//   tau = clip(M (th_d'' + kd (th_d' - rate) + kp (th_d - angle)), +-torque_limit)
 //
-// M is the rigid arm's reduced inertia D_req (what the joints feel with the flexible link's modes
-// eliminated) at one pose, computed once; kp [1/s^2] and kd [1/s] are per axis. The law reads only
+// M is the rigid block D_rr of the mass matrix at one pose (the inertia the joints move at
+// frequencies below the flexible link's modes; the reduced D_req, with the modes eliminated, is the
+// one above them and far too small for joint 2), computed once; kp [1/s^2] and kd [1/s] are per
+// axis; the command is kept within the drives' limit, so that it never asks for what the drives
+// cannot give. The law reads only
 // what the bench's sensors give (Measurement: encoders, rates; it ignores the gauges and never
 // needs the modal coordinates) and keeps no state but a sample counter. Any type with this step
 // signature runs in ClosedLoop::run(law) and run_batch(items, options, make_law) with the
@@ -21,13 +24,14 @@ namespace fs = flexspace;
 class PdFeedForward {
  public:
   PdFeedForward(const fs::DesiredTrajectory& trajectory, const fs::Matrix3& inertia, const fs::Vector3& kp,
-                const fs::Vector3& kd)
-      : trajectory_(trajectory), inertia_(inertia), kp_(kp), kd_(kd) {}
+                const fs::Vector3& kd, double torque_limit)
+      : trajectory_(trajectory), inertia_(inertia), kp_(kp), kd_(kd), torque_limit_(torque_limit) {}
 
   //! Critically damped axes of natural frequency `wn` [rad/s].
   static PdFeedForward critically_damped(const fs::DesiredTrajectory& trajectory, const fs::Matrix3& inertia,
-                                         double wn) {
-    return PdFeedForward(trajectory, inertia, fs::Vector3::Constant(wn * wn), fs::Vector3::Constant(2.0 * wn));
+                                         double wn, double torque_limit) {
+    return PdFeedForward(trajectory, inertia, fs::Vector3::Constant(wn * wn), fs::Vector3::Constant(2.0 * wn),
+                         torque_limit);
   }
 
   // The loop's calling convention (flexspace::is_sampled_law): the torque for [m.t, m.t + period).
@@ -36,8 +40,9 @@ class PdFeedForward {
                   fs::ControllerOutput& out) noexcept {
     fs::TrajectorySample desired;
     trajectory_.evaluate(m.t, desired);
-    out.tau = inertia_ * (desired.acceleration + kd_.cwiseProduct(desired.velocity - m.rate) +
-                          kp_.cwiseProduct(desired.position - m.angle));
+    const fs::Vector3 tau = inertia_ * (desired.acceleration + kd_.cwiseProduct(desired.velocity - m.rate) +
+                                         kp_.cwiseProduct(desired.position - m.angle));
+    out.tau = tau.cwiseMax(-torque_limit_).cwiseMin(torque_limit_);
     ++samples_;
     return fs::Status::kOk;
   }
@@ -49,18 +54,18 @@ class PdFeedForward {
   fs::DesiredTrajectory trajectory_;
   fs::Matrix3 inertia_;
   fs::Vector3 kp_, kd_;
+  double torque_limit_;  // [N m]
   long samples_ = 0;
 };
 static_assert(fs::is_sampled_law_v<PdFeedForward>);
 
-//! D_req of `params` at the rigid pose (th0, th1, th2), the modes at rest.
-inline fs::Matrix3 reduced_inertia(const fs::PlantParams& params, const fs::Vector3& theta) {
+//! D_rr of `params` at the rigid pose (th0, th1, th2), the link undeformed.
+inline fs::Matrix3 rigid_inertia(const fs::PlantParams& params, const fs::Vector3& theta) {
   const fs::Model model(params);
   fs::Data data(model);
-  fs::VectorX q = fs::VectorX::Zero(model.n_dof()), qd = fs::VectorX::Zero(model.n_dof());
+  fs::VectorX q = fs::VectorX::Zero(model.n_dof());
   q.head<fs::kNumRigid>() = theta;
-  fs::reduced_dynamics(model, data, q, qd);
-  return data.reduced_mass.topLeftCorner<fs::kNumRigid, fs::kNumRigid>();
+  return fs::mass_matrix(model, data, q).topLeftCorner<fs::kNumRigid, fs::kNumRigid>();
 }
 
 }  // namespace flexspace_example

@@ -1542,6 +1542,10 @@ class ClosedLoop:
         """
         Reset to (q0, qd0) at t = 0 and run the whole duration in C++ (GIL released). Returns a dict of arrays t (N,), q, qd (N, n_dof), tau, th_d, th_h, e, f_hat, F (N, 3), weight_norm (N,) and status ('' if ok), steps_completed, t_stop, wall_time_s (the C++ loop's time). On failure the rows up to it are kept.
         """
+    def run_with(self, step: typing.Any, reset: typing.Any, name: str, q0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], qd0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict:
+        """
+        As run, sampled mode, with a Python controller in the built-in one's place: step(t, measurement) -> (3,) torques, called once per control period with the GIL taken for the call only (measurement: a copy of the Measurement), reset() (or None) first. The dict adds controller_error (why the controller stopped the run, '' if it did not) and controller_exception (what it raised, or None).
+        """
     def step(self) -> None:
         """
         One plant step of dt; RuntimeError with the status text on failure.

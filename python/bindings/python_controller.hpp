@@ -35,6 +35,7 @@ class PythonController {
     } catch (py::error_already_set& e) {
       if (e.matches(PyExc_KeyboardInterrupt)) return Status::kInterrupted;
       exception_ = e.value();
+      if (e.trace()) PyException_SetTraceback(exception_.ptr(), e.trace().ptr());  // for the user's debugging
       error_ = name_ + " raised " + text(e.type().attr("__name__")) + ": " + text(e.value()) + " at t = " + seconds(m.t);
     } catch (const std::exception& e) {  // a C++ error under the call (a cast, an allocation)
       error_ = name_ + " failed at t = " + seconds(m.t) + ": " + e.what();

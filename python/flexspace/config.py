@@ -981,6 +981,8 @@ def _reparse(scenario: Scenario, section: str, value: Any, changed: set[str]) ->
         "simulation": _parse_simulation,
         "flight": _parse_flight,
         "status": _parse_status,
+        "sensors": _parse_sensors,
+        "actuators": _parse_actuators,
     }
     return parsers[section](table)
 

@@ -61,10 +61,10 @@ def own_controller(obj: Any) -> OwnController:
     """The parts of `obj` (see the module's docstring), or TypeError / ValueError saying what is wrong."""
     step = getattr(obj, "step", None)
     if callable(step):
-        name = f"{type(obj).__qualname__}.step"
+        name = f"{type(obj).__name__}.step"
     elif callable(obj):
         step = obj
-        name = getattr(obj, "__qualname__", None) or type(obj).__qualname__
+        name = getattr(obj, "__name__", None) or type(obj).__name__
     else:
         raise TypeError(
             f"controller = {obj!r}: expected an object with a step(t, measurement) method, or a callable "

@@ -436,7 +436,7 @@ TEST_P(ClosedLoopAllocations, OwnControllerOnTheBenchAllocatesNothing) {
   const fs::PlantParams plant = fs::testing::plant_params(n);
   fs::ClosedLoop loop(plant, fs::testing::computed_torque_config(std::min(n, 2)), sim);
   auto law = flexspace_example::PdFeedForward::critically_damped(
-      fs::DesiredTrajectory::paper(), flexspace_example::reduced_inertia(plant, fs::Vector3(0.1, 1.5, -0.5)), 20.0);
+      fs::DesiredTrajectory::paper(), flexspace_example::rigid_inertia(plant, fs::Vector3(0.1, 1.5, -0.5)), 20.0, 30.0);
   loop.reset(fs::testing::initial_q(n), fs::VectorX::Zero(fs::kNumRigid + n), law);  // may allocate
   int steps = 0;
   std::int64_t allocations = 0;

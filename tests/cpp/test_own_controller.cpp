@@ -199,16 +199,22 @@ TEST(OwnController, ContinuousModeIsRefused) {
 }
 
 TEST(OwnController, PdFeedForwardHoldsTheArmOnTheBench) {
-  // The example's law, 3 s of the paper's trajectory: the late error is small and the law was
-  // sampled once per period; a far lower bandwidth tracks measurably worse (the check can fail).
+  // The example's law, 3 s of the paper's trajectory on the arm as built (damped modes, the
+  // motors' rotors): the late error is small and the law was sampled once per period; a far lower
+  // bandwidth tracks measurably worse (the check can fail).
   const int n = 4;
-  const fs::PlantParams plant = fs::testing::plant_params(n);
-  const fs::Matrix3 inertia = flexspace_example::reduced_inertia(plant, fs::Vector3(0.1, 1.5, -0.5));
+  fs::PlantParams plant = fs::testing::plant_params(n);
+  plant.damping_ratio.fill(0.005);
+  plant.rotor_inertia = {1e-5, 2e-6};
+  plant.gear_ratio = {100.0, 100.0};
+  const fs::Matrix3 inertia = flexspace_example::rigid_inertia(plant, fs::Vector3(0.1, 1.5, -0.5));
   double late[2] = {0.0, 0.0};
   const double wn[2] = {20.0, 2.0};
   for (int j = 0; j < 2; ++j) {
-    fs::ClosedLoop loop(plant, fs::testing::computed_torque_config(2), bench(3.0));
-    PdFeedForward law = PdFeedForward::critically_damped(fs::DesiredTrajectory::paper(), inertia, wn[j]);
+    fs::SimulationConfig sim = bench(3.0);
+    sim.actuators.bandwidth = fs::Vector3::Constant(std::numeric_limits<double>::infinity());
+    fs::ClosedLoop loop(plant, fs::testing::computed_torque_config(2), sim);
+    PdFeedForward law = PdFeedForward::critically_damped(fs::DesiredTrajectory::paper(), inertia, wn[j], 30.0);
     loop.reset(fs::testing::initial_q(n), zeros(n), law);
     const fs::RunResult r = loop.run(law);
     ASSERT_EQ(r.status, fs::Status::kOk) << fs::to_string(r.status);
@@ -226,7 +232,7 @@ TEST(OwnController, PdFeedForwardHoldsTheArmOnTheBench) {
 TEST(OwnController, BatchRunsALawPerItemAcrossThreads) {
   const int n = 3;
   const fs::PlantParams plant = fs::testing::plant_params(n);
-  const fs::Matrix3 inertia = flexspace_example::reduced_inertia(plant, fs::Vector3(0.1, 1.5, -0.5));
+  const fs::Matrix3 inertia = flexspace_example::rigid_inertia(plant, fs::Vector3(0.1, 1.5, -0.5));
   std::vector<fs::BatchItem> items;
   for (int i = 0; i < 4; ++i) items.push_back({plant, fs::testing::computed_torque_config(2), bench(0.4), fs::testing::initial_q(n), zeros(n)});
   items[3].sim.mode = fs::ControlMode::kContinuous;  // refused for a law of the caller's own
@@ -237,7 +243,7 @@ TEST(OwnController, BatchRunsALawPerItemAcrossThreads) {
   options.t_settle = 0.2;
   const auto make = [&](const fs::BatchItem& item) {
     const double wn = 5.0 + 5.0 * static_cast<double>(&item - items.data());
-    return PdFeedForward::critically_damped(fs::DesiredTrajectory::paper(), inertia, wn);
+    return PdFeedForward::critically_damped(fs::DesiredTrajectory::paper(), inertia, wn, 30.0);
   };
   const auto results = fs::run_batch(items, options, make);
   ASSERT_EQ(results.size(), 4u);

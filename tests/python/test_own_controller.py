@@ -25,13 +25,14 @@ def bench():
 
 
 class PD:
-    """tau = M (th_d'' + kd (th_d' - rate) + kp (th_d - angle)), M the arm's reduced inertia at
-    the start pose: only what the sensors give, never the modal coordinates."""
+    """tau = M (th_d'' + kd (th_d' - rate) + kp (th_d - angle)) within the drives' 30 N m, M the
+    rigid block of the mass matrix at the start pose: only what the sensors give, never the modal
+    coordinates (examples/pd_feedforward.hpp is the same law in C++)."""
 
     def __init__(self, scenario, wn=20.0):
         self.reference = trajectory(scenario)
         q0 = np.concatenate([scenario.initial.theta, np.zeros(scenario.plant.n_modes)])
-        self.inertia = Plant(scenario.plant).reduced_dynamics(q0, np.zeros_like(q0))[0]
+        self.inertia = Plant(scenario.plant).mass_matrix(q0)[:3, :3]
         self.kp, self.kd = wn**2, 2.0 * wn
         self.calls, self.resets = [], 0
 
@@ -41,23 +42,24 @@ class PD:
     def step(self, t, m):
         self.calls.append((t, m))
         position, velocity, acceleration = self.reference.evaluate(t)
-        return self.inertia @ (acceleration + self.kd * (velocity - m.rate) + self.kp * (position - m.angle))
+        tau = self.inertia @ (acceleration + self.kd * (velocity - m.rate) + self.kp * (position - m.angle))
+        return np.clip(tau, -30.0, 30.0)
 
 
 def test_a_python_pd_holds_the_arm_on_the_bench():
-    scenario = load_scenario("bundled:flight_realistic").replace("simulation", duration=2.0)
-    scenario = scenario.replace("status", t_settle=1.5, tracking_error=0.02)
+    scenario = load_scenario("bundled:flight_realistic").replace("simulation", duration=3.0)
+    scenario = scenario.replace("status", t_settle=2.5, tracking_error=0.02)
     pd = PD(scenario)
     result = run(scenario, controller=pd)
     assert result.controller == "PD.step" and result.exception is None
     assert result.ok, result.status
-    assert result.completed and result.t_stop == pytest.approx(2.0)
-    assert pd.resets == 1 and len(pd.calls) == 2001  # t = 0, 1 ms, ..., 2 s
-    np.testing.assert_allclose([t for t, _ in pd.calls], 1e-3 * np.arange(2001), rtol=0, atol=1e-12)
-    late = result.metrics(t_settle=1.5)["tracking_error_after"]
+    assert result.completed and result.t_stop == pytest.approx(3.0)
+    assert pd.resets == 1 and len(pd.calls) == 3001  # t = 0, 1 ms, ..., 3 s
+    np.testing.assert_allclose([t for t, _ in pd.calls], 1e-3 * np.arange(3001), rtol=0, atol=1e-12)
+    late = result.metrics(t_settle=2.5)["tracking_error_after"]
     # the same law at a tenth of the bandwidth tracks far worse: the check above can fail
     slow = run(scenario, controller=PD(scenario, wn=2.0))
-    assert np.max(slow.metrics(t_settle=1.5)["tracking_error_after"]) > 5.0 * np.max(late)
+    assert np.max(slow.metrics(t_settle=2.5)["tracking_error_after"]) > 5.0 * np.max(late)
     assert slow.status.startswith("tracking_lost")
 
 
@@ -136,9 +138,7 @@ def test_a_bad_torque_stops_the_run_naming_the_controller_with_the_rows_kept(ben
 
     result = run(bench, controller=law)
     assert result.status.startswith("controller_error: ")
-    assert f"test_a_bad_torque_stops_the_run_naming_the_controller_with_the_rows_kept.<locals>.law {message}" in (
-        result.status
-    )
+    assert f"controller_error: law {message}" in result.status
     assert not result.ok and not result.completed
     assert result.t_stop == pytest.approx(0.01)
     assert result["t"][-1] == pytest.approx(0.01) and len(result["t"]) == 41  # 0.25 ms rows up to it
@@ -241,4 +241,4 @@ def test_the_docs_example_runs_as_written(capsys):
     assert len(blocks) == 1
     exec(compile(blocks[0], str(page), "exec"), {})
     status, *_ = capsys.readouterr().out.split()
-    assert status in ("ok", "tracking_lost:")  # a status, as for a built-in scheme
+    assert status == "tracking_lost:"  # a status as a built-in scheme gets: a PD misses 1e-3 rad
