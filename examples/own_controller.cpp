@@ -131,7 +131,8 @@ int main(int argc, char** argv) {
   std::printf(
       "own_controller: status=%s wn=%g late_max_abs_error_rad=%.3g peak_torque_Nm=(%.3g, %.3g, %.3g) "
       "saturated_steps=%.1f%% samples=%ld wall_s=%.3f\n",
-      status.c_str(), wn, late_error, peak(0), peak(1), peak(2), 100.0 * r.saturated_steps / std::max(1, r.steps_completed),
+      status.c_str(), wn, late_error, peak(0), peak(1), peak(2),
+      100.0 * r.saturated_steps / std::max(1, r.steps_completed),
       law.samples(), r.wall_time_s);
 
   // A batch: the same law at three bandwidths, each run's law made in its worker thread.
@@ -151,7 +152,8 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < results.size(); ++i) {
     const fs::BatchMetrics& m = results[i];
     std::printf("own_controller: batch wn=%g status=%s late_max_abs_error_rad=%.3g peak_torque_Nm=%.3g\n",
-                bandwidths[i], m.error.empty() ? (m.status == fs::Status::kOk ? "completed" : fs::to_string(m.status)) : m.error.c_str(),
+                bandwidths[i],
+                m.error.empty() ? (m.status == fs::Status::kOk ? "completed" : fs::to_string(m.status)) : m.error.c_str(),
                 m.tracking_error_after.maxCoeff(), m.peak_torque.maxCoeff());
   }
   return exit_code;

@@ -27,7 +27,8 @@ class PythonController {
     if (!reset_.is_none()) reset_();
   }
 
-  Status step(const Measurement& m, const Vector3& /*qdd_estimate*/, double /*period*/, ControllerOutput& out) noexcept {
+  Status step(const Measurement& m, const Vector3& /*qdd_estimate*/, double /*period*/,
+              ControllerOutput& out) noexcept {
     py::gil_scoped_acquire gil;
     try {
       const py::object torque = step_(m.t, py::cast(m, py::return_value_policy::copy));
@@ -36,7 +37,8 @@ class PythonController {
       if (e.matches(PyExc_KeyboardInterrupt)) return Status::kInterrupted;
       exception_ = e.value();
       if (e.trace()) PyException_SetTraceback(exception_.ptr(), e.trace().ptr());  // for the user's debugging
-      error_ = name_ + " raised " + text(e.type().attr("__name__")) + ": " + text(e.value()) + " at t = " + seconds(m.t);
+      error_ = name_ + " raised " + text(e.type().attr("__name__")) + ": " + text(e.value()) + " at t = " +
+               seconds(m.t);
     } catch (const std::exception& e) {  // a C++ error under the call (a cast, an allocation)
       error_ = name_ + " failed at t = " + seconds(m.t) + ": " + e.what();
     }
@@ -51,7 +53,8 @@ class PythonController {
   Status to_torque(const py::object& value, double t, Vector3& tau) {
     using Torque = py::array_t<double, py::array::c_style | py::array::forcecast>;
     if (value.is_none()) {  // NumPy would read None as NaN
-      error_ = name_ + " returned None at t = " + seconds(t) + ": it must return 3 torques [N m] (base, joint 1, joint 2)";
+      error_ = name_ + " returned None at t = " + seconds(t) +
+               ": it must return 3 torques [N m] (base, joint 1, joint 2)";
       return Status::kControllerError;
     }
     Torque a = Torque::ensure(value);

@@ -234,7 +234,9 @@ TEST(OwnController, BatchRunsALawPerItemAcrossThreads) {
   const fs::PlantParams plant = fs::testing::plant_params(n);
   const fs::Matrix3 inertia = flexspace_example::rigid_inertia(plant, fs::Vector3(0.1, 1.5, -0.5));
   std::vector<fs::BatchItem> items;
-  for (int i = 0; i < 4; ++i) items.push_back({plant, fs::testing::computed_torque_config(2), bench(0.4), fs::testing::initial_q(n), zeros(n)});
+  for (int i = 0; i < 4; ++i) {
+    items.push_back({plant, fs::testing::computed_torque_config(2), bench(0.4), fs::testing::initial_q(n), zeros(n)});
+  }
   items[3].sim.mode = fs::ControlMode::kContinuous;  // refused for a law of the caller's own
   items[3].sim.sensors = fs::SensorConfig();
   items[3].sim.actuators = fs::ActuatorConfig();
