@@ -51,16 +51,20 @@ void check_dt(double dt) {
 // The in-place state of `step`: a float64 numpy array (not a list, which would be copied and the
 // result lost) of the right length, writable and contiguous, with finite entries.
 Eigen::Map<Eigen::VectorXd> in_place_state(const py::object& obj, const char* name, py::ssize_t size) {
-  if (!py::isinstance<py::array>(obj)) {
-    throw py::value_error(std::string(name) + " must be a numpy float64 array of shape (" + std::to_string(size) +
-                          ",) (it is updated in place), got " + std::string(py::str(py::type::of(obj).attr("__name__"))));
+  const double* p = float64_vector_data(obj, size);
+  if (!p || !(py::detail::array_proxy(obj.ptr())->flags & py::detail::npy_api::NPY_ARRAY_WRITEABLE_)) {
+    refuse_non_real(obj, name);
+    if (!py::isinstance<py::array>(obj)) {
+      throw py::value_error(std::string(name) + " must be a numpy float64 array of shape (" + std::to_string(size) +
+                            ",) (it is updated in place), got " + std::string(py::str(py::type::of(obj).attr("__name__"))));
+    }
+    auto a = py::reinterpret_borrow<py::array>(obj);
+    p = writable_vector(a, name, size).data();
   }
-  auto a = py::reinterpret_borrow<py::array>(obj);
-  auto v = writable_vector(a, name, size);
   for (py::ssize_t i = 0; i < size; ++i) {
-    if (!std::isfinite(v(i))) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] = " + repr(v(i)) + " is not finite");
+    if (!std::isfinite(p[i])) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] = " + repr(p[i]) + " is not finite");
   }
-  return v;
+  return Eigen::Map<Eigen::VectorXd>(const_cast<double*>(p), size);
 }
 
 // The plant as Python sees it: a Model plus one workspace. Not thread-safe (one per thread).
@@ -128,26 +132,30 @@ void expose_dynamics(py::module_& m) {
           "(n,) [m^2] int x phi_i dx")
       .def(
           "mass_matrix",
-          [](PlantHandle& p, const Array& q) {
-            return finite_result(Eigen::MatrixXd(mass_matrix(p.model, p.data, checked_vector(q, "q", p.nd()))), "mass_matrix");
+          [](PlantHandle& p, ArrayArg q) {
+            Array kq;
+            return finite_result(Eigen::MatrixXd(mass_matrix(p.model, p.data, vector_arg(q, "q", p.nd(), kq))),
+                                 "mass_matrix");
           },
           py::arg("q"),
           "Mass matrix D(q), (n_dof, n_dof), symmetric positive definite [kg m^2, kg m, kg].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m].")
       .def(
           "bias_forces",
-          [](PlantHandle& p, const Array& q, const Array& qd) {
-            return finite_result(Eigen::VectorXd(bias_forces(p.model, p.data, checked_vector(q, "q", p.nd()),
-                                                             checked_vector(qd, "qd", p.nd()))),
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd) {
+            Array kq, kqd;
+            return finite_result(Eigen::VectorXd(bias_forces(p.model, p.data, vector_arg(q, "q", p.nd(), kq),
+                                                             vector_arg(qd, "qd", p.nd(), kqd))),
                                  "bias_forces");
           },
           py::arg("q"), py::arg("qd"),
           "Bias forces h(q, q') = C q' + [0; K eta + C_d eta'], (n_dof,) [N m, N].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,) = q'.")
       .def(
           "inverse_dynamics",
-          [](PlantHandle& p, const Array& q, const Array& qd, const Array& qdd) {
-            return finite_result(Eigen::VectorXd(inverse_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()),
-                                                                  checked_vector(qd, "qd", p.nd()),
-                                                                  checked_vector(qdd, "qdd", p.nd()))),
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd, ArrayArg qdd) {
+            Array kq, kqd, kqdd;
+            return finite_result(Eigen::VectorXd(inverse_dynamics(p.model, p.data, vector_arg(q, "q", p.nd(), kq),
+                                                                  vector_arg(qd, "qd", p.nd(), kqd),
+                                                                  vector_arg(qdd, "qdd", p.nd(), kqdd))),
                                  "inverse_dynamics");
           },
           py::arg("q"), py::arg("qd"), py::arg("qdd"),
@@ -155,18 +163,24 @@ void expose_dynamics(py::module_& m) {
           "qdd is the free motion under tau. q, qd, qdd: (n_dof,).")
       .def(
           "forward_dynamics",
-          [](PlantHandle& p, const Array& q, const Array& qd, const Array& tau) {
-            raise_on(forward_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()),
-                                      checked_vector(tau, "tau", 3)),
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd, ArrayArg tau) {
+            Array kq, kqd, ktau;
+            raise_on(forward_dynamics(p.model, p.data, vector_arg(q, "q", p.nd(), kq), vector_arg(qd, "qd", p.nd(), kqd),
+                                      vector_arg(tau, "tau", 3, ktau)),
                      "forward_dynamics");
-            return Eigen::VectorXd(p.data.acceleration);
+            const auto& acc = p.data.acceleration;
+            if (!acc.allFinite()) finite_result(acc.head(p.nd()).eval(), "forward_dynamics");  // raises
+            Array out(p.nd());  // written directly: no Eigen temporary, no capsule
+            std::copy(acc.data(), acc.data() + p.nd(), out.mutable_data());
+            return out;
           },
           py::arg("q"), py::arg("qd"), py::arg("tau"),
           "q'' (n_dof,) [rad/s^2, m/s^2] from D q'' + h = [tau; 0].\nq: (n_dof,) = (th0, th1, th2, eta_1..eta_n) [rad, m]; qd: (n_dof,); tau: (3,) [N m].")
       .def(
           "reduced_dynamics",
-          [](PlantHandle& p, const Array& q, const Array& qd) {
-            reduced_dynamics(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd()));
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd) {
+            Array kq, kqd;
+            reduced_dynamics(p.model, p.data, vector_arg(q, "q", p.nd(), kq), vector_arg(qd, "qd", p.nd(), kqd));
             return py::make_tuple(finite_result(Eigen::Matrix3d(p.data.reduced_mass), "reduced_dynamics"),
                                   finite_result(Eigen::Vector3d(p.data.reduced_bias), "reduced_dynamics"));
           },
@@ -175,49 +189,57 @@ void expose_dynamics(py::module_& m) {
           "(the flexible rows eliminated). q, qd: (n_dof,).")
       .def(
           "kinetic_energy",
-          [](PlantHandle& p, const Array& q, const Array& qd) {
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd) {
+            Array kq, kqd;
             return finite_result(
-                kinetic_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())),
+                kinetic_energy(p.model, p.data, vector_arg(q, "q", p.nd(), kq), vector_arg(qd, "qd", p.nd(), kqd)),
                 "kinetic_energy");
           },
           py::arg("q"), py::arg("qd"), "Kinetic energy T [J] (exact, base translation eliminated). q, qd: (n_dof,).")
       .def(
           "potential_energy",
-          [](PlantHandle& p, const Array& q) {
-            return finite_result(potential_energy(p.model, checked_vector(q, "q", p.nd())), "potential_energy");
+          [](PlantHandle& p, ArrayArg q) {
+            Array kq;
+            return finite_result(potential_energy(p.model, vector_arg(q, "q", p.nd(), kq)), "potential_energy");
           },
           py::arg("q"), "Elastic energy U = eta^T K eta / 2 [J]. q: (n_dof,).")
       .def(
           "energy",
-          [](PlantHandle& p, const Array& q, const Array& qd) {
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd) {
+            Array kq, kqd;
             return finite_result(
-                total_energy(p.model, p.data, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())), "energy");
+                total_energy(p.model, p.data, vector_arg(q, "q", p.nd(), kq), vector_arg(qd, "qd", p.nd(), kqd)), "energy");
           },
           py::arg("q"), py::arg("qd"), "Total energy T + U [J]. q, qd: (n_dof,).")
       .def(
           "angular_momentum",
-          [](PlantHandle& p, const Array& q, const Array& qd) {
-            return finite_result(angular_momentum(p.model, checked_vector(q, "q", p.nd()), checked_vector(qd, "qd", p.nd())),
-                                 "angular_momentum");
+          [](PlantHandle& p, ArrayArg q, ArrayArg qd) {
+            Array kq, kqd;
+            return finite_result(
+                angular_momentum(p.model, vector_arg(q, "q", p.nd(), kq), vector_arg(qd, "qd", p.nd(), kqd)),
+                "angular_momentum");
           },
           py::arg("q"), py::arg("qd"),
           "Angular momentum about the system centre of mass [N m s] (conserved when tau0 = 0). q, qd: (n_dof,).")
       .def(
           "center_of_mass_offset",
-          [](PlantHandle& p, const Array& q) {
-            return Eigen::Vector2d(center_of_mass_offset(p.model, checked_vector(q, "q", p.nd())));
+          [](PlantHandle& p, ArrayArg q) {
+            Array kq;
+            return finite_result(Eigen::Vector2d(center_of_mass_offset(p.model, vector_arg(q, "q", p.nd(), kq))),
+                                 "center_of_mass_offset");
           },
           py::arg("q"), "(2,) system centre of mass relative to the base centroid [m], inertial axes. q: (n_dof,).")
       .def(
           "body_positions",
-          [](PlantHandle& p, const Array& q) {
-            const BodyPositions b = body_positions(p.model, checked_vector(q, "q", p.nd()));
+          [](PlantHandle& p, ArrayArg q) {
+            Array kq;
+            const BodyPositions b = body_positions(p.model, vector_arg(q, "q", p.nd(), kq));
             py::dict d;
-            d["base"] = Eigen::Vector2d(b.base);
-            d["joint1"] = Eigen::Vector2d(b.joint1);
-            d["link1_centroid"] = Eigen::Vector2d(b.link1_centroid);
-            d["joint2"] = Eigen::Vector2d(b.joint2);
-            d["tip"] = Eigen::Vector2d(b.tip);
+            d["base"] = finite_result(Eigen::Vector2d(b.base), "body_positions");
+            d["joint1"] = finite_result(Eigen::Vector2d(b.joint1), "body_positions");
+            d["link1_centroid"] = finite_result(Eigen::Vector2d(b.link1_centroid), "body_positions");
+            d["joint2"] = finite_result(Eigen::Vector2d(b.joint2), "body_positions");
+            d["tip"] = finite_result(Eigen::Vector2d(b.tip), "body_positions");
             return d;
           },
           py::arg("q"),
@@ -225,8 +247,10 @@ void expose_dynamics(py::module_& m) {
           "mass at the origin. q: (n_dof,).")
       .def(
           "flexible_link_points",
-          [](PlantHandle& p, const Array& q, const Array& x) {
-            const auto qv = checked_vector(q, "q", p.nd());
+          [](PlantHandle& p, ArrayArg q, ArrayArg x_arg) {
+            Array kq;
+            const auto qv = vector_arg(q, "q", p.nd(), kq);
+            const Array x = float_array(x_arg, "x");
             const double l2 = p.model.params().l2;
             for (py::ssize_t k = 0; k < x.size(); ++k) {
               const double xk = x.data()[k];
@@ -236,38 +260,43 @@ void expose_dynamics(py::module_& m) {
             }
             RowMatrix out(x.size(), 2);
             for (py::ssize_t k = 0; k < x.size(); ++k) out.row(k) = flexible_link_point(p.model, qv, x.data()[k]).transpose();
-            return out;
+            return finite_result(std::move(out), "flexible_link_points");
           },
           py::arg("q"), py::arg("x"),
           "(len(x), 2) [m] points of the deformed flexible link at abscissae x [m] (0 <= x <= l2), same frame as\n"
           "body_positions. q: (n_dof,).")
       .def(
           "modal_analysis",
-          [](PlantHandle& p, const Array& q, const std::string& joints) {
+          [](PlantHandle& p, ArrayArg q, const std::string& joints) {
+            Array kq;
             const ModalAnalysis a =
-                modal_analysis(p.model, Eigen::VectorXd(checked_vector(q, "q", p.nd())), parse_joints(joints));
-            return py::make_tuple(a.frequencies_rad_s, a.mode_shapes);
+                modal_analysis(p.model, Eigen::VectorXd(vector_arg(q, "q", p.nd(), kq)), parse_joints(joints));
+            return py::make_tuple(finite_result(a.frequencies_rad_s, "modal_analysis"),
+                                  finite_result(a.mode_shapes, "modal_analysis"));
           },
           py::arg("q"), py::arg("joints") = "free",
           "(frequencies (n,) [rad/s], mode shapes (n, n) in eta space as columns) of the linearisation about q at\n"
           "rest. joints: 'free', 'locked' (joints 1-2) or 'clamped' (base attitude too). q: (n_dof,).")
       .def(
           "step",
-          [](PlantHandle& p, const py::object& q, const py::object& qd, const Array& tau, double dt,
+          [](PlantHandle& p, const py::object& q, const py::object& qd, ArrayArg tau, double dt,
              const std::string& integrator, double rho_inf) {
             InUse::check_idle(&p, "Plant.step");
             auto qm = in_place_state(q, "q", p.nd());
             auto qdm = in_place_state(qd, "qd", p.nd());
-            checked_vector(tau, "tau", 3);
-            const auto qa = py::reinterpret_borrow<py::array>(q), qda = py::reinterpret_borrow<py::array>(qd);
-            if (overlaps(qa, qda) || overlaps(qa, tau) || overlaps(qda, tau)) {
+            Array ktau;
+            const auto tauv = vector_arg(tau, "tau", 3, ktau);
+            const std::size_t state_bytes = sizeof(double) * static_cast<std::size_t>(p.nd()), tau_bytes = 3 * sizeof(double);
+            if (overlaps(qm.data(), state_bytes, qdm.data(), state_bytes) ||
+                overlaps(qm.data(), state_bytes, tauv.data(), tau_bytes) ||
+                overlaps(qdm.data(), state_bytes, tauv.data(), tau_bytes)) {
               throw py::value_error("q, qd and tau share memory (the same array or views of one): q and qd are "
                                     "updated in place, so each must be an array of its own");
             }
             check_dt(dt);
             set_rho_inf(p.ws, rho_inf);
             raise_on(integrator_step(p.model, p.data, p.ws, parse_integrator(integrator), qm, qdm,
-                                     Eigen::Map<const Eigen::Vector3d>(tau.data()), dt),
+                                     Eigen::Map<const Eigen::Vector3d>(tauv.data()), dt),
                      "step");
           },
           py::arg("q"), py::arg("qd"), py::arg("tau"), py::arg("dt"), py::arg("integrator") = "rk4",
@@ -278,10 +307,12 @@ void expose_dynamics(py::module_& m) {
           "state would become non-finite or the implicit iteration does not converge (q, qd unchanged).")
       .def(
           "_rollout",
-          [](PlantHandle& p, const Array& q0, const Array& qd0, const Array& tau, int steps, double dt,
+          [](PlantHandle& p, ArrayArg q0, ArrayArg qd0, ArrayArg tau_arg, int steps, double dt,
              const std::string& integrator, double rho_inf) {
-            const auto q0v = checked_vector(q0, "q0", p.nd());
-            const auto qd0v = checked_vector(qd0, "qd0", p.nd());
+            Array kq0, kqd0;
+            const auto q0v = vector_arg(q0, "q0", p.nd(), kq0);
+            const auto qd0v = vector_arg(qd0, "qd0", p.nd(), kqd0);
+            const Array tau = float_array(tau_arg, "tau");
             if (steps < 0) throw py::value_error("steps = " + std::to_string(steps) + " is invalid: must be >= 0");
             check_dt(dt);
             const bool per_step = tau.ndim() == 2;

@@ -156,6 +156,118 @@ def test_non_real_arrays_are_refused_naming_the_argument(method, args, bad):
         getattr(plant, method)(*args)
 
 
+# Every array-in method of the bound C++ class, with its array arguments: the checks live in the
+# binding itself, so calling the base class directly (no Python in between) refuses the same.
+CORE_METHODS = [
+    ("mass_matrix", ("q",)),
+    ("bias_forces", ("q", "qd")),
+    ("inverse_dynamics", ("q", "qd", "qdd")),
+    ("forward_dynamics", ("q", "qd", "tau")),
+    ("reduced_dynamics", ("q", "qd")),
+    ("kinetic_energy", ("q", "qd")),
+    ("potential_energy", ("q",)),
+    ("energy", ("q", "qd")),
+    ("angular_momentum", ("q", "qd")),
+    ("center_of_mass_offset", ("q",)),
+    ("body_positions", ("q",)),
+    ("flexible_link_points", ("q", "x")),
+    ("modal_analysis", ("q",)),
+    ("step", ("q", "qd", "tau")),
+]
+
+
+def _core_args(names):
+    good = {"q": Q.copy(), "qd": np.full(5, 0.01), "qdd": np.zeros(5), "tau": np.zeros(3), "x": np.array([0.5])}
+    args = [good[n] for n in names]
+    return args + ([1e-3] if names == ("q", "qd", "tau") and len(names) == 3 else [])
+
+
+@pytest.mark.parametrize("method,names", CORE_METHODS)
+@pytest.mark.parametrize("bad", ["complex", "string array", "bool", "str", "object"])
+def test_bound_methods_refuse_non_real_arrays_naming_the_argument(method, names, bad):
+    from flexspace import _core
+
+    core = _core.PlantCore(PlantParams.paper().to_cpp())
+    for i, name in enumerate(names):
+        args = _core_args(names)[: len(names)] + ([1e-3] if method == "step" else [])
+        good = args[i]
+        args[i] = {
+            "complex": good + 0j,
+            "string array": good.astype(str),
+            "bool": good > 0,
+            "str": "0.1",
+            "object": np.array(list(good), dtype=object),
+        }[bad]
+        pattern = rf"^{name} = '0.1' is invalid: must be a float array" if bad == "str" else rf"^{name} has dtype"
+        with pytest.raises(ValueError, match=pattern):
+            getattr(_core.PlantCore, method)(core, *args)
+
+
+@pytest.mark.parametrize(
+    "convert",
+    [
+        lambda a: a.tolist(),  # a list
+        lambda a: a.astype(np.float32).astype(np.float64)[::1],  # float64 again (exact for these values)
+        lambda a: np.repeat(a, 2)[::2],  # a strided view: not contiguous
+        lambda a: a.astype(">f8"),  # big-endian
+    ],
+    ids=["list", "float64", "strided", "big-endian"],
+)
+def test_converted_arguments_give_the_same_result_as_float64_vectors(convert):
+    plant = Plant()
+    q = np.array([0.125, 1.5, -0.5, 0.0078125, -0.00390625])
+    qd = np.array([0.25, -0.5, 0.125, 0.0625, -0.03125])
+    tau = np.array([0.0, 0.5, -0.25])
+    expect = plant.forward_dynamics(q, qd, tau)
+    got = plant.forward_dynamics(convert(q), convert(qd), convert(tau))
+    assert np.array_equal(got, expect)
+    assert np.array_equal(plant.mass_matrix(convert(q)), plant.mass_matrix(q))
+
+
+def test_integer_arguments_are_converted_not_refused():
+    plant = Plant()
+    q, tau = np.array([0, 1, -1, 0, 0]), np.array([0, 1, 0])
+    assert np.array_equal(plant.forward_dynamics(q, q, tau), plant.forward_dynamics(q * 1.0, q * 1.0, tau * 1.0))
+
+
+def test_in_place_step_refuses_what_it_could_not_update():
+    plant = Plant()
+    q, qd, tau = Q.copy(), np.zeros(5), np.zeros(3)
+    frozen = Q.copy()
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match=r"^q must be a writable, contiguous float64 array of shape \(5,\)"):
+        plant.step(frozen, qd, tau, 1e-3)
+    with pytest.raises(ValueError, match=r"^qd must be a numpy float64 array of shape \(5,\) \(it is updated in place\)"):
+        plant.step(q, [0.0] * 5, tau, 1e-3)
+    with pytest.raises(ValueError, match=r"^q has dtype complex128 \(complex\)"):
+        plant.step(Q + 0j, qd, tau, 1e-3)
+    with pytest.raises(ValueError, match=r"^tau\[1\] = nan is not finite"):
+        plant.step(q, qd, np.array([0.0, np.nan, 0.0]), 1e-3)
+    with pytest.raises(ValueError, match="share memory"):
+        plant.step(q, q, tau, 1e-3)
+    assert np.array_equal(q, Q) and np.array_equal(qd, np.zeros(5))  # nothing refused was half-done
+    plant.step(q, qd, [0.0, 1.0, 0.0], 1e-3)  # tau is read only: a list will do
+    assert qd[1] > 0.0
+
+
+@pytest.mark.parametrize("method,names", [m for m in CORE_METHODS if m[0] != "step"])
+def test_bound_methods_refuse_overflowing_results(method, names):
+    from flexspace import _core
+
+    core = _core.PlantCore(PlantParams.paper().to_cpp())
+    args = _core_args(names)[: len(names)]
+    args[0] = np.full(5, 1e300)
+    try:
+        out = getattr(_core.PlantCore, method)(core, *args)
+    except ValueError as exc:
+        assert re.match(rf"Plant\.{method} gives (non-finite values|inf|nan|-inf):", str(exc)), str(exc)
+    except RuntimeError as exc:  # the dynamics' own status (a singular or non-finite solve)
+        assert f"{method} failed: " in str(exc)
+    else:
+        values = out.values() if isinstance(out, dict) else out if isinstance(out, tuple) else (out,)
+        assert all(np.all(np.isfinite(v)) for v in values)
+
+
 @settings(max_examples=25, deadline=None)
 @given(scale=st.floats(1e150, 1e308))
 def test_out_of_range_states_give_errors_not_garbage(scale):
