@@ -108,7 +108,9 @@ def main() -> None:
     print(f"Plant.forward_dynamics / bare binding: {fd / med['PlantCore.forward_dynamics (bare binding)']:.3f}")
     print(f"Plant.step / bare binding: {med['Plant.step (RK4, in place)'] / med['PlantCore.step (bare binding)']:.3f}")
     if aba is not None:
-        print(f"Plant.forward_dynamics / pinocchio.aba: {fd / med[next(k for k in med if k.startswith('pinocchio'))]:.3f}")
+        print(
+            f"Plant.forward_dynamics / pinocchio.aba: {fd / med[next(k for k in med if k.startswith('pinocchio'))]:.3f}"
+        )
     else:
         print("pinocchio is not installed (pip install pin): no pinocchio.aba row")
 

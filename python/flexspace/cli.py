@@ -255,7 +255,13 @@ def _paper_into(args: argparse.Namespace, out: Path) -> int:
     progress = Progress(job.QUICK_RUNS if args.quick else job.full_runs(), "flexspace paper", args.quiet)
     try:
         rep = job.reproduce(
-            out, paper, printed, quick=args.quick, step=progress.step, flight=(args.scenario, "bundled:flight")
+            out,
+            paper,
+            printed,
+            quick=args.quick,
+            step=progress.step,
+            flight=(args.scenario, "bundled:flight"),
+            workers=args.workers,
         )
     finally:
         progress.close()
@@ -371,11 +377,20 @@ def build_parser() -> argparse.ArgumentParser:
     def quiet(p: argparse.ArgumentParser) -> None:
         p.add_argument("-q", "--quiet", action="store_true", help="no progress and no messages but warnings and errors")
 
+    def no_cache(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--no-cache",
+            action="store_true",
+            help="design afresh: neither reuse nor store designs in the design cache ($FLEXSPACE_CACHE_DIR, else "
+            "~/.cache/flexspace/designs; docs/performance.md)",
+        )
+
     p = sub.add_parser("run", help="run one scenario", formatter_class=fmt, description="Run one scenario.")
     p.add_argument("scenario", help=scen)
     p.add_argument("--out", required=True, help="output directory (created)")
     p.add_argument("--scheme", choices=SCHEMES, default=None, help="override [controller].scheme of the scenario")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
+    no_cache(p)
     quiet(p)
     p.set_defaults(func=cmd_run)
 
@@ -397,6 +412,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--model-modes", type=int, default=2, help="output_feedback: modes of the controller's model")
     p.add_argument("--no-runs", action="store_true", help="output_feedback: check the radius only, no nonlinear runs")
+    p.add_argument(
+        "--workers", type=int, default=0, help="processes checking candidate designs at once (0: one per core)"
+    )
+    no_cache(p)
     quiet(p)
     p.set_defaults(func=cmd_design)
 
@@ -411,6 +430,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--as-printed", default="bundled:paper_as_printed", help="scenario of the paper as printed")
     p.add_argument("--quick", action="store_true", help="skip the step-halving, sampled-data and n-modes studies")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help=SET_HELP)
+    p.add_argument(
+        "--workers", type=int, default=0, help="processes for the runs and designs (0: one per core; 1: serial)"
+    )
+    no_cache(p)
     quiet(p)
     p.set_defaults(func=cmd_paper)
 
@@ -425,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resume", action="store_true", help="keep chunks already on disk and run only the rest")
     p.add_argument("--threads", type=int, default=0, help="C++ threads per chunk for the local executor (0: all cores)")
+    no_cache(p)
     quiet(p)
     p.set_defaults(func=cmd_sweep)
 
@@ -462,6 +486,12 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     _setup_logging(args.quiet)
+    from . import design_cache, parallel
+
+    # The commands that design switch the cache on unless told not to; the library leaves it off.
+    design_cache.enable(hasattr(args, "no_cache") and not args.no_cache)
+    parallel.single_threaded_blas()  # the designs' matrices are small: BLAS threads only cost
+    parallel.set_default_workers(getattr(args, "workers", 0))
     outputs.last_saved = None
     previous = None
     if threading.current_thread() is threading.main_thread():

@@ -22,6 +22,7 @@ is reported. A radius >= 1 at any point predicts that the design loses the traje
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -478,6 +479,9 @@ class FlightDesignError(ValueError):
         super().__init__(message)
         self.tried, self.radii = list(tried or []), list(radii or [])
 
+    def __reduce__(self):  # pickled whole (design cache, process pools): the candidates too
+        return type(self), (str(self), self.tried, self.radii)
+
     def summary(self, best: int = 3) -> str:
         """The refusal in a few lines: how many candidates, the closest ones (smallest radii)."""
         head = str(self).split("; tried: ", 1)[0]
@@ -544,83 +548,123 @@ def trajectory_range(scenario, samples: int = 2001) -> tuple[np.ndarray, np.ndar
     return np.minimum(th.min(axis=0), q0), np.maximum(th.max(axis=0), q0)
 
 
-def design_for_scenario(scenario, check: bool = True, controller_config_for=None) -> FlightDesign:
+def design_for_scenario(
+    scenario, check: bool = True, controller_config_for=None, workers: int | None = None
+) -> FlightDesign:
     """Design the flight structure for the scenario's control period from its nominal model and,
     with `check`, keep the first candidate whose sampled closed loop on the nominal plant has a
-    spectral radius below 1 at every checked point. Raises FlightDesignError naming the radii."""
-    from .specs import model_initial_state as initial_state
+    spectral radius below 1 at every checked point. Raises FlightDesignError naming the radii.
 
-    sim, fl = scenario.simulation, scenario.flight
-    period, dt = sim.control_period, sim.dt
-    lo, hi = trajectory_range(scenario)
-    t1, t2 = schedule_axes(lo, hi, nodes=fl.schedule_nodes)
-    th0 = float(initial_state(scenario)[0][0])
+    ``workers`` (default flexspace.parallel.default_workers(): 1 in the library) check that many
+    candidates at once, in order: the design, the candidates tried and the refusal are those of
+    one after the other (the candidates checked past the one kept are dropped);
+    ``controller_config_for`` must then pickle (flexspace.specs.FlightConfigFor does)."""
+    from . import parallel
+
+    candidates = candidate_settings(scenario.simulation.control_period, *_candidate_axes(scenario))
     tried: list[str] = []
     radii: list[float] = []  # per candidate tried: the check's largest radius (NaN: no design)
-    q0, qd0 = initial_state(scenario)
-    from .specs import core_trajectory
-
-    desired = core_trajectory(scenario.trajectory)
+    if not check or controller_config_for is None:
+        for candidate in candidates:  # the first candidate that can be designed
+            line, radius, result = _candidate(scenario, False, None, candidate)
+            if result is not None:
+                result.tried = tried
+                return result
+            tried.append(line)
+            radii.append(radius)
+        candidates = []  # none could be designed: refused below
+    workers = parallel.default_workers() if workers is None else parallel.worker_count(workers)
     goal = scenario.status.tracking_error / 10.0  # accept the first stable candidate this good
     best: FlightDesign | None = None
-    for bandwidth, gain, modal in candidate_settings(period, fl.bandwidth, fl.observer_gain, fl.modal):
-        try:
-            design = design_observer_lqr(
-                scenario.nominal_params,
-                period,
-                dt,
-                t1,
-                t2,
-                th0=th0,
-                weights=weights_for(bandwidth, fl, modal),
-                model=fl.design_model,
-                integrator=sim.integrator,
-            )
-        except ValueError as exc:
-            tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}: {exc}")
-            radii.append(math.nan)
-            continue
-        result = FlightDesign(design, bandwidth, gain, fl.prediction, None, tried, modal)
-        if not check or controller_config_for is None:
-            return result
-        cfg = controller_config_for(result)
-        chk = stability_check(
-            scenario.nominal_params,
-            cfg,
-            q0,
-            qd0,
-            period,
-            dt,
-            sim.duration,
-            integrator=sim.integrator,
-            saturation=sim.torque_saturation,
-            points=fl.check_points,
-            stop_when_unstable=True,
-            desired=desired,
-            t_settle=scenario.status.t_settle,
-        )
-        verdict = (
-            f"max radius {chk.max_radius:.6f}, late error on the nominal plant "
-            + (f"{chk.late_error:.3g} rad" if math.isfinite(chk.late_error) else "n/a (the run ends before t_settle)")
-            if chk.stable
-            else chk.summary().split(": ", 1)[1]
-        )
-        tried.append(f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}: {verdict}")
-        radii.append(chk.max_radius if chk.diverged_at is None else math.inf)
-        if chk.stable:
-            result.check = chk
-            if best is None or chk.late_error < best.check.late_error:
+    evaluate = functools.partial(_candidate, scenario, True, controller_config_for)
+    # The first candidate here: often the one kept, and it fills the linearization cache that
+    # the workers then inherit.
+    chunks = [candidates[:1]] + [candidates[i : i + workers] for i in range(1, len(candidates), workers)]
+    chunks = [c for c in chunks if c]
+    for chunk in chunks:
+        for line, radius, result in parallel.run_ordered(evaluate, chunk, workers if len(chunk) > 1 else 1):
+            tried.append(line)
+            radii.append(radius)
+            if result is None or result.check is None:
+                continue
+            result.tried = tried
+            if best is None or result.check.late_error < best.check.late_error:
                 best = result
-            if chk.late_error <= goal or math.isnan(chk.late_error):  # NaN: nothing to rank candidates by
+            if result.check.late_error <= goal or math.isnan(result.check.late_error):  # NaN: nothing to rank by
                 return result
     if best is not None:  # stable, though none reached the goal: the most accurate one
+        best.tried = tried
         return best
+    period = scenario.simulation.control_period
     raise FlightDesignError(
         f"no flight design for control_period = {period:g} s and the model's n_modes = {scenario.n_model} passed the "
         "sampled-data stability check (spectral radius < 1 along the run); tried: " + "; ".join(tried),
         tried,
         radii,
     )
+
+
+def _candidate_axes(scenario) -> tuple:
+    fl = scenario.flight
+    return fl.bandwidth, fl.observer_gain, fl.modal
+
+
+def _candidate(scenario, check: bool, controller_config_for, candidate) -> tuple[str, float, FlightDesign | None]:
+    """(the line for `tried`, the check's largest radius or NaN, the design with its check when
+    it passed, else None) of one (bandwidth, observer gain, modal weight) candidate."""
+    from .specs import core_trajectory
+    from .specs import model_initial_state as initial_state
+
+    bandwidth, gain, modal = candidate
+    sim, fl = scenario.simulation, scenario.flight
+    period, dt = sim.control_period, sim.dt
+    lo, hi = trajectory_range(scenario)
+    t1, t2 = schedule_axes(lo, hi, nodes=fl.schedule_nodes)
+    q0, qd0 = initial_state(scenario)
+    head = f"bandwidth {bandwidth:.4g} rad/s, observer gain {gain:g}, modal {modal:g}"
+    try:
+        design = design_observer_lqr(
+            scenario.nominal_params,
+            period,
+            dt,
+            t1,
+            t2,
+            th0=float(q0[0]),
+            weights=weights_for(bandwidth, fl, modal),
+            model=fl.design_model,
+            integrator=sim.integrator,
+        )
+    except ValueError as exc:
+        return f"{head}: {exc}", math.nan, None
+    result = FlightDesign(design, bandwidth, gain, fl.prediction, None, [], modal)
+    if not check:
+        return head, math.nan, result
+    chk = stability_check(
+        scenario.nominal_params,
+        controller_config_for(result),
+        q0,
+        qd0,
+        period,
+        dt,
+        sim.duration,
+        integrator=sim.integrator,
+        saturation=sim.torque_saturation,
+        points=fl.check_points,
+        stop_when_unstable=True,
+        desired=core_trajectory(scenario.trajectory),
+        t_settle=scenario.status.t_settle,
+    )
+    verdict = (
+        f"max radius {chk.max_radius:.6f}, late error on the nominal plant "
+        + (f"{chk.late_error:.3g} rad" if math.isfinite(chk.late_error) else "n/a (the run ends before t_settle)")
+        if chk.stable
+        else chk.summary().split(": ", 1)[1]
+    )
+    radius = chk.max_radius if chk.diverged_at is None else math.inf
+    if chk.stable:
+        result.check = chk
+        return f"{head}: {verdict}", radius, result
+    return f"{head}: {verdict}", radius, None
 
 
 def check_scenario(scenario, controller_config, plant_params=None) -> StabilityCheck:

@@ -34,34 +34,51 @@ def _fmt(v: Any) -> str:
     return "(" + ", ".join("nan" if math.isnan(x) else f"{x:.2g}" for x in a) + ")"
 
 
+def flight_grid(modes=MODES, periods=PERIODS) -> list[tuple[int, str, float | None]]:
+    """The table's (n, structure, period) rows, in the table's order."""
+    return [
+        (n, scheme, period)
+        for n in modes
+        for scheme in PAPER_SCHEMES + FLIGHT_SCHEMES
+        for period in periods
+        if not (scheme in FLIGHT_SCHEMES and period is None) and not (scheme in N2_ONLY and n != 2)
+    ]
+
+
+def keeps_signals(n: int, period: float | None) -> bool:
+    """The rows whose signals the tracking figure draws (the others keep their metrics only)."""
+    return n == 2 and period == 1e-3
+
+
+def row_label(n: int, scheme: str, period: float | None) -> str:
+    return f"flight table n={n} {scheme} {'continuous' if period is None else f'{period * 1e3:g} ms'}"
+
+
+def flight_row(paper_path, flight_path, n: int, scheme: str, period: float | None) -> dict[str, Any]:
+    """One row: metrics and status, or the design's refusal (signals kept for the figure's rows)."""
+    sets = [f"plant.n_modes={n}", f'controller.scheme="{scheme}"', 'simulation.dt="auto"']
+    if period is not None:
+        sets += ['simulation.mode="sampled"', f"simulation.control_period={period!r}"]
+    base = flight_path if scheme in FLIGHT_SCHEMES else paper_path
+    row: dict[str, Any] = {"n": n, "scheme": scheme, "period": period}
+    try:
+        scenario, _ = load_with_overrides(base, sets)
+        res = run(scenario)
+        row |= {"metrics": res.metrics(), "status": res.status, "dt": res.scenario.simulation.dt}
+        if keeps_signals(n, period):
+            row["result"] = res
+    except FlightDesignError as exc:
+        row |= {"status": "design refused: " + str(exc).split(";")[0], "metrics": None}
+    return row
+
+
 def flight_runs(paper_path, flight_path, step: Callable[[str], None] = lambda s: None) -> list[dict[str, Any]]:
-    """One row per (n, structure, period): metrics and status, or the design's refusal."""
+    """One row per (n, structure, period), one after the other (flexspace.paper runs them in
+    parallel through :func:`flight_row`)."""
     rows = []
-    for n in MODES:
-        for scheme in PAPER_SCHEMES + FLIGHT_SCHEMES:
-            for period in PERIODS:
-                if scheme in FLIGHT_SCHEMES and period is None:
-                    continue
-                if scheme in N2_ONLY and n != 2:
-                    continue  # compared at n = 2
-                sets = [f"plant.n_modes={n}", f'controller.scheme="{scheme}"', 'simulation.dt="auto"']
-                if period is not None:
-                    sets += ['simulation.mode="sampled"', f"simulation.control_period={period!r}"]
-                base = flight_path if scheme in FLIGHT_SCHEMES else paper_path
-                row: dict[str, Any] = {"n": n, "scheme": scheme, "period": period}
-                try:
-                    scenario, _ = load_with_overrides(base, sets)
-                    res = run(scenario)
-                    row |= {
-                        "result": res,
-                        "metrics": res.metrics(),
-                        "status": res.status,
-                        "dt": res.scenario.simulation.dt,
-                    }
-                except FlightDesignError as exc:
-                    row |= {"status": "design refused: " + str(exc).split(";")[0], "metrics": None}
-                step(f"flight table n={n} {scheme} {'continuous' if period is None else f'{period * 1e3:g} ms'}")
-                rows.append(row)
+    for n, scheme, period in flight_grid():
+        rows.append(flight_row(paper_path, flight_path, n, scheme, period))
+        step(row_label(n, scheme, period))
     return rows
 
 
@@ -166,28 +183,19 @@ INTRO = (
 )
 
 
-def flight_sections(paper_path, flight_path, out: Path, step: Callable[[str], None]) -> list[tuple[str, str]]:
-    rows = flight_runs(paper_path, flight_path, step)
+def flight_sections(
+    paper_path, flight_path, out: Path, step: Callable[[str], None], rows: list[dict[str, Any]] | None = None
+) -> list[tuple[str, str]]:
+    """The flight table's sections, from ``rows`` (:func:`flight_row` of each :func:`flight_grid`
+    entry) or running them here."""
+    rows = flight_runs(paper_path, flight_path, step) if rows is None else rows
     fig = tracking_figure(rows, out / "flight_tracking_1ms.png")
-    intro = (
-        "Sampled-data runs: the controller once per period, its torque held, the plant integrated by RK4 at the step "
-        '`dt = "auto"` chooses. Status as in every table: `ok` only when the run completed and held the trajectory '
-        "(late error, torque and tip deflection within the scenario's `[status]` limits: 0.05 rad for paper.toml, "
-        "1e-3 rad for flight.toml). The flight structures are designed for each period and n and checked by the "
-        "sampled-data stability check; a design no candidate of which passes is refused, not run."
-    )
     return [
-        ("Flight-rate control: every structure x period x n", intro + "\n\n" + flight_table(rows)),
+        ("Flight-rate control: every structure x period x n", INTRO + "\n\n" + flight_table(rows)),
         ("Does the hybrid trajectory on top of the flight design lower the vibration? (n = 2)", hybrid_on_top(rows)),
         ("Tracking at 1 ms", f"![flight tracking]({fig.name})"),
     ]
 
 
 def expected_runs() -> int:
-    return sum(
-        1
-        for n in MODES
-        for s in PAPER_SCHEMES + FLIGHT_SCHEMES
-        for p in PERIODS
-        if not (s in FLIGHT_SCHEMES and p is None) and not (s in N2_ONLY and n != 2)
-    )
+    return len(flight_grid())

@@ -17,9 +17,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +34,7 @@ PAPER_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 SAMPLED_RATES = (10000.0, 1000.0, 100.0)  # Hz
 MODE_COUNTS = (2, 4, 6)
 QUICK_RUNS = 2 * len(PAPER_SCHEMES)
+SAMPLED_SCHEMES = ("computed_torque", "hybrid")
 # The RBF fed the tracking errors instead of the states: the schemes with an RBF run again.
 ERROR_INPUT_SCHEMES = ("rbf", "hybrid")
 # e_r / 0.5 rad, e_r' / 5 rad/s: order one at the start, where the errors are largest (the arm
@@ -85,6 +88,18 @@ def relative_change(a, b) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-300)))
 
 
+def _task(task: tuple) -> Any:
+    """One independent job of the reproduction (run in a worker process by flexspace.parallel)."""
+    kind, *args = task
+    if kind == "save":  # (scenario, scheme, folder): a run whose files the report links
+        return run_and_save(*args)
+    if kind == "run":  # (scenario, scheme)
+        return run(*args)
+    from . import flight_report
+
+    return flight_report.flight_row(*args)  # "flight": (paper path, flight path, n, scheme, period)
+
+
 def reproduce(
     out: Path,
     scenario: Scenario | None = None,
@@ -92,26 +107,61 @@ def reproduce(
     quick: bool = False,
     step: Callable[[str], None] = lambda what: None,
     flight: tuple[str, str] | None = ("bundled:paper", "bundled:flight"),
+    workers: int = 1,
+    flight_grid: list[tuple[int, str, float | None]] | None = None,
 ) -> Reproduction:
     """Run the reproduction into ``out``; ``step(what)`` is called after each closed-loop run
     (:data:`QUICK_RUNS` or :func:`full_runs` calls). ``flight``: the (paper, flight) scenario
-    references of the flight table (full runs only), or None to leave it out."""
+    references of the flight table (full runs only), or None to leave it out; ``flight_grid``
+    its rows (default: every structure x period x n, flexspace.flight_report.flight_grid).
+    ``workers``: processes for the runs and designs (0: one per core); the tables do not depend
+    on it. The report ends with the wall time of each part."""
+    from . import flight_report, parallel
+
+    started = time.perf_counter()
     out = Path(out)
     # A step of "auto" is fixed once here, so that the step-size check can halve it.
     paper = resolve_step(scenario or load_scenario("bundled:paper"))[0]
     printed = as_printed or load_scenario("bundled:paper_as_printed")
+    sim = paper.simulation
 
-    def schemes(sc: Scenario, where: Path) -> dict[str, Result]:
-        results = {}
-        for scheme in PAPER_SCHEMES:
-            results[scheme] = run_and_save(sc, scheme, where)
-            if results[scheme].status.startswith("interrupted"):
-                raise KeyboardInterrupt  # saved; the caller puts the results folder in place as it is
-            step(f"{sc.name}: {scheme}")
-        return results
+    # Every run and design, independent of each other: (part, key, progress label, task). The
+    # flight rows go first: they are the longest, so the pool ends on short jobs.
+    jobs: list[tuple[str, Any, str, tuple]] = []
+    grid = flight_report.flight_grid() if flight_grid is None else flight_grid
+    if not quick and flight is not None:
+        jobs += [("flight table", g, flight_report.row_label(*g), ("flight", *flight, *g)) for g in grid]
+    for which, sc, where in (("ours", paper, out), ("as printed", printed, out / "as_printed")):
+        jobs += [("Section 4 runs", (which, k), f"{sc.name}: {k}", ("save", sc, k, where)) for k in PAPER_SCHEMES]
+    if not quick:
+        half = paper.replace("simulation", dt=sim.dt / 2, control_period=sim.control_period / 2)
+        jobs.append(("step-size check", "step halving", "step halving", ("run", half, "hybrid")))
+        for scheme in SAMPLED_SCHEMES:
+            for rate in SAMPLED_RATES:
+                task = ("run", sampled_scenario(paper, rate), scheme)
+                jobs.append(("sampled-data", (scheme, rate), f"{scheme} sampled {rate:g} Hz", task))
+        for n in MODE_COUNTS:
+            if n != paper.plant.n_modes:  # the step re-chosen for the stiffer modes by the rule of dt = "auto"
+                task = ("run", paper.with_modes(n).replace("simulation", dt="auto"), "hybrid")
+                jobs.append(("more modes", n, f"n = {n} modes", task))
+        errors = error_inputs_scenario(paper)
+        jobs += [("error inputs", k, f"{k} with error inputs", ("run", errors, k)) for k in ERROR_INPUT_SCHEMES]
 
-    ours = schemes(paper, out)
-    printed_runs = schemes(printed, out / "as_printed")
+    part_seconds: dict[str, float] = {}
+    part_wall: dict[str, float] = {}
+
+    def done(i: int, result: Any, seconds: float) -> None:
+        part, _, label, _ = jobs[i]
+        part_seconds[part] = part_seconds.get(part, 0.0) + seconds
+        part_wall[part] = time.perf_counter() - started  # when its last job finished
+        if isinstance(result, Result) and result.status.startswith("interrupted"):
+            raise KeyboardInterrupt  # saved; the caller puts the results folder in place as it is
+        step(label)
+
+    results = parallel.run_ordered(_task, [task for *_, task in jobs], workers, done)
+    by_key = {(part, key): r for (part, key, *_), r in zip(jobs, results)}
+    ours = {k: by_key["Section 4 runs", ("ours", k)] for k in PAPER_SCHEMES}
+    printed_runs = {k: by_key["Section 4 runs", ("as printed", k)] for k in PAPER_SCHEMES}
     m_ours = {k: r.metrics() for k, r in ours.items()}
     m_printed = {k: r.metrics() for k, r in printed_runs.items()}
     tables = {
@@ -140,37 +190,63 @@ def reproduce(
         ("Choices of paper_as_printed.toml", tables["choices_as_printed"]),
     ]
     if not quick:
-        tables["step_halving"] = step_halving_table(paper, ours["hybrid"], step)
-        sections.append(
-            (f"Step-size check (hybrid + RBF, dt = {paper.simulation.dt:g} s vs dt/2)", tables["step_halving"])
-        )
-        tables["sampled"] = sampled_table(paper, ours, step)
+        tables["step_halving"] = step_halving_table(ours["hybrid"], by_key["step-size check", "step halving"])
+        sections.append((f"Step-size check (hybrid + RBF, dt = {sim.dt:g} s vs dt/2)", tables["step_halving"]))
+        sampled = {(k, rate): by_key["sampled-data", (k, rate)] for k in SAMPLED_SCHEMES for rate in SAMPLED_RATES}
+        tables["sampled"] = sampled_table(paper, ours, sampled)
         sections.append(("Sampled-data control (torque held between samples, plant sub-stepped)", tables["sampled"]))
-        tables["modes"] = modes_table(paper, ours["hybrid"], step)
+        modes = {n: by_key.get(("more modes", n), ours["hybrid"]) for n in MODE_COUNTS}
+        tables["modes"] = modes_table(modes)
         sections.append(("More modes (hybrid + RBF; the LQR redesigned for each n)", tables["modes"]))
-        tables["error_inputs"] = error_inputs_table(paper, m_ours, {k: r.status for k, r in ours.items()}, step)
+        error_runs = {k: by_key["error inputs", k] for k in ERROR_INPUT_SCHEMES}
+        tables["error_inputs"] = error_inputs_table(m_ours, {k: r.status for k, r in ours.items()}, error_runs)
         sections.append(("Error inputs: the RBF fed (e_r, e_r') instead of the states", tables["error_inputs"]))
         if flight is not None:
-            from . import flight_report
-
-            flight_sections = flight_report.flight_sections(*flight, out, step)
+            rows = [by_key["flight table", g] for g in grid]
+            flight_sections = flight_report.flight_sections(*flight, out, step, rows=rows)
             tables["flight"], tables["flight_hybrid_on_top"] = (body for _, body in flight_sections[:2])
             sections += flight_sections
 
+    t_figures = time.perf_counter()
     figures = plotting.report_figures(ours, out, "recommended choices", paper=True)
     figures_printed = plotting.report_figures(printed_runs, out / "as_printed", "as printed", paper=True)
     for title, figs in (("Figures (recommended choices)", figures), ("Figures (as printed)", figures_printed)):
         sections.append((title, "\n".join(f"![{k}]({p.relative_to(out)})" for k, p in figs.items())))
+    part_seconds["figures"] = time.perf_counter() - t_figures
+    part_wall["figures"] = time.perf_counter() - started
+    total = time.perf_counter() - started
+    sections.append(("Wall time of each part", timing_text(part_seconds, part_wall, total, workers)))
     return Reproduction(
         ours, printed_runs, tables, sections, {**figures, **{f"as_printed/{k}": p for k, p in figures_printed.items()}}
     )
 
 
-def step_halving_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) -> str:
-    base = base_run.metrics()
-    sim = paper.simulation
-    half = run(paper.replace("simulation", dt=sim.dt / 2, control_period=sim.control_period / 2), "hybrid").metrics()
-    step("step halving")
+def timing_text(part_seconds: dict[str, float], part_wall: dict[str, float], total: float, workers: int) -> str:
+    """The report's last section: where the time went. It is not one of the tables (tables.json),
+    so that two reproductions compare equal whatever the machine, the workers and the cache."""
+    from . import design_cache, parallel
+
+    n = parallel.worker_count(workers)
+    rows = [
+        "| part | time in its jobs [s] | finished after [s] |",
+        "|---|---:|---:|",
+        *(f"| {part} | {part_seconds[part]:.1f} | {part_wall[part]:.1f} |" for part in part_seconds),
+        f"| **whole reproduction** | | **{total:.1f}** |",
+    ]
+    cache = design_cache.statistics()
+    where = (
+        "off"
+        if not design_cache.enabled()
+        else f"on ({cache['hits']} designs reused, {cache['misses']} made in this process)"
+    )
+    return "\n".join(rows) + (
+        f"\n\n{n} worker process{'es' if n > 1 else ''}; design cache {where}. A part's time in its jobs is the sum "
+        "of its jobs' wall times in their workers; it finished when its last job did, counted from the start."
+    )
+
+
+def step_halving_table(base_run: Result, half_run: Result) -> str:
+    base, half = base_run.metrics(), half_run.metrics()
     rows = ["| figure | dt | dt/2 | relative change |", "|---|---|---|---|"]
     worst = 0.0
     for k in ("tracking_error_after", "deflection_late", "vibration_late", "peak_torque"):
@@ -181,14 +257,21 @@ def step_halving_table(paper: Scenario, base_run: Result, step: Callable[[str], 
     return "\n".join(rows)
 
 
-def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str], None]) -> str:
+def sampled_scenario(paper: Scenario, rate: float) -> Scenario:
+    """``paper`` run sampled-data at ``rate`` Hz (the plant step no longer than the period)."""
+    dt = min(paper.simulation.dt, 1.0 / rate)
+    return paper.replace("simulation", mode="sampled", dt=dt, control_period=1.0 / rate)
+
+
+def sampled_table(paper: Scenario, ours: dict[str, Result], runs: dict[tuple[str, float], Result]) -> str:
+    """``runs[(scheme, rate)]``: the run of :func:`sampled_scenario` for each scheme and rate."""
     n = paper.plant.n_modes
     rows = [
         f"| scheme | mode | rate | max abs e after 4 s [rad] | envelope after 7 s, eta1..{n} [m] | vibration after 7 s [m] "
         "| max abs (q_sampled - q_continuous), th [rad] | status |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for scheme in ("computed_torque", "hybrid"):
+    for scheme in SAMPLED_SCHEMES:
         cont = ours[scheme]
         mc = cont.metrics()
         rows.append(
@@ -196,11 +279,9 @@ def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str]
             f"{report._vec(mc['deflection_late'])} | {report._vec(mc['vibration_late'])} | - | {report.cell(cont.status or 'ok')} |"
         )
         for rate in SAMPLED_RATES:
-            dt = min(paper.simulation.dt, 1.0 / rate)
-            res = run(paper.replace("simulation", mode="sampled", dt=dt, control_period=1.0 / rate), scheme)
-            step(f"{scheme} sampled {rate:g} Hz")
+            res = runs[(scheme, rate)]
             m = res.metrics()
-            stride = max(1, round(paper.simulation.dt / dt))
+            stride = max(1, round(paper.simulation.dt / min(paper.simulation.dt, 1.0 / rate)))
             qs = res["q"][::stride, :3]
             k = min(qs.shape[0], cont["q"].shape[0])
             diff = report._vec(np.max(np.abs(qs[:k] - cont["q"][:k, :3]), axis=0))
@@ -211,17 +292,13 @@ def sampled_table(paper: Scenario, ours: dict[str, Result], step: Callable[[str]
     return "\n".join(rows)
 
 
-def modes_table(paper: Scenario, base_run: Result, step: Callable[[str], None]) -> str:
+def modes_table(runs: dict[int, Result]) -> str:
+    """``runs[n]``: hybrid + RBF with n modes (the step re-chosen by the rule of dt = "auto")."""
     rows = [
         "| modes | dt [s] | max abs e after 4 s [rad] | envelope after 7 s, eta1..n [m] | vibration after 7 s [m] | status |",
         "|---|---|---|---|---|---|",
     ]
-    for n in MODE_COUNTS:
-        if n == paper.plant.n_modes:
-            res = base_run
-        else:  # the step re-chosen for the stiffer modes by the rule of dt = "auto"
-            res = run(paper.with_modes(n).replace("simulation", dt="auto"), "hybrid")
-            step(f"n = {n} modes")
+    for n, res in runs.items():
         m = res.metrics()
         rows.append(
             f"| {n} | {res.scenario.simulation.dt:.4g} | {report._vec(m['tracking_error_after'])} | "
@@ -235,17 +312,12 @@ def error_inputs_scenario(paper: Scenario) -> Scenario:
     return paper.replace("rbf", inputs=("error", "error_rate"), scale=ERROR_INPUT_SCALE)
 
 
-def error_inputs_table(
-    paper: Scenario, m_states: dict[str, dict], states_status: dict[str, str], step: Callable[[str], None]
-) -> str:
-    """The schemes with an RBF run again with the error inputs, beside the state inputs and the
-    paper's Table 1; whether the hybrid trajectory then lowers the late vibration of both modes."""
-    errors = error_inputs_scenario(paper)
-    m_errors, statuses = {}, {}
-    for scheme in ERROR_INPUT_SCHEMES:
-        res = run(errors, scheme)
-        step(f"{scheme} with error inputs")
-        m_errors[scheme], statuses[scheme] = res.metrics(), res.status or "ok"
+def error_inputs_table(m_states: dict[str, dict], states_status: dict[str, str], runs: dict[str, Result]) -> str:
+    """The schemes with an RBF run again with the error inputs (``runs``, of
+    :func:`error_inputs_scenario`), beside the state inputs and the paper's Table 1; whether the
+    hybrid trajectory then lowers the late vibration of both modes."""
+    m_errors = {k: r.metrics() for k, r in runs.items()}
+    statuses = {k: r.status or "ok" for k, r in runs.items()}
     scale = ", ".join(f"{g}/{v:g}" for g, v in ERROR_INPUT_SCALE.items())
     rows = [
         f"| figure | paper | state inputs (paper.toml) | error inputs ({scale}) |",

@@ -181,11 +181,26 @@ def hybrid_design(scenario: Scenario) -> HybridDesign:
 def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
     """The design of the scenario's scheme. For the flight schemes this designs the observer-LQR
     for [simulation].control_period and, with `check`, verifies it by the sampled-data stability
-    check (flexspace.flight.FlightDesignError when no candidate passes)."""
+    check (flexspace.flight.FlightDesignError when no candidate passes). Taken from the design
+    cache (flexspace.design_cache) when it is switched on and holds this scenario's design."""
     if scenario.simulation.dt == "auto":  # a design needs the plant step it will be run with
         from .step_choice import resolve_step
 
         scenario = resolve_step(scenario)[0]
+    from . import design_cache
+    from .flight import FlightDesignError
+
+    # The whole resolved scenario is the key (its name and description cannot reach a design).
+    inputs = {"scenario": dataclasses.replace(scenario, name="", description=""), "check": check}
+    return design_cache.cached(
+        "flexspace.specs.controller_spec",
+        inputs,
+        lambda: _design(scenario, check),
+        keep_errors=(FlightDesignError,),
+    )
+
+
+def _design(scenario: Scenario, check: bool) -> ControllerSpec:
     scheme = scenario.controller.scheme
     use_rbf = scheme in ("rbf", "hybrid", "rbf_normalized")
     hybrid = scheme in ("hybrid", "hybrid_without_rbf", "hybrid_observer_lqr")
@@ -204,12 +219,19 @@ def controller_spec(scenario: Scenario, check: bool = True) -> ControllerSpec:
     if scheme in ("observer_lqr", "hybrid_observer_lqr"):
         from .flight import design_for_scenario
 
-        spec.flight = design_for_scenario(
-            scenario,
-            check=check,
-            controller_config_for=lambda d: core_controller_config(dataclasses.replace(spec, flight=d)),
-        )
+        spec.flight = design_for_scenario(scenario, check=check, controller_config_for=FlightConfigFor(spec))
     return spec
+
+
+@dataclasses.dataclass
+class FlightConfigFor:
+    """The C++ controller config of ``spec`` with a flight design in it: what the flight design's
+    check runs (a class, not a closure, so that candidates can be checked in worker processes)."""
+
+    spec: ControllerSpec
+
+    def __call__(self, flight_design):
+        return core_controller_config(dataclasses.replace(self.spec, flight=flight_design))
 
 
 def _paper_spec(scenario: Scenario, use_rbf: bool, hybrid: bool, n: int, design) -> ControllerSpec:

@@ -26,7 +26,16 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import SCHEMES, ConfigError, Scenario, load_scenario, read_toml, scenario_from_mapping, scenario_path
+from .config import (
+    FLIGHT_SCHEMES,
+    SCHEMES,
+    ConfigError,
+    Scenario,
+    load_scenario,
+    read_toml,
+    scenario_from_mapping,
+    scenario_path,
+)
 from .guards import read_regular_text
 from .outputs import save_figure, write_text_atomic
 from .specs import controller_spec, core_controller_config, core_simulation_config, initial_state
@@ -308,9 +317,8 @@ def draw(sweep: Sweep) -> tuple[list[str], np.ndarray]:
 
 
 # The schemes whose design reads the plant only through the nominal model (and its n_modes): for
-# them, runs that differ only in the plant share one design. The flight schemes are left out (their
-# design is checked against the plant's own integrator step), and so is an LQR designed on the
-# plant's own flexible blocks.
+# them, runs that differ only in the plant share one design. An LQR designed on the plant's own
+# flexible blocks is left out.
 _DESIGN_SHARED_SCHEMES = ("computed_torque", "rbf", "hybrid", "hybrid_without_rbf")
 
 
@@ -320,21 +328,48 @@ def _design_key(sc: Scenario) -> str | None:
     return repr((sc.controller, sc.rbf, sc.lqr, sc.nominal, sc.nominal_params, sc.trajectory, sc.plant.n_modes))
 
 
+# The flight designs of this process by the hash of their whole design scenario: the chunks of a
+# sweep run one after the other here (the local executor) share them.
+_FLIGHT_DESIGNS: dict[str, Any] = {}
+
+
+def design_scenario(sweep: Sweep, sc: Scenario) -> Scenario:
+    """What a run's controller is designed on. The flight schemes' design (its plant step, its
+    sampled-data check) would otherwise read the drawn plant, which the controller does not
+    know: it is made on the sweep scenario's plant, the nominal values, so one design serves
+    every drawn plant of a grid point (the run itself integrates its drawn plant at the step
+    chosen for it)."""
+    if sc.controller.scheme not in FLIGHT_SCHEMES or sc.plant.n_modes != sweep.scenario.plant.n_modes:
+        return sc
+    return dataclasses.replace(sc, plant=sweep.scenario.plant)
+
+
 def _items(sweep: Sweep, values: np.ndarray, rows: Iterable[int]) -> tuple[list, list[str]]:
+    from . import design_cache
+
     items, errors = [], []
-    designs: dict[str, Any] = {}  # design key -> the C++ controller config made for it
+    designs: dict[str, Any] = {}  # design key -> the C++ controller config made for it (or its refusal)
     for k in rows:
         scheme = sweep.schemes[k % len(sweep.schemes)]
         run_values = values[k // len(sweep.schemes)]
         try:
             sc = apply_parameters(sweep.scenario, {p.target: v for p, v in zip(sweep.parameters, run_values)})
             sc = sc.with_scheme(scheme)
-            key = _design_key(sc)
-            controller = designs.get(key) if key is not None else None
+            target = design_scenario(sweep, sc)
+            key = _design_key(sc) if target is sc else design_cache.key("sweep design", target)
+            memo = designs if target is sc else _FLIGHT_DESIGNS  # the latter keyed by every input: kept across chunks
+            controller = memo.get(key) if key is not None else None
             if controller is None:
-                controller = core_controller_config(controller_spec(sc))
+                try:
+                    controller = core_controller_config(controller_spec(target))
+                except (ValueError, np.linalg.LinAlgError) as exc:
+                    controller = exc  # refused once for every run that shares the design
                 if key is not None:
-                    designs[key] = controller
+                    if len(memo) > 256:
+                        memo.clear()
+                    memo[key] = controller
+            if isinstance(controller, Exception):
+                raise controller
             q0, qd0 = initial_state(sc)
             sim = core_simulation_config(sc)  # resolves dt = "auto" for this plant
             items.append((sc.plant.to_cpp(), controller, sim, q0, qd0))

@@ -3,6 +3,11 @@ import matplotlib
 matplotlib.use("Agg")
 
 import pytest  # noqa: E402
+from flexspace import parallel  # noqa: E402
+
+# As the command-line tool and its worker processes run: the designs' small matrices on one
+# BLAS thread (threads only add synchronisation there, and a loaded machine multiplies it).
+parallel.single_threaded_blas()
 
 
 @pytest.fixture(scope="session")

@@ -237,7 +237,9 @@ def test_in_place_step_refuses_what_it_could_not_update():
     frozen.flags.writeable = False
     with pytest.raises(ValueError, match=r"^q must be a writable, contiguous float64 array of shape \(5,\)"):
         plant.step(frozen, qd, tau, 1e-3)
-    with pytest.raises(ValueError, match=r"^qd must be a numpy float64 array of shape \(5,\) \(it is updated in place\)"):
+    with pytest.raises(
+        ValueError, match=r"^qd must be a numpy float64 array of shape \(5,\) \(it is updated in place\)"
+    ):
         plant.step(q, [0.0] * 5, tau, 1e-3)
     with pytest.raises(ValueError, match=r"^q has dtype complex128 \(complex\)"):
         plant.step(Q + 0j, qd, tau, 1e-3)
