@@ -62,8 +62,14 @@ def enabled() -> bool:
 
 
 def statistics() -> dict[str, int]:
-    """Hits and misses in this process since it started."""
+    """Hits and misses since this process started (its workers' included, flexspace.parallel)."""
     return {"hits": _state["hits"], "misses": _state["misses"]}
+
+
+def count(hits: int = 0, misses: int = 0) -> None:
+    """Add a worker process's hits and misses to this process's :func:`statistics`."""
+    _state["hits"] += hits
+    _state["misses"] += misses
 
 
 def canonical(obj: Any) -> Any:

@@ -66,10 +66,13 @@ class ObserverLqrDesign:
 
 
 def _integrate(plant: Plant, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, steps: int, dt: float, integrator: str):
-    r = plant.rollout(q, qd, tau, steps=steps, dt=dt, integrator=integrator)
-    if not r.ok:
-        raise RuntimeError(f"plant integration failed in the design linearization: {r.status}")
-    return r.q[-1], r.qd[-1]
+    # The bound rollout itself (what Plant.rollout calls after checking its Python arguments, all
+    # of them made here): this runs once per control period of every check, a million times in
+    # a `flexspace paper`.
+    Q, QD, _, status = plant._rollout(q, qd, tau, steps, dt, integrator, 1.0)
+    if status:
+        raise RuntimeError(f"plant integration failed in the design linearization: {status}")
+    return Q[-1], QD[-1]
 
 
 def held_torque_map(
@@ -308,6 +311,7 @@ class SampledLoop:
         self.period, self.dt, self.integrator = period, dt, integrator
         self.steps = max(1, round(period / dt))
         self.saturation = np.asarray(saturation, float)
+        self.saturated = bool(np.isfinite(self.saturation).any())
         hybrid = controller_config.hybrid.enabled
         observer = controller_config.structure == "observer_lqr"
         nW = 3 * controller_config.rbf.n_nodes if controller_config.use_rbf else 0
@@ -324,7 +328,8 @@ class SampledLoop:
         self.ctl.packed_state = c
         nd = 3 + self.n_model
         tau = self.ctl.step(t, q[:nd], qd[:nd], np.zeros(3), self.period)
-        tau = np.clip(tau, -self.saturation, self.saturation)
+        if self.saturated:  # np.minimum/maximum: np.clip's values at a fraction of its call cost
+            tau = np.maximum(np.minimum(tau, self.saturation), -self.saturation)
         q1, qd1 = _integrate(self.plant, q, qd, tau, self.steps, self.dt, self.integrator)
         return q1, qd1, self.ctl.packed_state
 

@@ -95,6 +95,9 @@ def _task(task: tuple) -> Any:
         return run_and_save(*args)
     if kind == "run":  # (scenario, scheme)
         return run(*args)
+    if kind == "figures":  # (results by scheme, folder, title)
+        results, where, title = args
+        return plotting.report_figures(results, where, title, paper=True)
     from . import flight_report
 
     return flight_report.flight_row(*args)  # "flight": (paper path, flight path, n, scheme, period)
@@ -208,8 +211,11 @@ def reproduce(
             sections += flight_sections
 
     t_figures = time.perf_counter()
-    figures = plotting.report_figures(ours, out, "recommended choices", paper=True)
-    figures_printed = plotting.report_figures(printed_runs, out / "as_printed", "as printed", paper=True)
+    figure_jobs = [
+        ("figures", ours, out, "recommended choices"),
+        ("figures", printed_runs, out / "as_printed", "as printed"),
+    ]
+    figures, figures_printed = parallel.run_ordered(_task, figure_jobs, workers)
     for title, figs in (("Figures (recommended choices)", figures), ("Figures (as printed)", figures_printed)):
         sections.append((title, "\n".join(f"![{k}]({p.relative_to(out)})" for k, p in figs.items())))
     part_seconds["figures"] = time.perf_counter() - t_figures
@@ -234,11 +240,7 @@ def timing_text(part_seconds: dict[str, float], part_wall: dict[str, float], tot
         f"| **whole reproduction** | | **{total:.1f}** |",
     ]
     cache = design_cache.statistics()
-    where = (
-        "off"
-        if not design_cache.enabled()
-        else f"on ({cache['hits']} designs reused, {cache['misses']} made in this process)"
-    )
+    where = "off" if not design_cache.enabled() else f"on ({cache['hits']} designs reused, {cache['misses']} made)"
     return "\n".join(rows) + (
         f"\n\n{n} worker process{'es' if n > 1 else ''}; design cache {where}. A part's time in its jobs is the sum "
         "of its jobs' wall times in their workers; it finished when its last job did, counted from the start."

@@ -88,10 +88,15 @@ def _init_worker(cache_settings: tuple[bool, Any]) -> None:
     _default_workers[0] = 1
 
 
-def _timed(fn: Callable[[T], R], item: T) -> tuple[R, float]:
+def _timed(fn: Callable[[T], R], item: T) -> tuple[R, float, dict[str, int]]:
+    """(fn(item), its wall time, the design cache's hits and misses during it)."""
+    from . import design_cache
+
+    before = design_cache.statistics()
     t0 = time.perf_counter()
     out = fn(item)
-    return out, time.perf_counter() - t0
+    after = design_cache.statistics()
+    return out, time.perf_counter() - t0, {k: after[k] - before[k] for k in after}
 
 
 def run_ordered(
@@ -109,7 +114,7 @@ def run_ordered(
     if workers == 1:
         results = []
         for i, item in enumerate(items):
-            out, seconds = _timed(fn, item)
+            out, seconds, _ = _timed(fn, item)
             done(i, out, seconds)
             results.append(out)
         return results
@@ -125,7 +130,8 @@ def run_ordered(
         try:
             for fut in futures.as_completed(pending):
                 i = pending[fut]
-                out, seconds = fut.result()
+                out, seconds, cache = fut.result()
+                design_cache.count(**cache)  # the workers' hits and misses, counted here too
                 results[i] = out
                 done(i, out, seconds)
         except BaseException:
