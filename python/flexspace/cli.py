@@ -488,10 +488,13 @@ def main(argv: list[str] | None = None) -> int:
     _setup_logging(args.quiet)
     from . import design_cache, parallel
 
-    # The commands that design switch the cache on unless told not to; the library leaves it off.
+    # The commands that design switch the cache on unless told not to, and let a flight design
+    # check its candidates on every core; both are put back on return (the library's default is
+    # off and one worker).
+    kept = design_cache.settings(), parallel.default_workers()
     design_cache.enable(hasattr(args, "no_cache") and not args.no_cache)
-    parallel.single_threaded_blas()  # the designs' matrices are small: BLAS threads only cost
     parallel.set_default_workers(getattr(args, "workers", 0))
+    parallel.single_threaded_blas()  # the designs' matrices are small: BLAS threads only cost
     outputs.last_saved = None
     previous = None
     if threading.current_thread() is threading.main_thread():
@@ -516,6 +519,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"flexspace: error: {where}{exc.strerror or exc}\n")
         return 2
     finally:
+        design_cache.enable(*kept[0])
+        parallel.set_default_workers(kept[1])
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -164,6 +164,8 @@ def test_no_cache_flag_leaves_the_cache_alone(tmp_path, monkeypatch):
         assert len(list(folder.rglob("*.pickle"))) == 1
         a, b = (np.load(tmp_path / d / "hybrid.npz") for d in ("a", "b"))
         np.testing.assert_array_equal(a["q"], b["q"])
+        # the command put the library's defaults back: no cache, one worker
+        assert design_cache.settings() == (False, None) and parallel.default_workers() == 1
     finally:
         design_cache.enable(False)
         parallel.set_default_workers(1)
