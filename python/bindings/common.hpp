@@ -42,7 +42,8 @@ inline Eigen::Map<const Eigen::VectorXd> checked_vector(const Array& a, const ch
 // tuples) of complex numbers, booleans, strings or objects. Other objects go to the cast.
 inline void refuse_non_real(py::handle obj, const char* name) {
   if (PyUnicode_Check(obj.ptr()) || PyBytes_Check(obj.ptr())) {
-    throw py::value_error(std::string(name) + " = " + std::string(py::repr(obj)) + " is invalid: must be a float array");
+    throw py::value_error(std::string(name) + " = " + std::string(py::repr(obj)) +
+                          " is invalid: must be a float array");
   }
   if (!(PyList_Check(obj.ptr()) || PyTuple_Check(obj.ptr()) || py::isinstance<py::array>(obj))) return;
   const py::array a = py::module_::import("numpy").attr("asarray")(obj);  // numpy's own error for ragged lists
@@ -54,14 +55,15 @@ inline void refuse_non_real(py::handle obj, const char* name) {
 }
 
 // The data of `obj` when it is already what the dynamics read: a 1-D, aligned, C-contiguous,
-// native-endian (byte order '=') float64 array of `size` entries (the common case: no conversion, no copy); else
-// nullptr.
+// native-endian (byte order '=') float64 array of `size` entries, the common case, read with no
+// conversion and no copy; else nullptr.
 inline const double* float64_vector_data(py::handle obj, py::ssize_t size) {
   const auto& api = py::detail::npy_api::get();
   if (!api.PyArray_Check_(obj.ptr())) return nullptr;
   const auto* a = py::detail::array_proxy(obj.ptr());
   const auto* d = py::detail::array_descriptor_proxy(a->descr);
-  constexpr int kContiguousAligned = py::detail::npy_api::NPY_ARRAY_C_CONTIGUOUS_ | py::detail::npy_api::NPY_ARRAY_ALIGNED_;
+  using api_flags = py::detail::npy_api;
+  constexpr int kContiguousAligned = api_flags::NPY_ARRAY_C_CONTIGUOUS_ | api_flags::NPY_ARRAY_ALIGNED_;
   if (d->type_num != py::detail::npy_api::NPY_DOUBLE_ || d->byteorder != '=' || a->nd != 1 ||
       a->dimensions[0] != size || (a->flags & kContiguousAligned) != kContiguousAligned) {
     return nullptr;
@@ -179,7 +181,8 @@ namespace pybind11::detail {
 // Loads any object (the method checks it); typed in the stubs as the array it must be.
 template <>
 struct type_caster<flexspace::py_bindings::ArrayArg> {
-  PYBIND11_TYPE_CASTER(flexspace::py_bindings::ArrayArg, const_name("typing.Annotated[numpy.typing.ArrayLike, numpy.float64]"));
+  PYBIND11_TYPE_CASTER(flexspace::py_bindings::ArrayArg,
+                       const_name("typing.Annotated[numpy.typing.ArrayLike, numpy.float64]"));
   bool load(handle src, bool) {
     value.obj = src;
     return static_cast<bool>(src);
