@@ -16,6 +16,7 @@ animates only when stderr is a terminal; otherwise each step is logged as one li
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 import time
@@ -105,8 +106,9 @@ def cmd_design_output_feedback(args: argparse.Namespace) -> int:
     the plant with all its modes and on the uncertainty set, refuse (exit 4) naming the cause."""
     import json
 
+    from . import design_cache
     from . import output_feedback as ofb
-    from .flight_config import write_controller_config
+    from .flight_config import controller_config_text, write_controller_config
     from .specs import core_trajectory, initial_state
 
     sets = list(args.set) + ([f"simulation.control_period={args.period!r}"] if args.period is not None else [])
@@ -119,8 +121,10 @@ def cmd_design_output_feedback(args: argparse.Namespace) -> int:
         )
     period = scenario.simulation.control_period
     q0, qd0 = initial_state(scenario)
-    try:
-        result = ofb.design_and_check(
+
+    def design() -> tuple[str, ofb.FlightOutputFeedback]:
+        # The C++ config is kept as its file's text (the file round-trips exactly), the rest as is.
+        made = ofb.design_and_check(
             model,
             plant,
             period,
@@ -130,6 +134,20 @@ def cmd_design_output_feedback(args: argparse.Namespace) -> int:
             duration=scenario.simulation.duration,
             nonlinear=not args.no_runs,
         )
+        return controller_config_text(made.config), dataclasses.replace(made, config=None)
+
+    # Everything the design reads is in the key: the resolved scenario (its name and description
+    # cannot reach the design), the controller's model and whether the nonlinear runs are made.
+    inputs = {
+        "scenario": dataclasses.replace(scenario, name="", description=""),
+        "model": model,
+        "nonlinear": not args.no_runs,
+    }
+    try:
+        result = design_cache.cached(
+            "flexspace.output_feedback.design_and_check", inputs, design, keep_errors=(ofb.OutputFeedbackRefused,)
+        )
+        result = dataclasses.replace(result[1], config=_core.parse_controller_config(result[0]))
     except ofb.OutputFeedbackRefused as exc:
         log.error("flexspace design: refused: %s", exc)
         return 4

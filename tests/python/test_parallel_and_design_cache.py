@@ -194,3 +194,36 @@ def test_flight_sweep_designs_once_for_all_drawn_plants(tmp_path, monkeypatch):
     assert errors == [""] * 4
     assert len(calls) == 1 and calls[0].plant == sw.scenario.plant  # designed on the nominal values
     assert len({it[0].EI for it in items}) == 4  # each run integrates its own drawn plant
+
+
+def test_output_feedback_design_is_cached_and_gives_the_same_file(tmp_path, monkeypatch):
+    """`flexspace design --structure output_feedback` stores its design (the C++ config as its
+    file's text) and a second command writes the same file from the cache, without designing."""
+    folder = tmp_path / "designs"
+    monkeypatch.setenv(design_cache.CACHE_ENV, str(folder))
+    calls = []
+    from flexspace import output_feedback
+
+    original = output_feedback.design_and_check
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(output_feedback, "design_and_check", counting)
+    args = ["design", "bundled:flight_realistic", "--structure", "output_feedback", "--no-runs", "--quiet"]
+    try:
+        assert cli.main([*args, "--out", str(tmp_path / "a")]) == 0
+        assert len(calls) == 1 and len(list(folder.rglob("*.pickle"))) == 1
+        assert cli.main([*args, "--out", str(tmp_path / "b")]) == 0
+        assert len(calls) == 1  # the second design came from the cache
+        assert (tmp_path / "a" / "controller.cfg").read_text() == (tmp_path / "b" / "controller.cfg").read_text()
+        assert json.loads((tmp_path / "a" / "design.json").read_text()) == json.loads(
+            (tmp_path / "b" / "design.json").read_text()
+        )
+        assert cli.main([*args, "--out", str(tmp_path / "c"), "--no-cache"]) == 0
+        assert len(calls) == 2  # --no-cache designs afresh, to the same file
+        assert (tmp_path / "c" / "controller.cfg").read_text() == (tmp_path / "a" / "controller.cfg").read_text()
+    finally:
+        design_cache.enable(False)
+        parallel.set_default_workers(1)
