@@ -31,12 +31,14 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
       tip_shape[static_cast<std::size_t>(i)] = shape_function(item.plant.shapes, i + 1, item.plant.l2, item.plant.l2);
     }
     bool settled = false, late = false;
+    m.peak_torque_command = loop.last_output().tau.cwiseAbs();  // the command of t = 0
     const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < loop.total_steps(); ++k) {
       const Vector3 tau = loop.last_output().tau.cwiseMax(-sat).cwiseMin(sat);  // applied over this step
       const Vector3 rate = loop.qd().head<kNumRigid>();
       const Status st = loop.step();
       m.peak_torque = m.peak_torque.cwiseMax(tau.cwiseAbs());
+      m.peak_torque_command = m.peak_torque_command.cwiseMax(loop.last_output().tau.cwiseAbs());
       m.energy_used += std::abs(tau.dot(rate)) * dt;
       if (st != Status::kOk) {
         m.status = st;
@@ -65,6 +67,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt) {
     }
     m.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     m.t_stop = loop.time();
+    m.saturated_fraction = loop.steps() > 0 ? static_cast<double>(loop.saturated_steps()) / loop.steps() : 0.0;
   } catch (const std::exception& e) {
     m.error = e.what();
     m.status = Status::kBadSize;

@@ -137,7 +137,9 @@ inline void axpy(ControllerState& a, const ControllerState& b, double c, const C
 namespace {
 constexpr ClosedLoop::Rk4StagesKernel kRk4Stages[kMaxModes] = {
     &ClosedLoop::rk4_stages_fixed<1>, &ClosedLoop::rk4_stages_fixed<2>, &ClosedLoop::rk4_stages_fixed<3>,
-    &ClosedLoop::rk4_stages_fixed<4>, &ClosedLoop::rk4_stages_fixed<5>, &ClosedLoop::rk4_stages_fixed<6>};
+    &ClosedLoop::rk4_stages_fixed<4>, &ClosedLoop::rk4_stages_fixed<5>, &ClosedLoop::rk4_stages_fixed<6>,
+    &ClosedLoop::rk4_stages_fixed<7>, &ClosedLoop::rk4_stages_fixed<8>, &ClosedLoop::rk4_stages_fixed<9>,
+    &ClosedLoop::rk4_stages_fixed<10>, &ClosedLoop::rk4_stages_fixed<11>, &ClosedLoop::rk4_stages_fixed<12>};
 // The controller's model may have fewer modes than the plant, never more: checked before the
 // controller is built, so that the message names both numbers.
 int model_modes_for(const Model& plant, const ControllerConfig& controller) {

@@ -249,7 +249,9 @@ std::string validation_error(const ControllerConfig& c, int n_modes) {
 namespace {
 constexpr Controller::EvaluateKernel kEvaluate[kMaxModes] = {
     &Controller::evaluate_fixed<1>, &Controller::evaluate_fixed<2>, &Controller::evaluate_fixed<3>,
-    &Controller::evaluate_fixed<4>, &Controller::evaluate_fixed<5>, &Controller::evaluate_fixed<6>};
+    &Controller::evaluate_fixed<4>, &Controller::evaluate_fixed<5>, &Controller::evaluate_fixed<6>,
+    &Controller::evaluate_fixed<7>, &Controller::evaluate_fixed<8>, &Controller::evaluate_fixed<9>,
+    &Controller::evaluate_fixed<10>, &Controller::evaluate_fixed<11>, &Controller::evaluate_fixed<12>};
 }  // namespace
 
 Controller::Controller(const ControllerConfig& config, int n_modes)

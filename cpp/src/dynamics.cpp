@@ -481,9 +481,10 @@ constexpr DynamicsKernels kernels_for() noexcept {
           &inverse_dynamics_with_trig<N>, &torque_response_kernel<N>};
 }
 
-constexpr DynamicsKernels kKernels[kMaxModes] = {kernels_for<1>(), kernels_for<2>(), kernels_for<3>(),
-                                                 kernels_for<4>(), kernels_for<5>(), kernels_for<6>()};
-static_assert(kMaxModes == 6, "instantiate the kernels for every supported n");
+constexpr DynamicsKernels kKernels[kMaxModes] = {
+    kernels_for<1>(), kernels_for<2>(), kernels_for<3>(),  kernels_for<4>(),  kernels_for<5>(),  kernels_for<6>(),
+    kernels_for<7>(), kernels_for<8>(), kernels_for<9>(), kernels_for<10>(), kernels_for<11>(), kernels_for<12>()};
+static_assert(kMaxModes == 12, "instantiate the kernels for every supported n");
 
 }  // namespace
 

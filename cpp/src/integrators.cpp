@@ -48,8 +48,9 @@ Status rk4_step(const Model& model, Data& data, IntegratorWorkspace& ws, VectorR
   return Status::kOk;
 }
 
-constexpr Rk4Kernel kRk4[kMaxModes] = {&rk4_step<1>, &rk4_step<2>, &rk4_step<3>,
-                                      &rk4_step<4>, &rk4_step<5>, &rk4_step<6>};
+constexpr Rk4Kernel kRk4[kMaxModes] = {&rk4_step<1>, &rk4_step<2>,  &rk4_step<3>,  &rk4_step<4>,
+                                      &rk4_step<5>, &rk4_step<6>,  &rk4_step<7>,  &rk4_step<8>,
+                                      &rk4_step<9>, &rk4_step<10>, &rk4_step<11>, &rk4_step<12>};
 
 GaKernel generalized_alpha_kernel_for(int n_modes) noexcept;
 
@@ -373,9 +374,12 @@ Status generalized_alpha_kernel(const Model& model, Data& data, IntegratorWorksp
   return Status::kOk;
 }
 
-constexpr GaKernel kGa[kMaxModes] = {&generalized_alpha_kernel<1>, &generalized_alpha_kernel<2>,
-                                     &generalized_alpha_kernel<3>, &generalized_alpha_kernel<4>,
-                                     &generalized_alpha_kernel<5>, &generalized_alpha_kernel<6>};
+constexpr GaKernel kGa[kMaxModes] = {&generalized_alpha_kernel<1>,  &generalized_alpha_kernel<2>,
+                                     &generalized_alpha_kernel<3>,  &generalized_alpha_kernel<4>,
+                                     &generalized_alpha_kernel<5>,  &generalized_alpha_kernel<6>,
+                                     &generalized_alpha_kernel<7>,  &generalized_alpha_kernel<8>,
+                                     &generalized_alpha_kernel<9>,  &generalized_alpha_kernel<10>,
+                                     &generalized_alpha_kernel<11>, &generalized_alpha_kernel<12>};
 
 GaKernel generalized_alpha_kernel_for(int n_modes) noexcept { return kGa[n_modes - 1]; }
 

@@ -203,7 +203,10 @@ namespace {
 constexpr Controller::ObserverLqrKernel kObserverLqr[kMaxModes] = {
     &Controller::step_observer_lqr_fixed<1>, &Controller::step_observer_lqr_fixed<2>,
     &Controller::step_observer_lqr_fixed<3>, &Controller::step_observer_lqr_fixed<4>,
-    &Controller::step_observer_lqr_fixed<5>, &Controller::step_observer_lqr_fixed<6>};
+    &Controller::step_observer_lqr_fixed<5>, &Controller::step_observer_lqr_fixed<6>,
+    &Controller::step_observer_lqr_fixed<7>, &Controller::step_observer_lqr_fixed<8>,
+    &Controller::step_observer_lqr_fixed<9>, &Controller::step_observer_lqr_fixed<10>,
+    &Controller::step_observer_lqr_fixed<11>, &Controller::step_observer_lqr_fixed<12>};
 }  // namespace
 
 Controller::ObserverLqrKernel Controller::observer_lqr_kernel_for(int n_modes) noexcept {

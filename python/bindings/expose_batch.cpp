@@ -49,13 +49,15 @@ void expose_batch(py::module_& m) {
           res = run_batch(batch, opt);
         }
         const auto n = static_cast<py::ssize_t>(res.size());
-        RowMatrix err(n, 3), peak(n, 3), defl(n, kMaxModes);
-        Eigen::VectorXd t_stop(n), energy(n), tip(n), wall(n);
+        RowMatrix err(n, 3), peak(n, 3), peak_command(n, 3), defl(n, kMaxModes);
+        Eigen::VectorXd t_stop(n), energy(n), tip(n), wall(n), saturated(n);
         py::list status;
         for (py::ssize_t i = 0; i < n; ++i) {
           const auto& r = res[static_cast<std::size_t>(i)];
           err.row(i) = r.tracking_error_after.transpose();
           peak.row(i) = r.peak_torque.transpose();
+          peak_command.row(i) = r.peak_torque_command.transpose();
+          saturated(i) = r.saturated_fraction;
           for (int k = 0; k < kMaxModes; ++k) defl(i, k) = r.deflection_late[static_cast<std::size_t>(k)];
           t_stop(i) = r.t_stop;
           energy(i) = r.energy_used;
@@ -68,6 +70,8 @@ void expose_batch(py::module_& m) {
         out["t_stop"] = t_stop;
         out["tracking_error_after"] = err;
         out["peak_torque"] = peak;
+        out["peak_torque_command"] = peak_command;
+        out["saturated_fraction"] = saturated;
         out["deflection_late"] = defl;
         out["energy_used"] = energy;
         out["tip_deflection_max"] = tip;
@@ -78,7 +82,9 @@ void expose_batch(py::module_& m) {
       "Run closed loops on C++ threads (GIL released). items: list of (PlantParamsCpp, ControllerConfig,\n"
       "SimulationConfig, q0 (n_dof,), qd0 (n_dof,)). Returns a dict of per-run arrays: status (list of str),\n"
       "t_stop (N,) [s], tracking_error_after (N, 3) [rad] (max |e| for t >= t_settle [s]), peak_torque (N, 3)\n"
-      "[N m], deflection_late (N, MAX_MODES) [m] (max |eta| for t >= t_late [s]), energy_used (N,) [J].");
+      "[N m], peak_torque_command (N, 3) [N m] (commanded, before any limit), saturated_fraction (N,) (of the plant\n"
+      "steps, with a torque or rate limit active), deflection_late (N, MAX_MODES) [m] (max |eta| for t >= t_late [s]),\n"
+      "energy_used (N,) [J].");
 }
 
 }  // namespace flexspace::py_bindings

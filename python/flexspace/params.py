@@ -126,12 +126,19 @@ class PlantParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], where: str = "plant") -> PlantParams:
-        """Build from a mapping (e.g. a TOML table); unknown keys are rejected by name."""
+        """Build from a mapping (e.g. a TOML table); unknown keys are rejected by name. A number for
+        ``damping_ratio`` is the same ratio for every mode, so that it follows ``n_modes``."""
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ValueError(f"unknown key(s) in [{where}]: {', '.join(unknown)}; known: {sorted(known)}")
-        return cls(**dict(values))
+        values = dict(values)
+        zeta = values.get("damping_ratio")
+        if isinstance(zeta, numbers.Real) and not isinstance(zeta, (bool, np.bool_)):
+            n = values.get("n_modes", cls.n_modes)
+            if isinstance(n, numbers.Integral) and not isinstance(n, (bool, np.bool_)) and 1 <= n <= _core.MAX_MODES:
+                values["damping_ratio"] = (zeta,) * int(n)
+        return cls(**values)
 
     def replace(self, **changes: Any) -> PlantParams:
         return dataclasses.replace(self, **changes)

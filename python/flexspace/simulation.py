@@ -122,7 +122,7 @@ def write_csv(signals: dict[str, np.ndarray], path: Path, n_modes: int) -> None:
     for key, labels in (("q", q_names), ("qd", [f"{n}_rate" for n in q_names])):
         cols.append(signals[key])
         names += labels
-    for key in ("tau", "th_d", "th_h", "e", "f_hat", "F"):
+    for key in ("tau", "tau_command", "th_d", "th_h", "e", "f_hat", "F"):
         cols.append(signals[key])
         names += [f"{key}{i}" for i in range(3)]
     cols.append(signals["weight_norm"][:, None])

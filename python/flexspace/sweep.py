@@ -350,6 +350,8 @@ def _run_metrics(table: Mapping[str, np.ndarray], i: int) -> dict[str, Any]:
         # A run that never reached t_settle has no tracking figure: control_status says unverified.
         "tracking_error_after": table["tracking_error_after"][i],
         "peak_torque": table["peak_torque"][i],
+        "peak_torque_command": table["peak_torque_command"][i],
+        "saturated_fraction": table["saturated_fraction"][i],
         "tip_deflection_max": table["tip_deflection_max"][i],
     }
 
@@ -374,11 +376,12 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         "t_stop": np.full(n, np.nan),
         "energy_used": np.full(n, np.nan),
         "tip_deflection_max": np.full(n, np.nan),
+        "saturated_fraction": np.full(n, np.nan),
         "integrator": np.array([sweep.scenario.simulation.integrator] * n),
         "dt": np.full(n, np.nan),
         "wall_time_s": np.full(n, np.nan),
     }
-    for k in ("tracking_error_after", "peak_torque"):
+    for k in ("tracking_error_after", "peak_torque", "peak_torque_command"):
         out[k] = np.full((n, 3), np.nan)
     out["deflection_late"] = np.full((n, sweep.scenario.plant.n_modes), np.nan)
     j = 0
@@ -393,6 +396,8 @@ def run_chunk(sweep: Sweep, values: np.ndarray, start: int, stop: int, threads: 
         out["wall_time_s"][i] = batch["wall_time_s"][j]
         out["tracking_error_after"][i] = batch["tracking_error_after"][j]
         out["peak_torque"][i] = batch["peak_torque"][j]
+        out["peak_torque_command"][i] = batch["peak_torque_command"][j]
+        out["saturated_fraction"][i] = batch["saturated_fraction"][j]
         out["deflection_late"][i] = batch["deflection_late"][j][: sweep.scenario.plant.n_modes]
         j += 1
     out["diverged"] = np.array([s != "" for s in out["status"]])
@@ -845,6 +850,7 @@ UNITS = {
     "tracking_error_after": "rad",
     "deflection_late": "m",
     "peak_torque": "N m",
+    "peak_torque_command": "N m",
     "energy_used": "J",
 }
 

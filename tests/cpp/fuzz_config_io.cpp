@@ -3,7 +3,7 @@
 //   flexspace_fuzz_config_io [--seconds S] [--seed N] [FILE...]
 //
 // Seeds: files written by the C++ writer for every controller kind, every trajectory kind and
-// n_modes 1..6 (plus any FILE given). Each iteration mutates a seed's content (byte flips,
+// n_modes 1..12 (plus any FILE given). Each iteration mutates a seed's content (byte flips,
 // deletions, insertions of awkward tokens and bytes, line duplication / removal / swaps,
 // numbers replaced by extreme ones, truncation) or, half of the time, its structure (parsed into
 // keys and value lists: a key dropped, a value list cut short, lengthened, reversed, sorted

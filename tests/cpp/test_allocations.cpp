@@ -1,6 +1,6 @@
 // The hot path allocates nothing: counted heap allocations (replaced operator new + malloc
 // family, see support/alloc_counter.hpp) over 10,000 plant RK4 steps and 10,000 closed-loop
-// steps, for n_modes = 1..6. Construction and reset() may allocate; the loop may not.
+// steps, for n_modes = 1..12. Construction and reset() may allocate; the loop may not.
 //
 // Built with -DEIGEN_RUNTIME_NO_MALLOC (preset check-malloc), the loops additionally run under
 // Eigen::internal::set_is_malloc_allowed(false), so an Eigen allocation asserts at its source.

@@ -278,7 +278,7 @@ TEST(ConfigIo, BadInputNamesLineAndKey) {
                "needs trajectory.duration");
   expect_error(sealed(with_key(ct, "trajectory", "sinusoid") + "trajectory.amplitude = 1 1 1\n"),
                "needs trajectory.angular_frequency");
-  expect_key_error(ct, "nominal.n_modes", "9", "key 'nominal.n_modes': n_modes = 9 must be in 1..6");
+  expect_key_error(ct, "nominal.n_modes", "13", "key 'nominal.n_modes': n_modes = 13 must be in 1..12");
   expect_key_error(ct, "nominal.damping_ratio", "0 0 0", "key 'nominal.damping_ratio': expected 2 values, got 3");
   expect_key_error(hy, "rbf.centres", "1 2 3", "key 'rbf.centres': expected 91 values, got 3");
   expect_key_error(hy, "rbf.input_indices", "0 1 2 3 4 5 6 7 8 9 10 11 19", "key 'rbf.input_indices': index 19 is outside");

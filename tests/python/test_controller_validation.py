@@ -205,7 +205,7 @@ def test_the_controllers_model_may_have_fewer_modes_than_the_plant_never_more():
     cfg.nominal.params.n_modes = 4
     with pytest.raises(ValueError, match=r"model has n_modes = 4 but the plant only n_modes = 3"):
         _core.ClosedLoop(p, cfg, _core.SimulationConfig())
-    with pytest.raises(ValueError, match=r"n_modes = 0 must be in 1..6"):
+    with pytest.raises(ValueError, match=r"n_modes = 0 must be in 1..12"):
         _core.Controller(_core.ControllerConfig(), 0)
     bad = _core.PlantParamsCpp()
     bad.EI = -1.0

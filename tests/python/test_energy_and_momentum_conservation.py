@@ -127,3 +127,42 @@ def test_energy_change_equals_work_integrated_alongside(plant: flexspace.Plant) 
         worst = max(worst, abs(plant.energy(y[:5], y[5:10]) - E0 - W))
     assert w_max > 0.1 * E0
     assert worst <= 1e-7 * w_max
+
+
+def test_twelve_modes_conserve_angular_momentum_and_balance_energy() -> None:
+    """n = 12 with the bundled rotors and a payload (mass and rotary inertia), every mode bent at
+    the start (eta_i = 5 mm / i^4: the strain energy falls with the mode's stiffness) and the base
+    spinning. tau0 = 0: the angular momentum about the centre of mass stays constant to 1e-9 of
+    |L| while the joint torques do work, and equals (D q')_0; with a base torque too, E - E0 is the
+    work of the torques held over each step, to 1e-7, and L - L0 the base torque's impulse. The
+    step, 2e-5 s, is 0.5 / omega_max of the free-joint modes (the step rule's explicit bound)."""
+    n = 12
+    params = flexspace.PlantParams.paper(
+        n_modes=n, tip_mass=0.5, tip_inertia=1e-2, rotor_inertia=(1e-5, 2e-6), gear_ratio=(100.0, 100.0)
+    )
+    plant = flexspace.Plant(params)
+    q0 = np.concatenate([Q0[:3], 5e-3 / np.arange(1, n + 1) ** 4])
+    qd0 = np.concatenate([[0.05, 1.0, -1.0], np.zeros(n)])
+    omega_max = plant.natural_frequencies(q0 * np.r_[1, 1, 1, np.zeros(n)], "free").max()
+    dt, steps = 2e-5, 25_000
+    assert omega_max * dt <= 0.5, omega_max
+    t = dt * np.arange(steps)
+    joint = joint_torques(t, with_base=False)
+    run = plant.rollout(q0, qd0, joint, steps, dt)
+    assert run.ok, run.status
+    L = np.array([plant.angular_momentum(q, qd) for q, qd in zip(run.q[::500], run.qd[::500])])
+    assert abs(L[0]) > 1.0
+    assert np.max(np.abs(L - L[0])) <= 1e-9 * abs(L[0])
+    for q, qd, momentum in zip(run.q[::2500], run.qd[::2500], L[::5]):
+        assert (plant.mass_matrix(q) @ qd)[0] == pytest.approx(momentum, rel=1e-12)
+
+    tau = joint_torques(t, with_base=True)
+    run = plant.rollout(q0, qd0, tau, steps, dt)
+    assert run.ok, run.status
+    W = np.concatenate([[0.0], np.cumsum(np.sum(tau * np.diff(run.q[:, :3], axis=0), axis=1))])[::100]
+    E = np.array([plant.energy(q, qd) for q, qd in zip(run.q[::100], run.qd[::100])])
+    assert np.max(np.abs(W)) > 0.1 * E[0]
+    assert np.max(np.abs(E - E[0] - W)) <= 1e-7 * np.max(np.abs(W))
+    L = np.array([plant.angular_momentum(q, qd) for q, qd in zip(run.q[::500], run.qd[::500])])
+    impulse = np.concatenate([[0.0], np.cumsum(tau[:, 0] * dt)])[::500]
+    assert np.max(np.abs(L - L[0] - impulse)) <= 1e-9 * np.max(np.abs(L))

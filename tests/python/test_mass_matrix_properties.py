@@ -1,7 +1,8 @@
 """D(q) is symmetric positive definite and does not depend on the base attitude th0.
 
-Checked on seeded random states for every supported number of modes (1..6), for both shape
-families, and for random (valid) parameter sets. The deflections drawn are far larger than the
+Checked on seeded random states for every supported number of modes (1..12 for the cantilever
+shapes, 1..6 for the polynomial ones, whose Gram matrix is numerically singular beyond), for both
+shape families, and for random (valid) parameter sets. The deflections drawn are far larger than the
 controller ever sees (up to ~0.3 m): the model is exact, with no small-deflection truncation,
 so these properties must hold for any eta.
 """
@@ -57,8 +58,10 @@ def check_symmetric_positive_definite(D: np.ndarray) -> None:
     assert lam[0] > 100 * nd * EPS * scale, (lam, scale)
 
 
-@pytest.mark.parametrize("shapes", ["cantilever", "polynomial"])
-@pytest.mark.parametrize("n", range(1, 7))
+CASES = [(n, "cantilever") for n in range(1, 13)] + [(n, "polynomial") for n in range(1, 7)]
+
+
+@pytest.mark.parametrize(("n", "shapes"), CASES)
 def test_mass_matrix_symmetric_positive_definite(n: int, shapes: str) -> None:
     plant = flexspace.Plant(PlantParams.paper(n_modes=n, shapes=shapes))
     rng = np.random.default_rng(1000 * n + len(shapes))
@@ -69,8 +72,7 @@ def test_mass_matrix_symmetric_positive_definite(n: int, shapes: str) -> None:
             check_symmetric_positive_definite(D)
 
 
-@pytest.mark.parametrize("shapes", ["cantilever", "polynomial"])
-@pytest.mark.parametrize("n", range(1, 7))
+@pytest.mark.parametrize(("n", "shapes"), CASES)
 def test_mass_matrix_independent_of_base_attitude(n: int, shapes: str) -> None:
     plant = flexspace.Plant(PlantParams.paper(n_modes=n, shapes=shapes))
     rng = np.random.default_rng(2000 * n + len(shapes))
@@ -91,7 +93,7 @@ def test_mass_matrix_independent_of_base_attitude(n: int, shapes: str) -> None:
 @pytest.mark.parametrize("shapes", ["cantilever", "polynomial"])
 def test_mass_matrix_properties_for_random_parameters(shapes: str) -> None:
     rng = np.random.default_rng(7 + len(shapes))
-    for n in range(1, 7):
+    for n in range(1, 13 if shapes == "cantilever" else 7):
         params = random_params(rng, n, shapes)
         plant = flexspace.Plant(params)
         for _ in range(5):

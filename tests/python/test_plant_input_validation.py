@@ -49,9 +49,9 @@ def test_link_centroid_at_either_end_is_accepted(a1: float) -> None:
     assert PlantParams(a1=a1).a1 == a1
 
 
-@pytest.mark.parametrize("n", [0, 7, -1, 100, 10**30])
+@pytest.mark.parametrize("n", [0, 13, -1, 100, 10**30])
 def test_number_of_modes_out_of_range_is_refused(n: int) -> None:
-    with raises_naming(f"PlantParams.n_modes = {n}", "between 1 and 6"):
+    with raises_naming(f"PlantParams.n_modes = {n}", "between 1 and 12"):
         PlantParams(n_modes=n)
 
 

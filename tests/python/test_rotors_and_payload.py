@@ -327,6 +327,32 @@ def test_mass_matrix_and_bias_with_a_payload_match_the_lagrangian(n: int, extra:
         assert np.linalg.norm(c - c_ref) <= 1e-7 * np.linalg.norm(c_ref)
 
 
+@pytest.mark.parametrize("n", [8, 10, 12])
+def test_mass_matrix_and_bias_at_many_modes_match_the_lagrangian(n: int) -> None:
+    """Rotors, payload mass and payload rotary inertia together at n = 8, 10, 12, where the shapes'
+    hyperbolic parts reach cosh(b_n l2) ~ 1e15 (the reference evaluates them in 50 digits). Modal
+    amplitudes of order 1e-2 in every mode (tip slopes of order 1 from the high modes); D is
+    symmetric positive definite; the velocity-product part of h is compared by itself, since
+    K eta (K_nn ~ EI b_n^4 l2 ~ 7e7 N m at n = 12) would otherwise dominate the norm."""
+    params = PlantParams.paper(n_modes=n, tip_mass=0.5, tip_inertia=1e-2, **ROTORS)
+    plant = flexspace.Plant(params)
+    rng = np.random.default_rng(1900 + n)
+    for eta_scale in (0.002, 0.02):
+        q, qd = random_state(rng, n, eta_scale)
+        D_ref = lagrangian_mass_matrix(params, q)
+        D = plant.mass_matrix(q)
+        np.testing.assert_allclose(D, D_ref, rtol=0, atol=1e-10 * np.abs(D_ref).max())
+        scale = np.linalg.norm(D, 2)
+        assert np.abs(D - D.T).max() <= 10 * (3 + n) * np.finfo(float).eps * scale
+        assert np.linalg.eigvalsh(0.5 * (D + D.T))[0] > 100 * (3 + n) * np.finfo(float).eps * scale
+        h_ref = lagrangian_bias(params, q, qd, plant.stiffness)
+        h = plant.bias_forces(q, qd)
+        assert np.linalg.norm(h - h_ref) <= 1e-7 * np.linalg.norm(h_ref)
+        c_ref = h_ref - np.concatenate([np.zeros(3), plant.stiffness @ q[3:]])
+        c = h - plant.bias_forces(q, np.zeros_like(qd))
+        assert np.linalg.norm(c - c_ref) <= 1e-7 * np.linalg.norm(c_ref)
+
+
 @pytest.mark.parametrize("extra", PAYLOAD_CASES)
 def test_payload_dynamics_agree_with_the_reference_and_between_the_core_paths(extra: dict) -> None:
     """NumPy reference; forward dynamics solves D q'' + h = [tau; 0] (the block elimination with a

@@ -411,3 +411,21 @@ def test_summary_of_runs_that_never_reached_t_settle_gives_no_numpy_warning():
     }
     text = sw.summarize(table, sw.Sweep(scenario=sw.load_scenario("bundled:paper"), parameters=()))
     assert "| hybrid | 2 | 0 | 0 (0.0 %) | diverged 2 | nan, nan, nan |" in text
+
+
+def test_the_table_has_the_saturation_and_the_commanded_peak(tmp_path):
+    """Per run: the commanded torque peak (before the limit) and the fraction of plant steps at a
+    limit; a run saturated over more than 1 % of its steps says so in its control status."""
+    path = tmp_path / "sat.toml"
+    text = SWEEP.format(runs=2, chunk=2, duration=0.4).replace(
+        "[scenario.simulation]\n", "[scenario.simulation]\ntorque_saturation = 2.0\n"
+    )
+    path.write_text(text)
+    table = sw.execute(sw.load_sweep(path), tmp_path / "o", threads=1)
+    assert table["peak_torque_command"].shape == (4, 3) and table["saturated_fraction"].shape == (4,)
+    assert np.all(table["peak_torque"] <= 2.0)
+    assert np.all(table["peak_torque_command"].max(axis=1) > 2.0)
+    assert np.all((table["saturated_fraction"] > 0.01) & (table["saturated_fraction"] <= 1.0))
+    assert all(f"saturated {100 * f:.1f} %" in s for f, s in zip(table["saturated_fraction"], table["control_status"]))
+    back = sw.read_table(tmp_path / "o" / "results.csv")
+    np.testing.assert_array_equal(back["saturated_fraction"], table["saturated_fraction"])

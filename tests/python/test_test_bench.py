@@ -8,8 +8,15 @@ import pytest
 from flexspace import _core
 from flexspace.config import ConfigError, load_scenario
 from flexspace.simulation import run
-from flexspace.specs import controller_spec, core_sensor_config
+from flexspace.specs import (
+    controller_spec,
+    core_controller_config,
+    core_sensor_config,
+    core_simulation_config,
+    initial_state,
+)
 from flexspace.status import ControlLimits, control_status, is_ok
+from flexspace.step_choice import resolve_step
 
 
 def _flight(*sets: str):
@@ -88,6 +95,32 @@ def test_a_saturating_run_says_so_and_records_the_torque_the_plant_got():
     steps = np.abs(np.diff(r["tau"], axis=0))
     assert np.max(steps) <= 2e4 * sc.simulation.dt * (1 + 1e-12) if sc.simulation.dt != "auto" else True
     assert r.metrics()["torque_rms"].shape == (3,)
+
+
+def test_batch_metrics_carry_the_saturation_and_the_commanded_peak():
+    """The C++ batch behind sweeps gives a run's saturated fraction and commanded torque peak,
+    the same numbers as the recorded run."""
+    sc, _ = resolve_step(_flight("actuators.torque_limit=15.0", "actuators.torque_rate_limit=2e4"))
+    spec = controller_spec(sc)
+    r = run(sc, spec=spec)
+    q0, qd0 = initial_state(sc)
+    item = (sc.plant.to_cpp(), core_controller_config(spec), core_simulation_config(sc), q0, qd0)
+    batch = _core.run_batch([item])
+    assert batch["status"] == [""]
+    assert batch["saturated_fraction"][0] == r.saturated_fraction > 0.01
+    np.testing.assert_array_equal(batch["peak_torque_command"][0], r.metrics()["peak_torque_command"])
+    assert batch["peak_torque_command"][0].max() > 15.0 >= batch["peak_torque"][0].max()
+
+
+def test_the_bench_with_a_twelve_mode_truth_model_sets_up_and_runs():
+    """`--set plant.n_modes=12` on the bench: the 2-mode model on a 12-mode plant (damping 0.5 % in
+    every mode) designs and runs; the record is the plant's, the status says what happened."""
+    sc = load_scenario("bundled:flight_realistic", ["plant.n_modes=12", "simulation.duration=0.05"])
+    assert (sc.plant.n_modes, sc.n_model) == (12, 2)
+    assert sc.plant.damping_ratio == (0.005,) * 12 and sc.model_params.damping_ratio == (0.005,) * 2
+    r = run(sc)
+    assert r["q"].shape[1] == 3 + 12 and r.completed, r.status
+    assert r.status.startswith("unverified"), r.status  # 0.05 s never reaches t_settle
 
 
 def test_noisy_bench_runs_are_the_same_bytes_for_the_same_seed():

@@ -8,7 +8,7 @@
 
 namespace flexspace {
 
-inline constexpr int kMaxModes = 6;              // largest supported number of assumed modes
+inline constexpr int kMaxModes = 12;              // largest supported number of assumed modes
 inline constexpr int kNumRigid = 3;              // th0 (base attitude), th1, th2 (joints)
 inline constexpr int kMaxDof = kNumRigid + kMaxModes;
 inline constexpr int kMaxBasis = kMaxModes + 2;  // beam basis functions (1, x, phi_1..phi_n)

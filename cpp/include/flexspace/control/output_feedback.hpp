@@ -28,7 +28,7 @@
 namespace flexspace {
 
 //! Largest model the output-feedback step is instantiated for (the plant may have more modes).
-inline constexpr int kMaxOutputFeedbackModes = 6;
+inline constexpr int kMaxOutputFeedbackModes = kMaxModes;
 inline constexpr int kMaxOutputFeedbackDof = kNumRigid + kMaxOutputFeedbackModes;
 inline constexpr int kMaxFilterState = 2 * kMaxOutputFeedbackDof + kNumRigid;  // (z, z', d)
 inline constexpr int kMaxFilterOutputs = 2 * kNumRigid + kMaxStrainGauges;     // (th, th', u'')

@@ -32,6 +32,8 @@ struct BatchMetrics {
   Vector3 tracking_error_after = Vector3::Constant(std::numeric_limits<double>::quiet_NaN());  //!< max |e_i|
   std::array<double, kMaxModes> deflection_late{};  //!< max |eta_i| (NaN if never reached)
   Vector3 peak_torque = Vector3::Zero();            //!< max |tau_i| applied
+  Vector3 peak_torque_command = Vector3::Zero();    //!< max |tau_i| the controller commanded, before any limit
+  double saturated_fraction = 0.0;                   //!< of the plant steps, with a torque or rate limit active
   double energy_used = 0.0;                          //!< [J] integral of |tau . th'| dt
   double tip_deflection_max = 0.0;                   //!< [m] max |u(l2)| = |sum phi_i(l2) eta_i| over the run
   double wall_time_s = 0.0;                          //!< [s] steady-clock time of the stepping loop
