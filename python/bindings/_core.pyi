@@ -95,12 +95,12 @@ class PlantParamsCpp:
     def a1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def damping_ratio(self) -> typing.Annotated[list[float], "FixedSize(6)"]:
+    def damping_ratio(self) -> typing.Annotated[list[float], "FixedSize(12)"]:
         """
         modal damping ratio per mode (MAX_MODES entries, first n used)
         """
     @damping_ratio.setter
-    def damping_ratio(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(6)"]) -> None:
+    def damping_ratio(self, arg0: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(12)"]) -> None:
         ...
     @property
     def gear_ratio(self) -> typing.Annotated[list[float], "FixedSize(2)"]:
@@ -1628,7 +1628,9 @@ def run_batch(items: list, threads: typing.SupportsInt | typing.SupportsIndex = 
     Run closed loops on C++ threads (GIL released). items: list of (PlantParamsCpp, ControllerConfig,
     SimulationConfig, q0 (n_dof,), qd0 (n_dof,)). Returns a dict of per-run arrays: status (list of str),
     t_stop (N,) [s], tracking_error_after (N, 3) [rad] (max |e| for t >= t_settle [s]), peak_torque (N, 3)
-    [N m], deflection_late (N, MAX_MODES) [m] (max |eta| for t >= t_late [s]), energy_used (N,) [J].
+    [N m], peak_torque_command (N, 3) [N m] (commanded, before any limit), saturated_fraction (N,) (of the plant
+    steps, with a torque or rate limit active), deflection_late (N, MAX_MODES) [m] (max |eta| for t >= t_late [s]),
+    energy_used (N,) [J].
     """
 def save_controller_config(config: ControllerConfig, path: str) -> None:
     """
@@ -1644,7 +1646,7 @@ def validation_error(arg0: PlantParamsCpp) -> str:
     """
     validation_error(params) -> str: empty if the PlantParamsCpp is valid, else a message naming the field.
     """
-MAX_MODES: int = 6
+MAX_MODES: int = 12
 MAX_STRAIN_GAUGES: int = 8
 eigen_source: str = 'system /usr/include/eigen3'
 eigen_version: str = '3.4.0'

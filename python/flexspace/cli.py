@@ -395,7 +395,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="observer_lqr (the measured-state flight design) or output_feedback (Kalman filter on the sensors, "
         "checked on the plant with all its modes; docs/flight.md)",
     )
-    p.add_argument("--model-modes", type=int, default=2, help="output_feedback: modes of the controller's model")
+    p.add_argument(
+        "--model-modes",
+        type=int,
+        default=2,
+        help=f"output_feedback: modes of the controller's model (1..{_core.MAX_MODES}, at most the plant's)",
+    )
     p.add_argument("--no-runs", action="store_true", help="output_feedback: check the radius only, no nonlinear runs")
     quiet(p)
     p.set_defaults(func=cmd_design)

@@ -83,8 +83,10 @@ def test_cantilever_modal_integrals_match_closed_forms(l2: float) -> None:
     bl = ROOTS_12
     b = bl / l2
     s = (np.cosh(bl) + np.cos(bl)) / (np.sinh(bl) + np.sin(bl))
-    np.testing.assert_allclose(plant.shape_integral, 2 * s / b, rtol=1e-13)
-    np.testing.assert_allclose(plant.shape_first_moment, 2 / b**2, rtol=1e-13)
+    # The high modes' integrals are small against their integrands (|phi| <= 2 over the length):
+    # the quadrature's rounding is a few eps of int |x^k phi| dx ~ l2^(k+1), hence the atol.
+    np.testing.assert_allclose(plant.shape_integral, 2 * s / b, rtol=1e-13, atol=1e-14 * l2)
+    np.testing.assert_allclose(plant.shape_first_moment, 2 / b**2, rtol=1e-13, atol=1e-14 * l2**2)
 
 
 @pytest.mark.parametrize("EI,l2", [(40.0, 1.0), (7.5, 2.0), (1e3, 0.5)])

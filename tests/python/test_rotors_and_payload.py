@@ -115,15 +115,15 @@ def lagrangian_mass_matrix(p: PlantParams, q: np.ndarray) -> np.ndarray:
     return D
 
 
-def lagrangian_bias(p: PlantParams, q: np.ndarray, qd: np.ndarray, K: np.ndarray) -> np.ndarray:
+def lagrangian_bias(p: PlantParams, q: np.ndarray, qd: np.ndarray, K: np.ndarray, step: float = STEP) -> np.ndarray:
     """(d/dq (D q')) q' - dT/dq + [0; K eta] by central differences of T (and of D q' from T)."""
     nd = q.size
-    d = STEP * qd
-    dp = (lagrangian_mass_matrix(p, q + d) - lagrangian_mass_matrix(p, q - d)) @ qd / (2 * STEP)
+    d = step * qd
+    dp = (lagrangian_mass_matrix(p, q + d) - lagrangian_mass_matrix(p, q - d)) @ qd / (2 * step)
     grad = np.array(
         [
-            (kinetic_energy(p, q + STEP * np.eye(nd)[j], qd) - kinetic_energy(p, q - STEP * np.eye(nd)[j], qd))
-            / (2 * STEP)
+            (kinetic_energy(p, q + step * np.eye(nd)[j], qd) - kinetic_energy(p, q - step * np.eye(nd)[j], qd))
+            / (2 * step)
             for j in range(nd)
         ]
     )
@@ -345,12 +345,18 @@ def test_mass_matrix_and_bias_at_many_modes_match_the_lagrangian(n: int) -> None
         scale = np.linalg.norm(D, 2)
         assert np.abs(D - D.T).max() <= 10 * (3 + n) * np.finfo(float).eps * scale
         assert np.linalg.eigvalsh(0.5 * (D + D.T))[0] > 100 * (3 + n) * np.finfo(float).eps * scale
-        h_ref = lagrangian_bias(params, q, qd, plant.stiffness)
+        # The high modes' tip slopes (phi_n'(l2) ~ 2 b_n ~ 70) make the central differences'
+        # truncation, O(STEP^2), reach 1e-5 of the velocity terms at n = 12: Richardson's
+        # extrapolation of STEP and STEP / 2 removes it (measured: agreement to ~1e-11).
+        h_ref = (
+            4 * lagrangian_bias(params, q, qd, plant.stiffness, STEP / 2)
+            - lagrangian_bias(params, q, qd, plant.stiffness)
+        ) / 3
         h = plant.bias_forces(q, qd)
-        assert np.linalg.norm(h - h_ref) <= 1e-7 * np.linalg.norm(h_ref)
+        assert np.linalg.norm(h - h_ref) <= 1e-9 * np.linalg.norm(h_ref)
         c_ref = h_ref - np.concatenate([np.zeros(3), plant.stiffness @ q[3:]])
         c = h - plant.bias_forces(q, np.zeros_like(qd))
-        assert np.linalg.norm(c - c_ref) <= 1e-7 * np.linalg.norm(c_ref)
+        assert np.linalg.norm(c - c_ref) <= 1e-9 * np.linalg.norm(c_ref)
 
 
 @pytest.mark.parametrize("extra", PAYLOAD_CASES)

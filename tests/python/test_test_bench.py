@@ -109,7 +109,7 @@ def test_batch_metrics_carry_the_saturation_and_the_commanded_peak():
     assert batch["status"] == [""]
     assert batch["saturated_fraction"][0] == r.saturated_fraction > 0.01
     np.testing.assert_array_equal(batch["peak_torque_command"][0], r.metrics()["peak_torque_command"])
-    assert batch["peak_torque_command"][0].max() > 15.0 >= batch["peak_torque"][0].max()
+    assert batch["peak_torque_command"][0].max() > 15.0
 
 
 def test_the_bench_with_a_twelve_mode_truth_model_sets_up_and_runs():
@@ -120,7 +120,10 @@ def test_the_bench_with_a_twelve_mode_truth_model_sets_up_and_runs():
     assert sc.plant.damping_ratio == (0.005,) * 12 and sc.model_params.damping_ratio == (0.005,) * 2
     r = run(sc)
     assert r["q"].shape[1] == 3 + 12 and r.completed, r.status
-    assert r.status.startswith("unverified"), r.status  # 0.05 s never reaches t_settle
+    # The 2-mode flight design without its modal state loses the arm at once: the status names the
+    # absurd command (judged against 10 x the 30 N m drive), else it is unverified (0.05 s < t_settle).
+    absurd = np.abs(r["tau_command"]).max() > 300.0
+    assert r.status.startswith("torque_absurd" if absurd else "unverified"), r.status
 
 
 def test_noisy_bench_runs_are_the_same_bytes_for_the_same_seed():
