@@ -16,7 +16,7 @@ from flexspace import specs
 from flexspace.overrides import load_with_overrides
 from flexspace.simulation import run
 
-REPEATS = 3
+REPEATS = 2
 PERIOD = 1e-3  # [s] the scenario's control period
 MODES = (2, 6, 12)
 GA = 'simulation.integrator="generalized_alpha"'
