@@ -29,7 +29,7 @@ def test_bundled_scenarios_load_with_the_papers_numbers():
         ({"plant": {"m0": -1.0}}, "m0"),
         ({"plant": {"EI": math.nan}}, "EI"),
         ({"plant": {"stiffness": 3}}, "stiffness"),
-        ({"plant": {"n_modes": 9}}, "n_modes"),
+        ({"plant": {"n_modes": 13}}, "n_modes"),
         ({"controller": {"kp": [1, -2, 1]}}, "kp[1]"),
         ({"controller": {"kv": [1, 2]}}, "kv"),
         ({"controller": {"scheme": "pid"}}, "scheme"),
