@@ -115,15 +115,15 @@ def lagrangian_mass_matrix(p: PlantParams, q: np.ndarray) -> np.ndarray:
     return D
 
 
-def lagrangian_bias(p: PlantParams, q: np.ndarray, qd: np.ndarray, K: np.ndarray) -> np.ndarray:
+def lagrangian_bias(p: PlantParams, q: np.ndarray, qd: np.ndarray, K: np.ndarray, step: float = STEP) -> np.ndarray:
     """(d/dq (D q')) q' - dT/dq + [0; K eta] by central differences of T (and of D q' from T)."""
     nd = q.size
-    d = STEP * qd
-    dp = (lagrangian_mass_matrix(p, q + d) - lagrangian_mass_matrix(p, q - d)) @ qd / (2 * STEP)
+    d = step * qd
+    dp = (lagrangian_mass_matrix(p, q + d) - lagrangian_mass_matrix(p, q - d)) @ qd / (2 * step)
     grad = np.array(
         [
-            (kinetic_energy(p, q + STEP * np.eye(nd)[j], qd) - kinetic_energy(p, q - STEP * np.eye(nd)[j], qd))
-            / (2 * STEP)
+            (kinetic_energy(p, q + step * np.eye(nd)[j], qd) - kinetic_energy(p, q - step * np.eye(nd)[j], qd))
+            / (2 * step)
             for j in range(nd)
         ]
     )
@@ -325,6 +325,38 @@ def test_mass_matrix_and_bias_with_a_payload_match_the_lagrangian(n: int, extra:
         c_ref = h_ref - np.concatenate([np.zeros(3), plant.stiffness @ q[3:]])
         c = h - plant.bias_forces(q, np.zeros_like(qd))
         assert np.linalg.norm(c - c_ref) <= 1e-7 * np.linalg.norm(c_ref)
+
+
+@pytest.mark.parametrize("n", [8, 10, 12])
+def test_mass_matrix_and_bias_at_many_modes_match_the_lagrangian(n: int) -> None:
+    """Rotors, payload mass and payload rotary inertia together at n = 8, 10, 12, where the shapes'
+    hyperbolic parts reach cosh(b_n l2) ~ 1e15 (the reference evaluates them in 50 digits). Modal
+    amplitudes of order 1e-2 in every mode (tip slopes of order 1 from the high modes); D is
+    symmetric positive definite; the velocity-product part of h is compared by itself, since
+    K eta (K_nn ~ EI b_n^4 l2 ~ 7e7 N m at n = 12) would otherwise dominate the norm."""
+    params = PlantParams.paper(n_modes=n, tip_mass=0.5, tip_inertia=1e-2, **ROTORS)
+    plant = flexspace.Plant(params)
+    rng = np.random.default_rng(1900 + n)
+    for eta_scale in (0.002, 0.02):
+        q, qd = random_state(rng, n, eta_scale)
+        D_ref = lagrangian_mass_matrix(params, q)
+        D = plant.mass_matrix(q)
+        np.testing.assert_allclose(D, D_ref, rtol=0, atol=1e-10 * np.abs(D_ref).max())
+        scale = np.linalg.norm(D, 2)
+        assert np.abs(D - D.T).max() <= 10 * (3 + n) * np.finfo(float).eps * scale
+        assert np.linalg.eigvalsh(0.5 * (D + D.T))[0] > 100 * (3 + n) * np.finfo(float).eps * scale
+        # The high modes' tip slopes (phi_n'(l2) ~ 2 b_n ~ 70) make the central differences'
+        # truncation, O(STEP^2), reach 1e-5 of the velocity terms at n = 12: Richardson's
+        # extrapolation of STEP and STEP / 2 removes it (measured: agreement to ~1e-11).
+        h_ref = (
+            4 * lagrangian_bias(params, q, qd, plant.stiffness, STEP / 2)
+            - lagrangian_bias(params, q, qd, plant.stiffness)
+        ) / 3
+        h = plant.bias_forces(q, qd)
+        assert np.linalg.norm(h - h_ref) <= 1e-9 * np.linalg.norm(h_ref)
+        c_ref = h_ref - np.concatenate([np.zeros(3), plant.stiffness @ q[3:]])
+        c = h - plant.bias_forces(q, np.zeros_like(qd))
+        assert np.linalg.norm(c - c_ref) <= 1e-9 * np.linalg.norm(c_ref)
 
 
 @pytest.mark.parametrize("extra", PAYLOAD_CASES)

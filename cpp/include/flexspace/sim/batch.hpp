@@ -40,6 +40,8 @@ struct BatchMetrics {
   Vector3 tracking_error_after = Vector3::Constant(std::numeric_limits<double>::quiet_NaN());  //!< max |e_i|
   std::array<double, kMaxModes> deflection_late{};  //!< max |eta_i| (NaN if never reached)
   Vector3 peak_torque = Vector3::Zero();            //!< max |tau_i| applied
+  Vector3 peak_torque_command = Vector3::Zero();    //!< max |tau_i| the controller commanded, before any limit
+  double saturated_fraction = 0.0;                   //!< of the plant steps, with a torque or rate limit active
   double energy_used = 0.0;                          //!< [J] integral of |tau . th'| dt
   double tip_deflection_max = 0.0;                   //!< [m] max |u(l2)| = |sum phi_i(l2) eta_i| over the run
   double wall_time_s = 0.0;                          //!< [s] steady-clock time of the stepping loop
@@ -92,6 +94,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt, [[maybe_unu
       tip_shape[static_cast<std::size_t>(i)] = shape_function(item.plant.shapes, i + 1, item.plant.l2, item.plant.l2);
     }
     bool settled = false, late = false;
+    m.peak_torque_command = loop.last_output().tau.cwiseAbs();  // the command of t = 0
     const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < loop.total_steps(); ++k) {
       const Vector3 tau = loop.last_output().tau.cwiseMax(-sat).cwiseMin(sat);  // applied over this step
@@ -103,6 +106,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt, [[maybe_unu
         st = loop.step(law);
       }
       m.peak_torque = m.peak_torque.cwiseMax(tau.cwiseAbs());
+      m.peak_torque_command = m.peak_torque_command.cwiseMax(loop.last_output().tau.cwiseAbs());
       m.energy_used += std::abs(tau.dot(rate)) * dt;
       if (st != Status::kOk) {
         m.status = st;
@@ -131,6 +135,7 @@ BatchMetrics run_one(const BatchItem& item, const BatchOptions& opt, [[maybe_unu
     }
     m.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     m.t_stop = loop.time();
+    m.saturated_fraction = loop.steps() > 0 ? static_cast<double>(loop.saturated_steps()) / loop.steps() : 0.0;
   } catch (const std::exception& e) {
     m.error = e.what();
     m.status = Status::kBadSize;
