@@ -191,10 +191,7 @@ namespace {
 constexpr Controller::OutputFeedbackKernel kOutputFeedback[kMaxOutputFeedbackModes] = {
     &Controller::step_output_feedback_fixed<1>, &Controller::step_output_feedback_fixed<2>,
     &Controller::step_output_feedback_fixed<3>, &Controller::step_output_feedback_fixed<4>,
-    &Controller::step_output_feedback_fixed<5>, &Controller::step_output_feedback_fixed<6>,
-    &Controller::step_output_feedback_fixed<7>, &Controller::step_output_feedback_fixed<8>,
-    &Controller::step_output_feedback_fixed<9>, &Controller::step_output_feedback_fixed<10>,
-    &Controller::step_output_feedback_fixed<11>, &Controller::step_output_feedback_fixed<12>};
+    &Controller::step_output_feedback_fixed<5>, &Controller::step_output_feedback_fixed<6>};
 }  // namespace
 
 Controller::OutputFeedbackKernel Controller::output_feedback_kernel_for(int n_modes) noexcept {

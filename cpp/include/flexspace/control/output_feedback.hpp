@@ -27,8 +27,10 @@
 
 namespace flexspace {
 
-//! Largest model the output-feedback step is instantiated for (the plant may have more modes).
-inline constexpr int kMaxOutputFeedbackModes = kMaxModes;
+//! Largest model the output-feedback step is instantiated for. The plant may have up to kMaxModes;
+//! the controller's model stays small (2-4 modes in practice), and each fixed-size instance of the
+//! filter (2 (3 + n) + 3 states) costs minutes of compile time beyond n = 6.
+inline constexpr int kMaxOutputFeedbackModes = 6;
 inline constexpr int kMaxOutputFeedbackDof = kNumRigid + kMaxOutputFeedbackModes;
 inline constexpr int kMaxFilterState = 2 * kMaxOutputFeedbackDof + kNumRigid;  // (z, z', d)
 inline constexpr int kMaxFilterOutputs = 2 * kNumRigid + kMaxStrainGauges;     // (th, th', u'')
