@@ -202,7 +202,6 @@ def test_no_structural_damping_is_refused_naming_it():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the plant has at most 6 modes (PlantParams refuses 10)")
 def test_the_same_design_holds_a_ten_mode_plant(realistic_design):
     _assert_targets(_bench(realistic_design.config, _realistic(10)))
 
@@ -214,7 +213,6 @@ def test_a_four_mode_model_on_a_six_mode_plant():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the plant has at most 6 modes (PlantParams refuses 10)")
 def test_a_four_mode_model_on_a_ten_mode_plant():
     d = _design(_realistic(4), _realistic(10))
     _assert_targets(_bench(d.config, _realistic(10)))
