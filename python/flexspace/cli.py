@@ -115,10 +115,15 @@ def cmd_design_output_feedback(args: argparse.Namespace) -> int:
     scenario, _ = load_with_overrides(args.scenario, sets)
     plant = scenario.plant
     model = getattr(scenario, "model_params", None)
-    if model is None:
-        model = scenario.plant.replace(
-            n_modes=args.model_modes, damping_ratio=tuple(plant.damping_ratio)[: args.model_modes]
+    # --model-modes overrides the scenario's [model].n_modes (without either: 2 modes).
+    n_model = args.model_modes if args.model_modes is not None else (model.n_modes if model is not None else 2)
+    if not 1 <= n_model <= plant.n_modes:
+        raise ConfigError(
+            f"--model-modes = {n_model}: the controller's model needs 1..{plant.n_modes} modes "
+            f"(the plant has {plant.n_modes})"
         )
+    if model is None or model.n_modes != n_model:
+        model = (model or plant).replace(n_modes=n_model, damping_ratio=tuple(plant.damping_ratio)[:n_model])
     period = scenario.simulation.control_period
     q0, qd0 = initial_state(scenario)
 
@@ -431,8 +436,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--model-modes",
         type=int,
-        default=2,
-        help=f"output_feedback: modes of the controller's model (1..{_core.MAX_MODES}, at most the plant's)",
+        default=None,
+        help="output_feedback: modes of the controller's model (at most the plant's, and at most 6 for this "
+        "structure; default: the scenario's [model].n_modes, else 2)",
     )
     p.add_argument("--no-runs", action="store_true", help="output_feedback: check the radius only, no nonlinear runs")
     p.add_argument(

@@ -3,6 +3,8 @@ controller file, and the one-period closed loop on a plant with more modes than 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from flexspace import _core
@@ -332,3 +334,21 @@ def test_the_no_exceptions_reader_returns_an_error_code_for_the_absurd_plant(rea
     status, message, back = _core.read_controller_config(str(path))
     assert status == "ok" and message == "", message
     assert back.output_feedback.design_point == realistic_design.config.output_feedback.design_point
+
+
+def test_design_tool_model_modes_overrides_the_scenarios_model(tmp_path, capsys):
+    """`--model-modes` sets the controller's model even where the scenario has a [model] section
+    (bundled:flight_realistic designs on 2 modes), and a model larger than the plant is refused
+    naming both numbers."""
+    from flexspace import cli
+
+    base = ["design", "bundled:flight_realistic", "--structure", "output_feedback", "--no-runs", "--no-cache"]
+    assert cli.main([*base, "--model-modes", "3", "--out", str(tmp_path / "three"), "--quiet"]) == 0
+    doc = json.loads((tmp_path / "three" / "design.json").read_text())
+    assert (doc["model_n_modes"], doc["plant_n_modes"]) == (3, 6)
+    assert _core.load_controller_config(str(tmp_path / "three" / "controller.cfg")).nominal.params.n_modes == 3
+    capsys.readouterr()
+    assert cli.main([*base, "--model-modes", "7", "--out", str(tmp_path / "seven"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--model-modes = 7" in err and "the plant has 6" in err
+    assert not (tmp_path / "seven").exists()
