@@ -76,11 +76,15 @@ TEST(AllocationCounter, EigenNoMallocGuardAborts) {
 
 class PlantAllocations : public ::testing::TestWithParam<int> {};
 
+// The set-ups below (step, state, test design) were chosen for n <= 6: beyond, they do not hold
+// the arm for 10^4 steps, so a count there would cover a short run.
+constexpr int kSetUpModes = 6;
+constexpr const char* kBeyondTheSetUp =
+    "set-up chosen for n <= 6: its step and its test design do not hold the arm with more modes (diverged before "
+    "10^4 steps), so the count would cover a short run";
+
 TEST_P(PlantAllocations, Rk4StepsAllocateNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   fs::PlantParams params = fs::PlantParams::paper();
   params.n_modes = GetParam();
   params.damping_ratio.fill(0.01);
@@ -116,10 +120,7 @@ TEST_P(PlantAllocations, Rk4StepsAllocateNothing) {
 }
 
 TEST_P(PlantAllocations, PlantConvenienceStepAllocatesNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   fs::PlantParams params = fs::PlantParams::paper();
   params.n_modes = GetParam();
   fs::Plant plant(params);
@@ -140,10 +141,7 @@ TEST_P(PlantAllocations, PlantConvenienceStepAllocatesNothing) {
 }
 
 TEST_P(PlantAllocations, SemiImplicitEulerAndRolloutAllocateNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   fs::PlantParams params = fs::PlantParams::paper();
   params.n_modes = GetParam();
   const fs::Model model(params);
@@ -258,10 +256,7 @@ INSTANTIATE_TEST_SUITE_P(Modes, PlantAllocations, ::testing::Range(1, fs::kMaxMo
 class ClosedLoopAllocations : public ::testing::TestWithParam<int> {};
 
 TEST_P(ClosedLoopAllocations, HybridRbfStepsAllocateNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   const int n = GetParam();
   for (const fs::ControlMode mode : {fs::ControlMode::kContinuous, fs::ControlMode::kSampled}) {
    for (const fs::Integrator integrator : {fs::Integrator::kRK4, fs::Integrator::kGeneralizedAlpha}) {
@@ -326,10 +321,7 @@ TEST_P(ClosedLoopAllocations, ControllerStepAllocatesNothing) {
 }
 
 TEST_P(ClosedLoopAllocations, ObserverLqrFlightStepAllocatesNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   // The sampled-data flight structure (observer + scheduled integral LQR + hybrid generator +
   // smooth start), alone and inside the sampled closed loop.
   const int n = GetParam();
@@ -387,10 +379,7 @@ TEST_P(ClosedLoopAllocations, OutputFeedbackStepAllocatesNothing) {
 
 
 TEST_P(ClosedLoopAllocations, TestBenchSensorsAndDrivesAllocateNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   // The bench: a plant of n modes under a controller designed on min(n, 2), every sensor (encoder
   // quantum and difference, gauges, tip accelerometer, noise) and every drive effect (limit, rate
   // limit, lag, delay); and Sensors::sample on its own.
@@ -443,10 +432,7 @@ TEST_P(ClosedLoopAllocations, TestBenchSensorsAndDrivesAllocateNothing) {
 }
 
 TEST_P(ClosedLoopAllocations, OwnControllerOnTheBenchAllocatesNothing) {
-  if (GetParam() > 6) {
-    GTEST_SKIP() << "set-up chosen for n <= 6: its step and its test design do not hold the arm with more "
-                    "modes (diverged before 10^4 steps), so the count would cover a short run";
-  }
+  if (GetParam() > kSetUpModes) GTEST_SKIP() << kBeyondTheSetUp;
   // The templated loop under a law of the caller's own (the example's PD + feed-forward) on the
   // bench of the test above: every sensor and drive effect.
   const int n = GetParam();
